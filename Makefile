@@ -1,0 +1,177 @@
+# Makefile: the one build file for the renderer, the Ptex library, the tools,
+# the tests, the benchmarks and the fuzzers.  Non-recursive; header
+# dependencies come from -MMD.  Variants live side by side under build/:
+#
+#   make            release build: bin/reyes, bin/ptex, libraries, shaders
+#   make SAN=1 ...  AddressSanitizer + UndefinedBehaviorSanitizer (build/san)
+#   make TSAN=1 ... ThreadSanitizer (build/tsan)
+#
+# Goals: all render test bench fuzz fuzz-replay clean echo.
+
+.DEFAULT_GOAL := all
+SHELL := /bin/sh
+
+ifeq ($(SAN),1)
+  VARIANT  := san
+  SANFLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+  OPT      := -O1
+else ifeq ($(TSAN),1)
+  VARIANT  := tsan
+  SANFLAGS := -fsanitize=thread
+  OPT      := -O1
+else
+  VARIANT  := rel
+  SANFLAGS :=
+  OPT      := -O2
+endif
+
+B := build/$(VARIANT)
+ifeq ($(VARIANT),rel)
+  BIN := bin
+else
+  BIN := $(B)/bin
+endif
+
+CC  ?= cc
+CXX ?= c++
+# Exact float reproduction of the reference Ptex filter needs every product
+# rounded on its own: never let the compiler fuse multiply-adds.
+FPFLAGS  := -ffp-contract=off
+WARN     := -Wall -Wextra -Wshadow -Wpointer-arith -Wmissing-prototypes -Wstrict-prototypes -Wno-unused-parameter
+CPPFLAGS := -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 -Itexture -Ireyes -Ishaders -MMD -MP
+CFLAGS   := -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) $(SANFLAGS) -pthread
+CXXFLAGS := -std=c++17 $(OPT) -g $(FPFLAGS) -Wall -Wextra $(SANFLAGS) -pthread
+LDFLAGS  := $(SANFLAGS) -pthread -rdynamic
+
+# Recursive (=) so these run only when a recipe needs them, after deps.
+OIIO_CFLAGS = $(shell pkg-config --cflags OpenImageIO 2>/dev/null)
+OIIO_LIBS   = $(shell pkg-config --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
+OSD_LIBS    := -losdCPU
+SYS_LIBS    := -lz -ldl -lm
+
+# ---------------------------------------------------------------------------
+# Sources
+
+PTEX_MAIN  := texture/ptex_tool.c
+PTEX_SRC   := $(filter-out $(PTEX_MAIN),$(wildcard texture/*.c))
+REYES_MAIN := reyes/main.c
+REYES_C    := $(filter-out $(REYES_MAIN),$(wildcard reyes/*.c)) $(wildcard shaders/*.c)
+REYES_CXX  := $(wildcard reyes/*.cpp)
+TEST_SRC   := $(wildcard tests/t_*.c) tests/testutil.c
+BENCH_SRC  := $(wildcard tests/bench/*.c)
+FUZZ_SRC   := $(wildcard tests/fuzz/fuzz_*.c)
+EXAMPLE_SH := $(wildcard shaders/examples/*.c)
+
+obj = $(patsubst %.c,$(B)/obj/%.o,$(patsubst %.cpp,$(B)/obj/%.o,$(1)))
+
+PTEX_LIB  := $(B)/libptex.a
+REYES_LIB := $(B)/libreyes.a
+REYES_EXE := $(BIN)/reyes
+PTEX_EXE  := $(BIN)/ptex
+TEST_EXE  := $(B)/tests/run_tests
+SHADER_SO := $(patsubst shaders/examples/%.c,$(B)/shaders/%.so,$(EXAMPLE_SH))
+BENCH_EXE := $(patsubst tests/bench/%.c,$(B)/bench/%,$(BENCH_SRC))
+
+ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_MAIN) $(TEST_SRC) $(BENCH_SRC))
+-include $(ALL_OBJ:.o=.d)
+
+# ---------------------------------------------------------------------------
+# Goals
+
+.PHONY: all deps render test bench fuzz fuzz-replay clean echo
+
+all: deps $(PTEX_EXE) $(REYES_EXE) $(SHADER_SO)
+
+deps:
+	@sh mk/deps.sh
+
+RENDER_OUT := scenes/default/default.png
+render: all
+	@$(REYES_EXE) render --progress --stats scenes/default/default.rib
+	@echo "render: the image is $(RENDER_OUT)"
+
+# Tests find the binaries and shaders of this variant through the environment.
+TEST_ENV := REYES_BIN=$(REYES_EXE) PTEX_BIN=$(PTEX_EXE) REYES_SHADER_DIR=$(B)/shaders \
+            REYES_BUILD=$(B) ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+            UBSAN_OPTIONS=print_stacktrace=1
+test: all $(TEST_EXE)
+	@$(TEST_ENV) $(TEST_EXE) $(TESTFLAGS)
+
+bench: all $(BENCH_EXE)
+	@sh tests/bench/run.sh $(B) $(BIN)
+
+# Coverage-guided fuzzing with clang's libFuzzer (FUZZ_SECONDS each target).
+FUZZ_SECONDS ?= 60
+FUZZ_DIR := build/fuzz
+FUZZ_EXE := $(patsubst tests/fuzz/%.c,$(FUZZ_DIR)/%,$(FUZZ_SRC))
+fuzz: deps $(FUZZ_EXE)
+	@for f in $(FUZZ_EXE); do n=$$(basename $$f); mkdir -p $(FUZZ_DIR)/corpus/$$n; \
+	  echo "fuzz: $$n for $(FUZZ_SECONDS) s"; \
+	  $$f -max_total_time=$(FUZZ_SECONDS) $(FUZZ_DIR)/corpus/$$n tests/fuzz/corpus/$$n || exit 1; done
+
+# Replays the committed corpora through the fuzz targets with a plain driver,
+# so it works under any variant (CI runs it with SAN=1).
+REPLAY_EXE := $(patsubst tests/fuzz/%.c,$(B)/fuzz/%,$(FUZZ_SRC))
+fuzz-replay: deps $(REPLAY_EXE)
+	@for f in $(REPLAY_EXE); do n=$$(basename $$f); \
+	  $$f tests/fuzz/corpus/$$n/* || exit 1; done
+
+clean:
+	rm -rf build bin
+
+echo:
+	@echo "VARIANT  = $(VARIANT)"
+	@echo "CC       = $(CC) $(CPPFLAGS) $(CFLAGS)"
+	@echo "CXX      = $(CXX) $(CXXFLAGS) $(OIIO_CFLAGS)"
+	@echo "LIBS     = $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)"
+
+# ---------------------------------------------------------------------------
+# Rules
+
+$(B)/obj/%.o: %.c | deps
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(B)/obj/%.o: %.cpp | deps
+	@mkdir -p $(@D)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) $(OIIO_CFLAGS) -c $< -o $@
+
+$(PTEX_LIB): $(call obj,$(PTEX_SRC))
+	@mkdir -p $(@D)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(REYES_LIB): $(call obj,$(REYES_C) $(REYES_CXX))
+	@mkdir -p $(@D)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(PTEX_EXE): $(call obj,$(PTEX_MAIN)) $(PTEX_LIB)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) $^ -o $@ -lz -lm
+
+$(REYES_EXE): $(call obj,$(REYES_MAIN)) $(REYES_LIB) $(PTEX_LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+
+$(TEST_EXE): $(call obj,$(TEST_SRC)) $(REYES_LIB) $(PTEX_LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ -o $@ -lcriterion $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+
+$(B)/bench/%: $(B)/obj/tests/bench/%.o $(REYES_LIB) $(PTEX_LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+
+# User shaders are shared objects loaded by name; they see only shaders/.
+$(B)/shaders/%.so: shaders/examples/%.c shaders/shader.h | deps
+	@mkdir -p $(@D)
+	$(CC) -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) -fPIC -shared -Ishaders -Ireyes -Itexture $< -o $@
+
+$(FUZZ_DIR)/%: tests/fuzz/%.c $(PTEX_SRC) $(REYES_C) | deps
+	@mkdir -p $(@D)
+	clang -std=c11 -O1 -g $(FPFLAGS) -D_DEFAULT_SOURCE -Itexture -Ireyes -Ishaders \
+	  -fsanitize=fuzzer,address,undefined $< $(PTEX_SRC) $(filter-out %_shim.c,$(REYES_C)) -o $@ -lz -lm -pthread
+
+$(B)/fuzz/%: $(B)/obj/tests/fuzz/%.o $(B)/obj/tests/fuzz/replay_main.o $(REYES_LIB) $(PTEX_LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)

@@ -1,0 +1,40 @@
+/* rib.h: the RIB scene reader.
+ *
+ * Reads ASCII RIB (plain or gzip-compressed, detected from the first bytes),
+ * keeps the RenderMan graphics state (options, attributes, transforms,
+ * Declare'd types, coordinate systems, lights) and hands one complete
+ * ry_scene to the caller at every WorldEnd.  It knows nothing of rendering.
+ *
+ * Unimplemented requests and options warn once (file:line, name) through the
+ * log and reading goes on.  A syntax error, a missing archive, an include
+ * loop or too deep nesting stop reading with an error "file:line:col: what
+ * was expected" in err and a negative return. */
+#ifndef RY_RIB_H
+#define RY_RIB_H
+
+#include <stddef.h>
+
+#include "err.h"
+#include "log.h"
+#include "scene.h"
+
+typedef struct ry_rib_opts {
+    const char *archive_path; /* extra ':'-separated ReadArchive search path (CLI); may be NULL */
+    int max_include_depth;    /* 0 = default (16) */
+    int frame_first, frame_last; /* only frames in [first, last] are handed over; 0 0 = all */
+} ry_rib_opts;
+
+/* Receives each finished frame and takes ownership of it (free it with
+ * ry_scene_free).  Returns 0 to go on reading, non-zero to stop (that value
+ * is returned by ry_rib_read_*). */
+typedef int (*ry_rib_frame_fn)(void *ud, ry_scene *scene);
+
+int ry_rib_read_file(const char *path, const ry_rib_opts *opts, ry_rib_frame_fn fn, void *ud,
+                     ry_log *log, ry_err *err);
+
+/* The same on a buffer; `name` is used in messages and as the base for
+ * relative ReadArchive paths (its directory). */
+int ry_rib_read_buffer(const char *name, const char *data, size_t len, const ry_rib_opts *opts,
+                       ry_rib_frame_fn fn, void *ud, ry_log *log, ry_err *err);
+
+#endif

@@ -1,0 +1,29 @@
+/* testutil.h: small helpers shared by the Criterion test files.
+ *
+ * Tests run from the project root (make test does this), so the shared
+ * reference data is at ../shared and the binaries of the variant under test
+ * are named by the environment (REYES_BIN, PTEX_BIN, REYES_SHADER_DIR,
+ * REYES_BUILD), which the Makefile sets. */
+#ifndef TESTUTIL_H
+#define TESTUTIL_H
+
+#include <stddef.h>
+
+/* "../shared/<rel>" into a static per-call rotating buffer (8 slots). */
+const char *tu_shared(const char *rel);
+/* Path of a binary: "reyes" or "ptex" (from REYES_BIN / PTEX_BIN, else bin/). */
+const char *tu_bin(const char *name);
+/* The build directory of this variant (REYES_BUILD, else build/rel). */
+const char *tu_build(void);
+/* A fresh empty directory under <build>/testtmp; returns a malloc'd path. */
+char *tu_tmpdir(const char *tag);
+/* Runs a shell command; stdout and stderr are captured into malloc'd strings
+ * when out/err are not NULL.  Returns the exit status (or 128+signal). */
+int tu_run(char **out, char **err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* Reads a whole file; returns malloc'd bytes (NUL-terminated) or NULL. */
+char *tu_read_file(const char *path, size_t *len);
+int tu_write_file(const char *path, const void *data, size_t len);
+/* 1 if the file exists. */
+int tu_exists(const char *path);
+
+#endif
