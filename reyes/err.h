@@ -7,6 +7,10 @@
 #ifndef RY_ERR_H
 #define RY_ERR_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 enum {
     RY_OK = 0,
     RY_EIO = -1,      /* file cannot be opened, read or written */
@@ -25,5 +29,9 @@ typedef struct ry_err {
 /* Formats the message into e (if not NULL) and returns code. */
 int ry_errf(ry_err *e, int code, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

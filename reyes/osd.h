@@ -21,6 +21,10 @@
 
 #include "err.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct ry_osd ry_osd;
 
 typedef enum { RY_OSD_CATMARK, RY_OSD_LOOP, RY_OSD_BILINEAR } ry_osd_scheme;
@@ -88,5 +92,9 @@ int ry_osd_eval(const ry_osd *osd, int ptex, int n, const float *u, const float 
  * buffer if the result exceeds maxpts), or a negative error. */
 int ry_osd_hull(const ry_osd *osd, int ptex, float u0, float u1, float v0, float v1, float *pts,
                 int maxpts);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
