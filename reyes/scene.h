@@ -47,6 +47,7 @@ typedef struct ry_display {
 typedef struct ry_options {
     int xres, yres;
     float pixel_aspect;
+    float frame_aspect;      /* FrameAspectRatio; 0 = not given (xres * pixel_aspect / yres) */
     int screen_set;          /* ScreenWindow given; else derived from the format */
     float screen[4];         /* left right bottom top */
     float crop[4];           /* xmin xmax ymin ymax, in [0,1]; default 0 1 0 1 */
