@@ -1,0 +1,628 @@
+/* osd_shim.cpp: the C face of OpenSubdiv (see osd.h); the only file that
+ * includes its headers.
+ *
+ * A ry_osd holds a Far::TopologyRefiner refined adaptively, its
+ * Far::PatchTable (Gregory end caps, double precision) with a PatchMap for
+ * point lookup, and every control point the patches refer to (refined
+ * vertices of all levels, then the end caps' local points) in double.
+ * Ptex numbering comes from Far::PtexIndices; Ptex adjacency is computed
+ * here from the base mesh because it must follow ptex-format.md §18 exactly
+ * (primary/secondary subfaces along a quad's edge), which is a texture-file
+ * convention rather than something OpenSubdiv promises.  Per Ptex face we
+ * keep the list of patches covering it, so hull queries can visit only the
+ * patches overlapping a rectangle.
+ *
+ * Everything is built in ry_osd_new and never changed afterwards: the
+ * queries are const and need no locks.  Every entry point catches C++
+ * exceptions and turns them into ry_err codes. */
+#include "osd.h"
+
+#include <opensubdiv/far/patchMap.h>
+#include <opensubdiv/far/patchTable.h>
+#include <opensubdiv/far/patchTableFactory.h>
+#include <opensubdiv/far/primvarRefiner.h>
+#include <opensubdiv/far/ptexIndices.h>
+#include <opensubdiv/far/topologyDescriptor.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <new>
+#include <vector>
+
+using namespace OpenSubdiv;
+typedef Far::PatchTable::PatchHandle Handle;
+
+/* Deep enough that semi-sharp creases up to sharpness 6 are resolved by
+ * regular patches; what is left near extraordinary vertices goes to Gregory
+ * end caps, which are watertight with their neighbours. */
+static const int ISOLATION = 6;
+
+namespace {
+struct Vtx { /* a control point, in the shape PrimvarRefiner wants */
+    double p[3];
+    void Clear(void * = 0) { p[0] = p[1] = p[2] = 0; }
+    void AddWithWeight(Vtx const &s, double w)
+    {
+        p[0] += w * s.p[0], p[1] += w * s.p[1], p[2] += w * s.p[2];
+    }
+};
+}
+
+struct ry_osd {
+    std::unique_ptr<Far::TopologyRefiner> refiner;
+    std::unique_ptr<Far::PatchTable> table;
+    std::unique_ptr<Far::PatchMap> map;
+    std::vector<Vtx> cv;             /* refined vertices of every level, then local points */
+    bool tri;                        /* Loop: Ptex faces are triangles */
+    std::vector<int> first, face, sub;          /* base face -> ptex; ptex -> face, subface */
+    std::vector<int> adjf, adje;                /* 4 per ptex face */
+    std::vector<int> pstart;                    /* ptex -> its patches in phandle (CSR) */
+    std::vector<Handle> phandle;
+    double bez3[4][4], bez1[2][2], bezt4[15][15]; /* inverse Bernstein interpolation matrices */
+};
+
+/* --- validation and topology ------------------------------------------------------------ */
+
+static int validate(const ry_osd_desc *d, ry_err *err)
+{
+    if (!d || d->npoints < 0 || d->nfaces <= 0 || !d->nverts || !d->verts ||
+        (d->npoints > 0 && !d->P))
+        return ry_errf(err, RY_EINVAL, "osd: mesh has no faces or missing arrays");
+    if (d->scheme < RY_OSD_CATMARK || d->scheme > RY_OSD_BILINEAR || d->boundary < RY_OSD_BOUNDARY_NONE ||
+        d->boundary > RY_OSD_BOUNDARY_EDGE_AND_CORNER)
+        return ry_errf(err, RY_EINVAL, "osd: unknown scheme %d or boundary %d", d->scheme, d->boundary);
+    for (long i = 0; i < 3L * d->npoints; i++)
+        if (!std::isfinite(d->P[i]))
+            return ry_errf(err, RY_EINVAL, "osd: point %ld is not finite", i / 3);
+    for (int f = 0, k = 0; f < d->nfaces; k += d->nverts[f], f++) {
+        int n = d->nverts[f];
+        if (n < 3 || n > 65536)
+            return ry_errf(err, RY_EINVAL, "osd: face %d has %d vertices (needs 3 to 65536)", f, n);
+        if (d->scheme == RY_OSD_LOOP && n != 3)
+            return ry_errf(err, RY_EINVAL, "osd: Loop needs triangles, face %d has %d vertices", f, n);
+        for (int i = 0; i < n; i++) {
+            int v = d->verts[k + i];
+            if (v < 0 || v >= d->npoints)
+                return ry_errf(err, RY_EINVAL, "osd: face %d vertex %d is %d, outside [0,%d)", f, i, v,
+                               d->npoints);
+        }
+    }
+    for (int c = 0, k = 0; c < d->ncreases; k += d->crease_nverts[c], c++) {
+        if (d->crease_nverts[c] < 2)
+            return ry_errf(err, RY_EINVAL, "osd: crease %d has %d vertices (needs 2)", c, d->crease_nverts[c]);
+        if (!std::isfinite(d->crease_sharp[c]))
+            return ry_errf(err, RY_EINVAL, "osd: crease %d sharpness is not finite", c);
+        for (int i = 0; i < d->crease_nverts[c]; i++)
+            if (d->crease_verts[k + i] < 0 || d->crease_verts[k + i] >= d->npoints)
+                return ry_errf(err, RY_EINVAL, "osd: crease %d vertex %d out of range", c, d->crease_verts[k + i]);
+    }
+    for (int c = 0; c < d->ncorners; c++) {
+        if (d->corner_verts[c] < 0 || d->corner_verts[c] >= d->npoints)
+            return ry_errf(err, RY_EINVAL, "osd: corner %d vertex %d out of range", c, d->corner_verts[c]);
+        if (!std::isfinite(d->corner_sharp[c]))
+            return ry_errf(err, RY_EINVAL, "osd: corner %d sharpness is not finite", c);
+    }
+    for (int h = 0; h < d->nholes; h++)
+        if (d->holes[h] < 0 || d->holes[h] >= d->nfaces)
+            return ry_errf(err, RY_EINVAL, "osd: hole %d names face %d, outside [0,%d)", h, d->holes[h], d->nfaces);
+    return 0;
+}
+
+namespace {
+struct HalfEdge { long long key; int from, face, edge; };
+}
+
+/* For every base face edge: the face and edge across it, or -1 where the
+ * edge is a boundary, non-manifold, or joins faces of opposite winding (no
+ * Ptex rotation can express that).  Indexed like verts[]. */
+static void base_neighbours(const ry_osd_desc *d, const std::vector<int> &fstart, std::vector<int> &nf,
+                            std::vector<int> &ne)
+{
+    std::vector<HalfEdge> he;
+    size_t nidx = (size_t)fstart[d->nfaces];
+    he.reserve(nidx);
+    for (int f = 0; f < d->nfaces; f++)
+        for (int i = 0, n = d->nverts[f]; i < n; i++) {
+            int a = d->verts[fstart[f] + i], b = d->verts[fstart[f] + (i + 1) % n];
+            he.push_back({(long long)std::min(a, b) * d->npoints + std::max(a, b), a, f, i});
+        }
+    std::sort(he.begin(), he.end(), [](const HalfEdge &x, const HalfEdge &y) { return x.key < y.key; });
+    nf.assign(nidx, -1);
+    ne.assign(nidx, 0);
+    for (size_t i = 0; i < he.size();) {
+        size_t j = i;
+        while (j < he.size() && he[j].key == he[i].key)
+            j++;
+        if (j - i == 2 && he[i].from != he[i + 1].from) {
+            const HalfEdge &x = he[i], &y = he[i + 1];
+            nf[fstart[x.face] + x.edge] = y.face, ne[fstart[x.face] + x.edge] = y.edge;
+            nf[fstart[y.face] + y.edge] = x.face, ne[fstart[y.face] + y.edge] = x.edge;
+        }
+        i = j;
+    }
+}
+
+/* Ptex adjacency, ptex-format.md §18.  A quad's edge facing an n-gon meets
+ * the primary subface (the one whose edge 3 lies along it), which is the
+ * n-gon's subface at the far end of its own edge. */
+static void ptex_adjacency(ry_osd *o, const ry_osd_desc *d, const std::vector<int> &fstart)
+{
+    std::vector<int> nf, ne;
+    base_neighbours(d, fstart, nf, ne);
+    int np = (int)o->face.size();
+    o->adjf.assign(4 * (size_t)np, -1);
+    o->adje.assign(4 * (size_t)np, 0);
+    auto nv = [&](int f) { return d->nverts[f]; };
+    auto set = [&](int p, int e, int g, int j) {
+        if (g >= 0)
+            o->adjf[4 * p + e] = g, o->adje[4 * p + e] = j;
+    };
+    for (int f = 0; f < d->nfaces; f++) {
+        int n = nv(f), p0 = o->first[f];
+        const int *F = &nf[fstart[f]], *E = &ne[fstart[f]];
+        if (o->tri || n == 4) {
+            for (int e = 0; e < n; e++) {
+                int g = F[e], j = E[e];
+                if (g < 0)
+                    continue;
+                if (o->tri || nv(g) == 4)
+                    set(p0, e, o->first[g], j);
+                else
+                    set(p0, e, o->first[g] + (j + 1) % nv(g), 3);
+            }
+            continue;
+        }
+        for (int i = 0; i < n; i++) {
+            int p = p0 + i, im = (i + n - 1) % n;
+            set(p, 1, p0 + (i + 1) % n, 2);
+            set(p, 2, p0 + im, 1);
+            if (F[i] >= 0) { /* edge 0: first half of polygon edge i, from v_i */
+                int g = F[i], j = E[i];
+                if (nv(g) == 4)
+                    set(p, 0, o->first[g], j);
+                else
+                    set(p, 0, o->first[g] + (j + 1) % nv(g), 3);
+            }
+            if (F[im] >= 0) { /* edge 3: second half of polygon edge i-1, ending at v_i */
+                int g = F[im], j = E[im];
+                if (nv(g) == 4)
+                    set(p, 3, o->first[g], j);
+                else
+                    set(p, 3, o->first[g] + j, 0);
+            }
+        }
+    }
+}
+
+/* --- building ---------------------------------------------------------------------------- */
+
+/* Inverse of the matrix M[k][i] = B_i(node k) of a Bernstein basis at
+ * lattice nodes: applied to surface values at the nodes it gives the Bezier
+ * net of a polynomial patch, whose convex hull bounds it. */
+static void invert(int n, double *m, double *inv)
+{
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++)
+            inv[i * n + j] = i == j;
+    for (int c = 0; c < n; c++) {
+        int piv = c;
+        for (int r = c + 1; r < n; r++)
+            if (std::fabs(m[r * n + c]) > std::fabs(m[piv * n + c]))
+                piv = r;
+        for (int j = 0; j < n; j++)
+            std::swap(m[c * n + j], m[piv * n + j]), std::swap(inv[c * n + j], inv[piv * n + j]);
+        double s = 1 / m[c * n + c];
+        for (int j = 0; j < n; j++)
+            m[c * n + j] *= s, inv[c * n + j] *= s;
+        for (int r = 0; r < n; r++)
+            if (r != c) {
+                double k = m[r * n + c];
+                for (int j = 0; j < n; j++)
+                    m[r * n + j] -= k * m[c * n + j], inv[r * n + j] -= k * inv[c * n + j];
+            }
+    }
+}
+
+static double binom(int n, int k) { return k < 0 || k > n ? 0 : n == 0 ? 1 : binom(n - 1, k - 1) + binom(n - 1, k); }
+
+/* Lattice index of (i, j) in a degree-4 triangle: i + j <= 4, rows of j. */
+static int tidx(int i, int j) { return j * 5 - j * (j - 1) / 2 + i; }
+
+static void bezier_tables(ry_osd *o)
+{
+    double m3[16], m1[4], mt[225];
+    for (int k = 0; k < 4; k++)
+        for (int i = 0; i < 4; i++)
+            m3[k * 4 + i] = binom(3, i) * std::pow(k / 3.0, i) * std::pow(1 - k / 3.0, 3 - i);
+    for (int k = 0; k < 2; k++)
+        for (int i = 0; i < 2; i++)
+            m1[k * 2 + i] = i == k;
+    for (int kj = 0; kj <= 4; kj++)
+        for (int ki = 0; ki + kj <= 4; ki++) {
+            double s = ki / 4.0, t = kj / 4.0, w = 1 - s - t;
+            for (int j = 0; j <= 4; j++)
+                for (int i = 0; i + j <= 4; i++) {
+                    int l = 4 - i - j;
+                    double c = 24.0 / (std::tgamma(i + 1) * std::tgamma(j + 1) * std::tgamma(l + 1));
+                    mt[tidx(ki, kj) * 15 + tidx(i, j)] = c * std::pow(s, i) * std::pow(t, j) * std::pow(w, l);
+                }
+        }
+    invert(4, m3, &o->bez3[0][0]);
+    invert(2, m1, &o->bez1[0][0]);
+    invert(15, mt, &o->bezt4[0][0]);
+}
+
+static int build(const ry_osd_desc *d, ry_osd *o, ry_err *err)
+{
+    std::vector<int> fstart(d->nfaces + 1, 0);
+    for (int f = 0; f < d->nfaces; f++)
+        fstart[f + 1] = fstart[f] + d->nverts[f];
+
+    /* Crease chains become vertex pairs; pairs that are not mesh edges are
+     * dropped here (as RenderMan does) instead of making OpenSubdiv warn. */
+    std::vector<int> nf, ne, pairs;
+    std::vector<float> weights;
+    base_neighbours(d, fstart, nf, ne);
+    std::vector<long long> edges;
+    for (int f = 0; f < d->nfaces; f++)
+        for (int i = 0, n = d->nverts[f]; i < n; i++) {
+            long long a = d->verts[fstart[f] + i], b = d->verts[fstart[f] + (i + 1) % n];
+            edges.push_back(std::min(a, b) * d->npoints + std::max(a, b));
+        }
+    std::sort(edges.begin(), edges.end());
+    for (int c = 0, k = 0; c < d->ncreases; k += d->crease_nverts[c], c++)
+        for (int i = 0; i + 1 < d->crease_nverts[c]; i++) {
+            long long a = d->crease_verts[k + i], b = d->crease_verts[k + i + 1];
+            if (std::binary_search(edges.begin(), edges.end(), std::min(a, b) * d->npoints + std::max(a, b))) {
+                pairs.push_back((int)a), pairs.push_back((int)b);
+                weights.push_back(d->crease_sharp[c]);
+            }
+        }
+
+    Sdc::Options sdc;
+    sdc.SetVtxBoundaryInterpolation(d->boundary == RY_OSD_BOUNDARY_NONE        ? Sdc::Options::VTX_BOUNDARY_NONE
+                                    : d->boundary == RY_OSD_BOUNDARY_EDGE_ONLY ? Sdc::Options::VTX_BOUNDARY_EDGE_ONLY
+                                                                               : Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER);
+    sdc.SetFVarLinearInterpolation(Sdc::Options::FVAR_LINEAR_ALL);
+    Sdc::SchemeType type = d->scheme == RY_OSD_LOOP ? Sdc::SCHEME_LOOP
+                           : d->scheme == RY_OSD_BILINEAR ? Sdc::SCHEME_BILINEAR : Sdc::SCHEME_CATMARK;
+    Far::TopologyDescriptor td;
+    td.numVertices = d->npoints;
+    td.numFaces = d->nfaces;
+    td.numVertsPerFace = d->nverts;
+    td.vertIndicesPerFace = d->verts;
+    td.numCreases = (int)weights.size();
+    td.creaseVertexIndexPairs = pairs.data();
+    td.creaseWeights = weights.data();
+    td.numCorners = d->ncorners;
+    td.cornerVertexIndices = d->corner_verts;
+    td.cornerWeights = d->corner_sharp;
+    td.numHoles = d->nholes;
+    td.holeIndices = d->holes;
+    o->refiner.reset(Far::TopologyRefinerFactory<Far::TopologyDescriptor>::Create(
+        td, Far::TopologyRefinerFactory<Far::TopologyDescriptor>::Options(type, sdc)));
+    if (!o->refiner)
+        return ry_errf(err, RY_EINVAL, "osd: OpenSubdiv rejected the mesh topology");
+
+    Far::PatchTableFactory::Options po(ISOLATION);
+    po.SetEndCapType(Far::PatchTableFactory::Options::ENDCAP_GREGORY_BASIS);
+    po.SetPatchPrecision<double>();
+    po.useInfSharpPatch = true;                /* inf-sharp creases exactly, without isolating them */
+    po.generateLegacySharpCornerPatches = false; /* on by default: makes smooth corners sharp */
+    po.generateVaryingTables = false;
+    o->refiner->RefineAdaptive(po.GetRefineAdaptiveOptions());
+    o->table.reset(Far::PatchTableFactory::Create(*o->refiner, po));
+    o->map.reset(new Far::PatchMap(*o->table));
+
+    int nref = o->refiner->GetNumVerticesTotal(), nloc = o->table->GetNumLocalPoints();
+    o->cv.resize((size_t)nref + nloc);
+    for (int i = 0; i < d->npoints; i++)
+        for (int c = 0; c < 3; c++)
+            o->cv[i].p[c] = d->P[3 * i + c];
+    Far::PrimvarRefinerReal<double> pr(*o->refiner);
+    Vtx *src = o->cv.data();
+    for (int l = 1; l <= o->refiner->GetMaxLevel(); l++) {
+        Vtx *dst = src + o->refiner->GetLevel(l - 1).GetNumVertices();
+        pr.Interpolate(l, src, dst);
+        src = dst;
+    }
+    if (nloc)
+        o->table->GetLocalPointStencilTable<double>()->UpdateValues(o->cv.data(), o->cv.data() + nref);
+
+    Far::PtexIndices pi(*o->refiner);
+    o->tri = type == Sdc::SCHEME_LOOP;
+    int np = pi.GetNumFaces();
+    o->first.resize(d->nfaces);
+    o->face.assign(np, -1);
+    o->sub.assign(np, -1);
+    for (int f = 0; f < d->nfaces; f++) {
+        int p0 = o->first[f] = pi.GetFaceId(f), n = d->nverts[f];
+        int k = o->tri || n == 4 ? 1 : n;
+        for (int i = 0; i < k; i++)
+            if (p0 + i < np)
+                o->face[p0 + i] = f, o->sub[p0 + i] = k == 1 ? -1 : i;
+    }
+    for (int p = 0; p < np; p++)
+        if (o->face[p] < 0)
+            return ry_errf(err, RY_EINTERNAL, "osd: Ptex face %d has no base face", p);
+    ptex_adjacency(o, d, fstart);
+
+    o->pstart.assign(np + 1, 0);
+    for (int a = 0; a < o->table->GetNumPatchArrays(); a++)
+        for (int i = 0; i < o->table->GetNumPatches(a); i++) {
+            int p = o->table->GetPatchParam(a, i).GetFaceId();
+            if (p < 0 || p >= np)
+                return ry_errf(err, RY_EINTERNAL, "osd: patch names Ptex face %d of %d", p, np);
+            o->pstart[p + 1]++;
+        }
+    for (int p = 0; p < np; p++)
+        o->pstart[p + 1] += o->pstart[p];
+    o->phandle.resize(o->pstart[np]);
+    std::vector<int> fill(o->pstart.begin(), o->pstart.end() - 1);
+    /* Handles as PatchMap makes them: patchIndex counts across arrays,
+     * vertIndex is relative to the array's vertices. */
+    for (int a = 0, cur = 0; a < o->table->GetNumPatchArrays(); a++) {
+        int ncv = o->table->GetPatchArrayDescriptor(a).GetNumControlVertices();
+        for (int i = 0; i < o->table->GetNumPatches(a); i++, cur++) {
+            Handle h;
+            h.arrayIndex = a, h.patchIndex = cur, h.vertIndex = i * ncv;
+            o->phandle[fill[o->table->GetPatchParam(a, i).GetFaceId()]++] = h;
+        }
+    }
+    bezier_tables(o);
+    return 0;
+}
+
+/* --- evaluation -------------------------------------------------------------------------- */
+
+/* Position and derivatives of one point of one patch, in the Ptex face's
+ * own (u, v).  need: 0 position, 1 first, 2 second derivatives. */
+static void eval_patch(const ry_osd *o, const Handle &h, double u, double v, int need, double out[6][3])
+{
+    double w[6][20];
+    o->table->EvaluateBasis(h, u, v, w[0], need ? w[1] : 0, need ? w[2] : 0, need > 1 ? w[3] : 0,
+                            need > 1 ? w[4] : 0, need > 1 ? w[5] : 0);
+    Far::ConstIndexArray idx = o->table->GetPatchVertices(h);
+    int nw = need == 0 ? 1 : need == 1 ? 3 : 6;
+    for (int k = 0; k < nw; k++) {
+        double s[3] = {0, 0, 0};
+        for (int i = 0; i < idx.size(); i++) {
+            const double *p = o->cv[idx[i]].p;
+            s[0] += w[k][i] * p[0], s[1] += w[k][i] * p[1], s[2] += w[k][i] * p[2];
+        }
+        out[k][0] = s[0], out[k][1] = s[1], out[k][2] = s[2];
+    }
+    /* OpenSubdiv 3.5.0 scales derivatives by 2^depth even where the patch
+     * descends from a non-quad face, whose subface starts at depth 1; and
+     * on a rotated sub-triangle it negates the second derivatives along
+     * with the first, though a double reflection leaves them unchanged. */
+    Far::PatchParam pp = o->table->GetPatchParam(h);
+    double s1 = pp.NonQuadRoot() ? 0.5 : 1, s2 = s1 * s1;
+    if (o->tri && pp.IsTriangleRotated())
+        s2 = -s2;
+    for (int k = 1; k < nw; k++)
+        for (int c = 0; c < 3; c++)
+            out[k][c] *= k < 3 ? s1 : s2;
+}
+
+static bool ptex_ok(const ry_osd *o, int ptex)
+{
+    return o && ptex >= 0 && ptex < (int)o->face.size() && o->pstart[ptex + 1] > o->pstart[ptex];
+}
+
+/* u, v clamped to the face's domain: PatchMap asserts on anything outside. */
+static void clamp_uv(const ry_osd *o, double &u, double &v)
+{
+    u = u >= 0 ? (u <= 1 ? u : 1) : 0; /* also maps NaN to 0 */
+    v = v >= 0 ? (v <= 1 ? v : 1) : 0;
+    if (o->tri && u + v > 1) {
+        double s = u + v;
+        u /= s, v /= s;
+    }
+}
+
+/* --- hull ---------------------------------------------------------------------------------- */
+
+/* Emits points for one patch over [u0,u1]x[v0,v1] (already clipped to the
+ * patch's domain); returns how many. */
+static int hull_patch(const ry_osd *o, const Handle &h, double u0, double u1, double v0, double v1,
+                      float *pts, int at, int maxpts)
+{
+    Far::PatchDescriptor::Type t = o->table->GetPatchDescriptor(h).GetType();
+    Far::PatchParam pp = o->table->GetPatchParam(h);
+    double q[15][3], val[16][3], e[6][3];
+    int n = 0;
+    if (t == Far::PatchDescriptor::REGULAR || t == Far::PatchDescriptor::QUADS) {
+        /* One polynomial over the patch: its Bezier net over the clipped
+         * rectangle, from values at lattice nodes (this includes the
+         * boundary-mask extrapolation OpenSubdiv applies to the weights). */
+        int deg = t == Far::PatchDescriptor::REGULAR ? 3 : 1;
+        const double *m = deg == 3 ? &o->bez3[0][0] : &o->bez1[0][0];
+        for (int j = 0; j <= deg; j++)
+            for (int i = 0; i <= deg; i++) {
+                eval_patch(o, h, u0 + (u1 - u0) * i / deg, v0 + (v1 - v0) * j / deg, 0, e);
+                for (int c = 0; c < 3; c++)
+                    val[j * (deg + 1) + i][c] = e[0][c];
+            }
+        for (int a = 0; a <= deg; a++)
+            for (int b = 0; b <= deg; b++, n++) {
+                double s[3] = {0, 0, 0};
+                for (int j = 0; j <= deg; j++)
+                    for (int i = 0; i <= deg; i++) {
+                        double w = m[b * (deg + 1) + i] * m[a * (deg + 1) + j];
+                        for (int c = 0; c < 3; c++)
+                            s[c] += w * val[j * (deg + 1) + i][c];
+                    }
+                if (at + n < maxpts)
+                    for (int c = 0; c < 3; c++)
+                        pts[3 * (at + n) + c] = (float)s[c];
+            }
+        return n;
+    }
+    if (t == Far::PatchDescriptor::LOOP) {
+        /* A quartic triangle: the Bezier net over the patch's whole domain. */
+        for (int j = 0; j <= 4; j++)
+            for (int i = 0; i + j <= 4; i++) {
+                double u = i / 4.0, v = j / 4.0;
+                pp.UnnormalizeTriangle(u, v);
+                eval_patch(o, h, u, v, 0, e);
+                for (int c = 0; c < 3; c++)
+                    q[tidx(i, j)][c] = e[0][c];
+            }
+        for (int r = 0; r < 15; r++, n++) {
+            double s[3] = {0, 0, 0};
+            for (int k = 0; k < 15; k++)
+                for (int c = 0; c < 3; c++)
+                    s[c] += o->bezt4[r][k] * q[k][c];
+            if (at + n < maxpts)
+                for (int c = 0; c < 3; c++)
+                    pts[3 * (at + n) + c] = (float)s[c];
+        }
+        return n;
+    }
+    /* Gregory patches and linear triangles: their basis is non-negative
+     * and sums to one, so the control points themselves bound the patch. */
+    Far::ConstIndexArray idx = o->table->GetPatchVertices(h);
+    for (int i = 0; i < idx.size(); i++, n++)
+        if (at + n < maxpts)
+            for (int c = 0; c < 3; c++)
+                pts[3 * (at + n) + c] = (float)o->cv[idx[i]].p[c];
+    return n;
+}
+
+/* --- the C API ------------------------------------------------------------------------------ */
+
+extern "C" {
+
+int ry_osd_new(const ry_osd_desc *desc, ry_osd **out, ry_err *err)
+{
+    *out = NULL;
+    int rc = validate(desc, err);
+    if (rc)
+        return rc;
+    ry_osd *o = NULL;
+    try {
+        o = new ry_osd();
+        rc = build(desc, o, err);
+    } catch (std::bad_alloc &) {
+        rc = ry_errf(err, RY_ENOMEM, "osd: out of memory building the surface");
+    } catch (...) {
+        rc = ry_errf(err, RY_EINTERNAL, "osd: OpenSubdiv failed building the surface");
+    }
+    if (rc) {
+        delete o;
+        return rc;
+    }
+    *out = o;
+    return 0;
+}
+
+void ry_osd_free(ry_osd *osd)
+{
+    try {
+        delete osd;
+    } catch (...) {
+    }
+}
+
+int ry_osd_num_ptex(const ry_osd *osd) { return osd ? (int)osd->face.size() : 0; }
+int ry_osd_is_triangle(const ry_osd *osd) { return osd && osd->tri; }
+
+int ry_osd_first_ptex(const ry_osd *osd, int face)
+{
+    return osd && face >= 0 && face < (int)osd->first.size() ? osd->first[face] : -1;
+}
+
+void ry_osd_ptex_face(const ry_osd *osd, int ptex, int *face, int *subface)
+{
+    bool ok = osd && ptex >= 0 && ptex < (int)osd->face.size();
+    if (face)
+        *face = ok ? osd->face[ptex] : -1;
+    if (subface)
+        *subface = ok ? osd->sub[ptex] : -1;
+}
+
+int ry_osd_ptex_is_hole(const ry_osd *osd, int ptex) { return !ptex_ok(osd, ptex); }
+
+void ry_osd_ptex_adjacency(const ry_osd *osd, int ptex, int adjfaces[4], int adjedges[4])
+{
+    for (int e = 0; e < 4; e++) {
+        bool ok = osd && ptex >= 0 && ptex < (int)osd->face.size();
+        adjfaces[e] = ok ? osd->adjf[4 * ptex + e] : -1;
+        adjedges[e] = ok ? osd->adje[4 * ptex + e] : 0;
+    }
+}
+
+int ry_osd_eval(const ry_osd *osd, int ptex, int n, const float *u, const float *v, float *P, float *dPdu,
+                float *dPdv, float *d2)
+{
+    if (!ptex_ok(osd, ptex) || n < 0)
+        return RY_EINVAL;
+    try {
+        int need = d2 ? 2 : dPdu || dPdv ? 1 : 0;
+        double r[6][3];
+        for (int i = 0; i < n; i++) {
+            double uu = u[i], vv = v[i];
+            clamp_uv(osd, uu, vv);
+            const Handle *h = osd->map->FindPatch(ptex, uu, vv);
+            if (!h)
+                return RY_EINTERNAL;
+            eval_patch(osd, *h, uu, vv, need, r);
+            for (int c = 0; c < 3; c++) {
+                if (P)
+                    P[3 * i + c] = (float)r[0][c];
+                if (dPdu)
+                    dPdu[3 * i + c] = (float)r[1][c];
+                if (dPdv)
+                    dPdv[3 * i + c] = (float)r[2][c];
+                if (d2)
+                    d2[9 * i + c] = (float)r[3][c], d2[9 * i + 3 + c] = (float)r[4][c],
+                    d2[9 * i + 6 + c] = (float)r[5][c];
+            }
+        }
+        return 0;
+    } catch (...) {
+        return RY_EINTERNAL;
+    }
+}
+
+int ry_osd_hull(const ry_osd *osd, int ptex, float u0, float u1, float v0, float v1, float *pts, int maxpts)
+{
+    if (!osd || ptex < 0 || ptex >= (int)osd->face.size() || !(u0 <= u1) || !(v0 <= v1))
+        return RY_EINVAL;
+    try {
+        double a0 = std::max(0.0, (double)u0), a1 = std::min(1.0, (double)u1);
+        double b0 = std::max(0.0, (double)v0), b1 = std::min(1.0, (double)v1);
+        int total = 0;
+        for (int k = osd->pstart[ptex]; k < osd->pstart[ptex + 1]; k++) {
+            const Handle &h = osd->phandle[k];
+            Far::PatchParam pp = osd->table->GetPatchParam(h);
+            double lo[2] = {0, 0}, hi[2] = {1, 1};
+            if (osd->tri) { /* bounding box of the (possibly rotated) sub-triangle */
+                double c[3][2] = {{0, 0}, {1, 0}, {0, 1}};
+                for (int i = 0; i < 3; i++)
+                    pp.UnnormalizeTriangle(c[i][0], c[i][1]);
+                for (int d = 0; d < 2; d++) {
+                    lo[d] = std::min(c[0][d], std::min(c[1][d], c[2][d]));
+                    hi[d] = std::max(c[0][d], std::max(c[1][d], c[2][d]));
+                }
+            } else {
+                pp.Unnormalize(lo[0], lo[1]);
+                pp.Unnormalize(hi[0], hi[1]);
+            }
+            double cu0 = std::max(a0, lo[0]), cu1 = std::min(a1, hi[0]);
+            double cv0 = std::max(b0, lo[1]), cv1 = std::min(b1, hi[1]);
+            /* Skip patches that only touch the rectangle along a line the
+             * patch next to them covers too. */
+            if (cu0 > cu1 || cv0 > cv1 || (cu0 == cu1 && a0 < a1) || (cv0 == cv1 && b0 < b1))
+                continue;
+            total += hull_patch(osd, h, cu0, cu1, cv0, cv1, pts, total, maxpts);
+        }
+        return total;
+    } catch (...) {
+        return RY_EINTERNAL;
+    }
+}
+
+} /* extern "C" */
