@@ -1,0 +1,225 @@
+/* dice.c: bounds, the split-or-dice decision, and dicing. */
+#include "dice.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "err.h"
+
+static int pow2_at_least(float x)
+{
+    int n = 1;
+    while (n < x && n < (1 << 16))
+        n <<= 1;
+    return n;
+}
+
+void ry_plan_decide(const ry_plan_in *in, ry_plan *out)
+{
+    out->nu = out->nv = 0;
+    if (in->culled) {
+        out->kind = RY_PLAN_CULL;
+        return;
+    }
+    if (in->crosses_eye) {
+        if (in->eyesplits >= in->max_eyesplits) {
+            out->kind = RY_PLAN_EYE_DROP;
+            return;
+        }
+        out->kind = in->ulen >= in->vlen ? RY_PLAN_SPLIT_U : RY_PLAN_SPLIT_V;
+        return;
+    }
+    /* Micropolygons of side sqrt(rate) pixels, at most: round up to a power
+     * of two so du and dv stay dyadic. */
+    float side = sqrtf(in->shading_rate > 1e-6f ? in->shading_rate : 1e-6f);
+    int nu = pow2_at_least(in->ulen / side), nv = pow2_at_least(in->vlen / side);
+    int gs = in->gridsize > 0 ? in->gridsize : 256;
+    if ((long)nu * nv > gs) {
+        out->kind = nu >= nv ? RY_PLAN_SPLIT_U : RY_PLAN_SPLIT_V;
+        return;
+    }
+    out->kind = RY_PLAN_DICE;
+    out->nu = nu;
+    out->nv = nv;
+}
+
+#define MAX_HULL 4096
+
+int ry_prim_bound(const ry_robj *o, const ry_prim *p, const ry_camera *cam, float margin,
+                  ry_rbound *out)
+{
+    ry_vec3 stack_pts[256], *pts = stack_pts;
+    int n = o->ops->hull(o, p->face, p->u0, p->u1, p->v0, p->v1, pts, 256);
+    if (n > 256) {
+        if (n > MAX_HULL)
+            return RY_EINVAL;
+        pts = malloc((size_t)n * sizeof *pts);
+        if (!pts)
+            return RY_ENOMEM;
+        n = o->ops->hull(o, p->face, p->u0, p->u1, p->v0, p->v1, pts, n);
+    }
+    if (n <= 0) {
+        if (pts != stack_pts)
+            free(pts);
+        return n < 0 ? n : RY_EINVAL;
+    }
+    ry_box3 b = ry_box_empty();
+    for (int k = 0; k < n; k++)
+        ry_box_add(&b, ry_xform_point(&o->to_camera, pts[k]));
+    if (pts != stack_pts)
+        free(pts);
+    float d = o->dbound;
+    b.lo = ry_sub(b.lo, ry_v3(d, d, d));
+    b.hi = ry_add(b.hi, ry_v3(d, d, d));
+    out->cam = b;
+    out->culled = 0;
+    out->crosses_eye = 0;
+    if (b.hi.z < cam->near_clip || b.lo.z > cam->far_clip) {
+        out->culled = 1;
+        return 0;
+    }
+    float eye = cam->proj == RY_PROJ_PERSPECTIVE ? fmaxf(cam->near_clip * 0.5f, 1e-6f) : -INFINITY;
+    if (b.lo.z <= eye) {
+        out->crosses_eye = 1;
+        return 0;
+    }
+    float x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+    for (int k = 0; k < 8; k++) {
+        ry_vec3 c = ry_v3(k & 1 ? b.hi.x : b.lo.x, k & 2 ? b.hi.y : b.lo.y, k & 4 ? b.hi.z : b.lo.z);
+        ry_vec3 r = ry_camera_raster(cam, c);
+        x0 = fminf(x0, r.x); x1 = fmaxf(x1, r.x);
+        y0 = fminf(y0, r.y); y1 = fmaxf(y1, r.y);
+    }
+    out->x0 = x0; out->x1 = x1; out->y0 = y0; out->y1 = y1;
+    if (x1 < cam->x0 - margin || x0 > cam->x1 + margin || y1 < cam->y0 - margin ||
+        y0 > cam->y1 + margin)
+        out->culled = 1;
+    return 0;
+}
+
+#define TEST 4 /* test grid points per side */
+
+int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
+                 const ry_rbound *b, float shading_rate, int gridsize, int max_eyesplits,
+                 ry_plan *out)
+{
+    ry_plan_in in;
+    memset(&in, 0, sizeof in);
+    in.shading_rate = shading_rate;
+    in.gridsize = gridsize;
+    in.eyesplits = p->eyesplits;
+    in.max_eyesplits = max_eyesplits;
+    in.culled = b->culled;
+    in.crosses_eye = b->crosses_eye;
+    if (!in.culled) {
+        float u[TEST * TEST], v[TEST * TEST];
+        ry_vec3 P[TEST * TEST];
+        for (int j = 0; j < TEST; j++)
+            for (int i = 0; i < TEST; i++) {
+                u[j * TEST + i] = p->u0 + (p->u1 - p->u0) * i / (TEST - 1);
+                v[j * TEST + i] = p->v0 + (p->v1 - p->v0) * j / (TEST - 1);
+            }
+        int rc = o->ops->eval(o, p->face, TEST * TEST, u, v, P, NULL, NULL);
+        if (rc)
+            return rc;
+        for (int k = 0; k < TEST * TEST; k++) {
+            P[k] = ry_xform_point(&o->to_camera, P[k]);
+            if (!in.crosses_eye)
+                P[k] = ry_camera_raster(cam, P[k]);
+        }
+        /* Lengths in x, y only (raster) or in 3-D (camera, when crossing). */
+        for (int j = 0; j < TEST; j++) {
+            float lu = 0, lv = 0;
+            for (int i = 0; i + 1 < TEST; i++) {
+                ry_vec3 a = ry_sub(P[j * TEST + i + 1], P[j * TEST + i]);
+                ry_vec3 c = ry_sub(P[(i + 1) * TEST + j], P[i * TEST + j]);
+                if (!in.crosses_eye)
+                    a.z = c.z = 0;
+                lu += ry_len(a);
+                lv += ry_len(c);
+            }
+            in.ulen = fmaxf(in.ulen, lu);
+            in.vlen = fmaxf(in.vlen, lv);
+        }
+        if (!isfinite(in.ulen) || !isfinite(in.vlen))
+            return RY_EINVAL;
+    }
+    ry_plan_decide(&in, out);
+    return 0;
+}
+
+void ry_prim_split(const ry_prim *p, ry_plan_kind how, ry_prim kids[2])
+{
+    kids[0] = kids[1] = *p;
+    if (how == RY_PLAN_SPLIT_U) {
+        float m = 0.5f * (p->u0 + p->u1);
+        kids[0].u1 = kids[1].u0 = m;
+    } else {
+        float m = 0.5f * (p->v0 + p->v1);
+        kids[0].v1 = kids[1].v0 = m;
+    }
+}
+
+int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, int nv,
+            uint32_t vars, ry_grid *g)
+{
+    vars |= RY_VAR_P | RY_VAR_CI | RY_VAR_OI;
+    if (vars & (RY_VAR_N | RY_VAR_NG))
+        vars |= RY_VAR_DPDU | RY_VAR_DPDV | RY_VAR_N | RY_VAR_NG;
+    int rc = ry_grid_alloc(g, nu, nv, vars | RY_VAR_UV);
+    if (rc)
+        return rc;
+    g->faceid = p->face + o->faceid_offset;
+    g->triangle = o->triangles;
+    g->u0 = p->u0;
+    g->v0 = p->v0;
+    g->du = (p->u1 - p->u0) / nu;
+    g->dv = (p->v1 - p->v0) / nv;
+    int w = nu + 1;
+    for (int j = 0; j <= nv; j++)
+        for (int i = 0; i <= nu; i++) {
+            /* The last row/column use the rectangle's own end so that the
+             * edge is bit-identical to the neighbour's start. */
+            g->u[j * w + i] = i == nu ? p->u1 : p->u0 + i * g->du;
+            g->v[j * w + i] = j == nv ? p->v1 : p->v0 + j * g->dv;
+        }
+    rc = o->ops->eval(o, p->face, g->npts, g->u, g->v, g->P, g->dPdu, g->dPdv);
+    if (rc) {
+        ry_grid_free(g);
+        return rc;
+    }
+    for (int k = 0; k < g->npts; k++)
+        g->P[k] = ry_xform_point(&o->to_camera, g->P[k]);
+    if (g->dPdu) {
+        for (int k = 0; k < g->npts; k++) {
+            g->dPdu[k] = ry_xform_vector(&o->to_camera, g->dPdu[k]);
+            g->dPdv[k] = ry_xform_vector(&o->to_camera, g->dPdv[k]);
+        }
+    }
+    if (g->Ng) {
+        for (int k = 0; k < g->npts; k++) {
+            ry_vec3 n = ry_cross(g->dPdu[k], g->dPdv[k]);
+            if (o->flip_normals)
+                n = ry_scale(n, -1);
+            g->Ng[k] = n;
+            g->N[k] = n;
+        }
+    }
+    if (g->I) {
+        for (int k = 0; k < g->npts; k++)
+            g->I[k] = cam->proj == RY_PROJ_PERSPECTIVE ? g->P[k] : ry_v3(0, 0, g->P[k].z);
+    }
+    if (g->s) {
+        memcpy(g->s, g->u, (size_t)g->npts * sizeof(float));
+        memcpy(g->t, g->v, (size_t)g->npts * sizeof(float));
+    }
+    const ry_attrs *a = &o->obj->attrs;
+    if (g->Cs)
+        for (int k = 0; k < g->npts; k++)
+            g->Cs[k] = ry_v3(a->color[0], a->color[1], a->color[2]);
+    if (g->Os)
+        for (int k = 0; k < g->npts; k++)
+            g->Os[k] = ry_v3(a->opacity[0], a->opacity[1], a->opacity[2]);
+    return 0;
+}

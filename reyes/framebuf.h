@@ -1,0 +1,65 @@
+/* framebuf.h: the pixels of a frame and the displays that write them.
+ *
+ * The frame buffer covers the render window (the crop window in pixels).
+ * It holds premultiplied RGBA, depth, and every AOV some Display asks for,
+ * laid out once per frame as "slots" (name, floats per pixel, offset).  At
+ * the end each Display picks its channels, applies exposure and
+ * quantization (PNG/TIFF) or writes floats (EXR), and goes out through the
+ * image shim. */
+#ifndef RY_FRAMEBUF_H
+#define RY_FRAMEBUF_H
+
+#include <stdint.h>
+
+#include "camera.h"
+#include "err.h"
+#include "hider.h"
+#include "imgout.h"
+#include "log.h"
+#include "scene.h"
+
+#define RY_MAX_AOV 16
+
+typedef enum {
+    RY_AOV_N, RY_AOV_NG, RY_AOV_P, RY_AOV_U, RY_AOV_V, RY_AOV_S, RY_AOV_T,
+    RY_AOV_FACEID, RY_AOV_CS, RY_AOV_OS, RY_AOV_DPDU, RY_AOV_DPDV,
+    RY_AOV_SHADER  /* a shader output of that name */
+} ry_aov_source;
+
+typedef struct ry_aov_slot {
+    char name[32];
+    ry_aov_source source;
+    int nfloats;
+    int offset;   /* into the per-point / per-pixel AOV floats */
+    int nearest;  /* take the nearest sample's value instead of filtering (ids) */
+} ry_aov_slot;
+
+typedef struct ry_framebuf {
+    int x0, y0, w, h;         /* render window */
+    int xres, yres;           /* full image */
+    float *rgba;
+    float *z;
+    float *aov;               /* naov floats per pixel */
+    int naov;
+    ry_aov_slot slot[RY_MAX_AOV];
+    int nslots;
+    uint8_t nearest[RY_MAX_AOV * 4]; /* per AOV float: from the slots */
+} ry_framebuf;
+
+/* Lays out the AOVs the displays need and allocates the pixels.  A display
+ * mode that names an unknown variable becomes a 3-float shader output slot
+ * (filled by shaders that write an AOV of that name, zero otherwise). */
+int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, ry_log *log,
+                     ry_err *err);
+void ry_framebuf_free(ry_framebuf *fb);
+
+/* Copies a finished bucket in. */
+void ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
+
+/* Writes every display.  `primary_override` replaces the first display's
+ * file name (CLI -o), may be NULL.  Returns 0, or the first error (the
+ * other displays are still attempted). */
+int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,
+                      const ry_img_meta *meta, int nmeta, ry_log *log, ry_err *err);
+
+#endif

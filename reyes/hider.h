@@ -1,0 +1,77 @@
+/* hider.h: stochastic hiding of micropolygons into the samples of one bucket,
+ * and the pixel filter that turns those samples into pixels.
+ *
+ * Samples are jittered on a stratified lattice: pixel (x, y) has xs * ys
+ * strata and sample k of it lies in stratum (k % xs, k / xs) at an offset
+ * that is a hash of (x, y, k, frame).  Sample positions are therefore a
+ * function of the pixel alone: two buckets that both cover a pixel (through
+ * the filter margin) see the same samples, which makes bucket edges
+ * invisible and the image independent of thread count and bucket order.
+ *
+ * Each sample keeps its nearest opaque hit (depth, colour, opacity, AOVs)
+ * and a list of the transparent hits in front of it; resolving composites
+ * the list front to back over the opaque hit.  Ties in depth keep the hit
+ * that arrived first; grids arrive in the same order for any thread count. */
+#ifndef RY_HIDER_H
+#define RY_HIDER_H
+
+#include <stdint.h>
+
+#include "mathx.h"
+#include "pixfilter.h"
+#include "scene.h"
+
+typedef struct ry_hider_cfg {
+    int xs, ys;               /* samples per pixel in x and y */
+    int jitter;               /* 0: sample at stratum centres */
+    int frame;                /* decorrelates frames */
+    float othreshold;         /* opacity at which a hit is opaque */
+    ry_depthfilter depthfilter;
+    int naov;                 /* AOV floats per sample */
+} ry_hider_cfg;
+
+/* A shaded grid as the hider needs it: raster positions (x, y in pixels, z
+ * camera depth), colour and opacity per point, optional AOV floats. */
+typedef struct ry_mpgrid {
+    int nu, nv;
+    const ry_vec3 *R;
+    const ry_vec3 *C, *O;
+    const float *aov;         /* [npts * naov] or NULL */
+    int smooth;               /* ShadingInterpolation smooth (else constant) */
+    int matte;
+    int cull_back;            /* Sides 1: drop micropolygons facing away */
+    int back_sign;            /* raster orientation (+1/-1) that counts as facing away */
+    float near_clip, far_clip;
+} ry_mpgrid;
+
+typedef struct ry_samples ry_samples;
+
+ry_samples *ry_samples_new(const ry_hider_cfg *cfg);
+void ry_samples_free(ry_samples *s);
+
+/* Clears the buffer for a region of pixels [x0, x0+w) x [y0, y0+h) and
+ * places its samples.  Returns 0 or RY_ENOMEM. */
+int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h);
+
+/* Hides every micropolygon of the grid.  Returns the number of sample hits. */
+long ry_hide_grid(ry_samples *s, const ry_mpgrid *g);
+
+/* Pixels of a bucket, channel planes of w*h floats each. */
+typedef struct ry_pixels {
+    int x0, y0, w, h;
+    float *rgba;   /* [4 * w * h], premultiplied colour and alpha */
+    float *z;      /* [w * h], per the depth filter; +inf where nothing was hit */
+    float *aov;    /* [naov * w * h], interleaved per pixel */
+} ry_pixels;
+
+/* Composites the samples and filters them into the pixels of out (which
+ * must lie inside the sample region shrunk by the filter radius).
+ * aov_nearest[k] != 0 makes AOV float k take the value of the pixel's
+ * nearest sample instead of being filtered (ids). */
+void ry_samples_filter(ry_samples *s, ry_pixfilter_kind kind, float xwidth, float ywidth,
+                       const uint8_t *aov_nearest, ry_pixels *out);
+
+/* The sample position hash, exposed for tests: offsets in [0, 1). */
+void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy);
+
+#endif

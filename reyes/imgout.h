@@ -1,0 +1,51 @@
+/* imgout.h: writing and reading images, through OpenImageIO.
+ *
+ * The one C view of OpenImageIO (the C++ lives in imgout_oiio.cpp).  The
+ * caller owns every buffer.  Writes go to "<path>.tmp-<pid>" first and are
+ * renamed over the final name only after OpenImageIO has closed the file,
+ * so a failed or interrupted write never leaves a file that looks complete. */
+#ifndef RY_IMGOUT_H
+#define RY_IMGOUT_H
+
+#include "err.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum { RY_PIX_UINT8, RY_PIX_UINT16, RY_PIX_HALF, RY_PIX_FLOAT } ry_pixtype;
+
+typedef struct ry_img_meta {
+    const char *key;
+    const char *value; /* stored as a string attribute */
+} ry_img_meta;
+
+typedef struct ry_img_spec {
+    int width, height, nchannels;
+    /* Full image size and this image's origin within it (crop windows):
+     * full_width 0 means the same as width/height and origin 0 0. */
+    int full_width, full_height, x_origin, y_origin;
+    const char *const *channel_names; /* [nchannels], NULL = R G B A / Y */
+    int alpha_channel;                /* -1 = none */
+    int z_channel;                    /* -1 = none */
+    ry_pixtype type;                  /* type in the file */
+    const ry_img_meta *meta;
+    int nmeta;
+    const char *format;               /* OIIO format name, NULL = from the file extension */
+} ry_img_spec;
+
+/* Writes pixels (interleaved, rows top to bottom, nchannels each).  The
+ * buffer holds uint8_t for RY_PIX_UINT8, uint16_t for RY_PIX_UINT16 (values
+ * already quantized by the caller, so dither and Quantize stay ours) and
+ * float for RY_PIX_HALF and RY_PIX_FLOAT. */
+int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err);
+
+/* Reads an image as float (normalised for integer files).  On success
+ * *pixels is malloc'd [w*h*nch] and the caller frees it. */
+int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

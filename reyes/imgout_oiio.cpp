@@ -1,0 +1,128 @@
+// imgout_oiio.cpp: the C shim over OpenImageIO (see imgout.h).
+//
+// The only file that includes OpenImageIO headers.  Every entry point is
+// extern "C" and catches everything, so no C++ exception crosses into C.
+#include "imgout.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <unistd.h>
+
+using namespace OIIO;
+
+static TypeDesc oiio_type(ry_pixtype t)
+{
+    switch (t) {
+    case RY_PIX_UINT8: return TypeDesc::UINT8;
+    case RY_PIX_UINT16: return TypeDesc::UINT16;
+    case RY_PIX_HALF: return TypeDesc::HALF;
+    default: return TypeDesc::FLOAT;
+    }
+}
+
+static TypeDesc buffer_type(ry_pixtype t)
+{
+    return t == RY_PIX_HALF ? TypeDesc::FLOAT : oiio_type(t);
+}
+
+static int write_image(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err)
+{
+    if (spec->width <= 0 || spec->height <= 0 || spec->nchannels <= 0)
+        return ry_errf(err, RY_EINVAL, "%s: bad image size %dx%dx%d", path, spec->width,
+                       spec->height, spec->nchannels);
+    std::string tmp = std::string(path) + ".tmp-" + std::to_string(getpid());
+    // OIIO picks the format from the extension; keep the real one at the end.
+    std::string ext;
+    if (const char *dot = strrchr(path, '.'))
+        if (!strchr(dot, '/'))
+            ext = dot;
+    tmp += ext;
+    auto out = ImageOutput::create(spec->format ? std::string(spec->format) : std::string(path));
+    if (!out)
+        return ry_errf(err, RY_EIO, "%s: cannot write this image format (%s)", path,
+                       OIIO::geterror().c_str());
+    ImageSpec s(spec->width, spec->height, spec->nchannels, oiio_type(spec->type));
+    if (spec->full_width > 0) {
+        s.full_width = spec->full_width;
+        s.full_height = spec->full_height;
+        s.x = spec->x_origin;
+        s.y = spec->y_origin;
+        s.full_x = s.full_y = 0;
+    }
+    if (spec->channel_names) {
+        s.channelnames.clear();
+        for (int c = 0; c < spec->nchannels; c++)
+            s.channelnames.push_back(spec->channel_names[c]);
+    }
+    s.alpha_channel = spec->alpha_channel;
+    s.z_channel = spec->z_channel;
+    for (int k = 0; k < spec->nmeta; k++)
+        s.attribute(spec->meta[k].key, spec->meta[k].value);
+    if (!out->open(tmp, s))
+        return ry_errf(err, RY_EIO, "%s: cannot open for writing: %s", path,
+                       out->geterror().c_str());
+    bool ok = out->write_image(buffer_type(spec->type), pixels);
+    std::string why = ok ? "" : out->geterror();
+    ok = out->close() && ok;
+    if (!ok) {
+        unlink(tmp.c_str());
+        return ry_errf(err, RY_EIO, "%s: write failed: %s", path,
+                       why.empty() ? out->geterror().c_str() : why.c_str());
+    }
+    if (rename(tmp.c_str(), path) != 0) {
+        unlink(tmp.c_str());
+        return ry_errf(err, RY_EIO, "%s: cannot rename the finished image into place", path);
+    }
+    return 0;
+}
+
+extern "C" int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels,
+                            ry_err *err)
+{
+    try {
+        return write_image(path, spec, pixels, err);
+    } catch (const std::exception &e) {
+        return ry_errf(err, RY_EINTERNAL, "%s: OpenImageIO: %s", path, e.what());
+    } catch (...) {
+        return ry_errf(err, RY_EINTERNAL, "%s: OpenImageIO failed", path);
+    }
+}
+
+static int read_image(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err)
+{
+    auto in = ImageInput::open(path);
+    if (!in)
+        return ry_errf(err, RY_EIO, "%s: cannot read image: %s", path, OIIO::geterror().c_str());
+    const ImageSpec &s = in->spec();
+    size_t n = (size_t)s.width * s.height * s.nchannels;
+    if (s.width <= 0 || s.height <= 0 || s.nchannels <= 0 || n > ((size_t)1 << 32))
+        return ry_errf(err, RY_EINVAL, "%s: unreasonable image size", path);
+    float *buf = (float *)malloc(n * sizeof(float));
+    if (!buf)
+        return ry_errf(err, RY_ENOMEM, "%s: out of memory", path);
+    if (!in->read_image(0, 0, 0, s.nchannels, TypeDesc::FLOAT, buf)) {
+        free(buf);
+        return ry_errf(err, RY_EIO, "%s: %s", path, in->geterror().c_str());
+    }
+    *w = s.width;
+    *h = s.height;
+    *nch = s.nchannels;
+    *pixels = buf;
+    return 0;
+}
+
+extern "C" int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err)
+{
+    try {
+        return read_image(path, w, h, nch, pixels, err);
+    } catch (const std::exception &e) {
+        return ry_errf(err, RY_EINTERNAL, "%s: OpenImageIO: %s", path, e.what());
+    } catch (...) {
+        return ry_errf(err, RY_EINTERNAL, "%s: OpenImageIO failed", path);
+    }
+}

@@ -1,0 +1,426 @@
+/* main.c: the reyes command line.
+ *
+ * Parses the options into a ry_render_opts, reads each scene file (RIB, or
+ * an OBJ mesh rendered with a framing camera), renders every frame it
+ * hands over and writes its displays.  Exit status: 0 on success (warnings
+ * allowed), 1 on any error, 2 on a usage error. */
+#include <ctype.h>
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "log.h"
+#include "obj.h"
+#include "render.h"
+#include "rib.h"
+#include "scene.h"
+#include "shade.h"
+#include "stats.h"
+
+static const char usage_text[] =
+    "usage: reyes render [options] FILE.rib|FILE.obj ...\n"
+    "       reyes --help | --version\n";
+
+static const char help_text[] =
+    "NAME\n"
+    "    reyes - a REYES micropolygon renderer with Ptex per-face textures\n"
+    "\n"
+    "SYNOPSIS\n"
+    "    reyes render [options] FILE.rib|FILE.obj ...\n"
+    "\n"
+    "DESCRIPTION\n"
+    "    Renders every frame (WorldBegin/WorldEnd block) of each RIB file, in\n"
+    "    order, to the images its Display requests name.  RIB may be gzip-\n"
+    "    compressed.  An OBJ file is rendered as a Catmull-Clark subdivision\n"
+    "    surface with a camera that frames it, a distant and an ambient light,\n"
+    "    and the plastic shader (a quick look at a mesh); its image goes to -o\n"
+    "    or to FILE.png.\n"
+    "\n"
+    "    Surfaces are split and diced into grids of micropolygons whose\n"
+    "    parameter lines are each Ptex face's own (u, v), shaded by C shaders,\n"
+    "    and sampled with jittered stratified samples and a pixel filter.  The\n"
+    "    image does not depend on the number of threads.\n"
+    "\n"
+    "OPTIONS\n"
+    "    -o, --output FILE     write the primary display to FILE instead of the\n"
+    "                          name in the RIB; '#' runs become the frame number\n"
+    "                          (out.####.exr -> out.0001.exr)\n"
+    "    --res WxH             image size, replacing Format\n"
+    "    --crop X0 X1 Y0 Y1    crop window in [0,1] (as RIB CropWindow); the\n"
+    "                          image holds just those pixels, with its origin\n"
+    "    --frames A[-B]        render only frames A..B (FrameBegin numbers)\n"
+    "    --threads N           worker threads (default: all cores)\n"
+    "    --samples N           N x N pixel samples, replacing PixelSamples\n"
+    "    --shading-rate R      micropolygon area in pixels, replacing ShadingRate\n"
+    "    --bucket WxH          bucket size in pixels (default 16x16)\n"
+    "    --shader-path P       directories searched first for NAME.so shaders\n"
+    "    --texture-path P      directories searched first for texture files\n"
+    "    --progress            show progress (a bar on a terminal, 'R90000 NN%'\n"
+    "                          lines otherwise)\n"
+    "    --stats               print render statistics after each frame\n"
+    "    --stats-json FILE     write statistics as JSON ('#' = frame number)\n"
+    "    --no-jitter           sample at stratum centres (debugging)\n"
+    "    -q, --quiet           errors only\n"
+    "    -v, --verbose         more messages (-v -v: debug)\n"
+    "    -h, --help            this text\n"
+    "    --version             version\n"
+    "\n"
+    "RIB\n"
+    "    The reader takes the requests a Maya or Houdini RIB export uses for\n"
+    "    subdivision surfaces: options, transforms, attributes, lights and\n"
+    "    shaders, SubdivisionMesh (catmull-clark, loop; creases, corners,\n"
+    "    holes, interpolateboundary), PointsPolygons, PointsGeneralPolygons,\n"
+    "    Sphere, ReadArchive (an archive named *.obj is loaded as a mesh).\n"
+    "    Requests and options it does not implement are reported once each\n"
+    "    as warnings and rendering goes on; syntax errors stop with\n"
+    "    file:line:column.\n"
+    "\n"
+    "EXIT STATUS\n"
+    "    0 success (warnings may have been printed), 1 an error, 2 bad usage.\n"
+    "    A failed render never leaves an image that looks complete.\n"
+    "\n"
+    "EXAMPLES\n"
+    "    reyes render scenes/default/default.rib\n"
+    "    reyes render --threads 1 --samples 4 -o test.exr shot.rib\n"
+    "    reyes render --frames 10-20 -o shot.####.exr shot.rib\n";
+
+typedef struct cli {
+    ry_render_opts ro;
+    ry_rib_opts rib;
+    const char *stats_json;
+    int print_stats;
+    ry_verbosity verbosity;
+} cli;
+
+typedef struct run {
+    cli *c;
+    ry_render_env env;
+    int failed;
+    int frames;
+    const char *file;
+} run;
+
+static int parse_int(const char *s, int lo, int hi, int *out)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno || end == s || *end || v < lo || v > hi)
+        return -1;
+    *out = (int)v;
+    return 0;
+}
+
+static int parse_float(const char *s, float *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno || end == s || *end || !isfinite(v))
+        return -1;
+    *out = (float)v;
+    return 0;
+}
+
+/* "out.####.exr" with frame 7 -> "out.0007.exr"; no '#': unchanged. */
+static void frame_name(const char *pattern, int frame, char *out, size_t n)
+{
+    const char *h = strchr(pattern, '#');
+    if (!h) {
+        snprintf(out, n, "%s", pattern);
+        return;
+    }
+    int w = 0;
+    while (h[w] == '#')
+        w++;
+    snprintf(out, n, "%.*s%0*d%s", (int)(h - pattern), pattern, w, frame, h + w);
+}
+
+static int on_frame(void *ud, ry_scene *scene)
+{
+    run *r = ud;
+    cli *c = r->c;
+    r->frames++;
+    char outname[4096], statsname[4096];
+    ry_render_opts ro = c->ro;
+    if (ro.output) {
+        frame_name(ro.output, scene->opt.frame, outname, sizeof outname);
+        ro.output = outname;
+    }
+    if (scene->opt.ndisplays == 0 && !ro.output) {
+        ry_log_warn(r->env.log, r->file, 0, 0, "no Display request; writing ri.tif");
+        ro.output = "ri.tif";
+    }
+    if (scene->opt.ndisplays == 0) {
+        ry_display *d = calloc(1, sizeof *d);
+        if (d) {
+            d->name = strdup(ro.output);
+            d->type = strdup("file");
+            d->mode = strdup("rgba");
+            scene->opt.displays = d;
+            scene->opt.ndisplays = 1;
+        }
+    }
+    ry_stats st;
+    ry_err err;
+    int rc = ry_render_frame(scene, &ro, &r->env, &st, &err);
+    if (rc) {
+        ry_log_error(r->env.log, r->file, 0, 0, "frame %d: %s", scene->opt.frame, err.msg);
+        r->failed = 1;
+    } else {
+        if (c->print_stats)
+            ry_stats_print(&st, stderr);
+        if (c->stats_json) {
+            frame_name(c->stats_json, scene->opt.frame, statsname, sizeof statsname);
+            if (ry_stats_write_json(&st, NULL, statsname) != 0) {
+                ry_log_error(r->env.log, statsname, 0, 0, "cannot write statistics");
+                r->failed = 1;
+            }
+        }
+    }
+    ry_scene_free(scene);
+    return 0;
+}
+
+/* An OBJ on the command line: a scene that frames the mesh. */
+static int render_obj(run *r, const char *path)
+{
+    ry_err err;
+    ry_scene *s = ry_scene_new();
+    if (!s)
+        return -1;
+    ry_object obj;
+    memset(&obj, 0, sizeof obj);
+    obj.kind = RY_GEOM_MESH;
+    if (ry_obj_load(path, &obj.u.mesh, &err) != 0) {
+        ry_log_error(r->env.log, NULL, 0, 0, "%s", err.msg);
+        ry_scene_free(s);
+        return -1;
+    }
+    ry_attrs_default(&obj.attrs);
+    obj.attrs.surface.name = strdup("plastic");
+    obj.loc.file = ry_scene_intern_file(s, path);
+    ry_box3 b = ry_box_empty();
+    const ry_mesh *m = &obj.u.mesh;
+    for (int i = 0; i < m->npoints; i++)
+        ry_box_add(&b, ry_v3(m->P[3 * i], m->P[3 * i + 1], m->P[3 * i + 2]));
+    ry_vec3 c = ry_scale(ry_add(b.lo, b.hi), 0.5f);
+    float radius = 0.5f * ry_len(ry_sub(b.hi, b.lo));
+    if (!(radius > 0))
+        radius = 1;
+    /* OBJ is right-handed and usually seen from +z: mirror z into our
+     * left-handed camera and stand 3.2 radii back, looking at the centre. */
+    s->opt.projection = RY_PROJ_PERSPECTIVE;
+    s->opt.fov = 40;
+    s->opt.xsamples = s->opt.ysamples = 3;
+    ry_mat4 to_centre = ry_mat_translate(-c.x, -c.y, -c.z), mirror = ry_mat_scale(1, 1, -1);
+    ry_mat4 back = ry_mat_translate(0, 0, 3.2f * radius);
+    ry_mat4 tm = ry_mat_mul(&to_centre, &mirror);
+    s->opt.world_to_camera = ry_mat_mul(&tm, &back);
+    s->opt.near_clip = 0.01f * radius;
+    s->lights = calloc(2, sizeof *s->lights);
+    if (s->lights) {
+        s->nlights = 2;
+        s->lights[0].shader.name = strdup("distantlight");
+        s->lights[0].light_to_world = ry_mat_identity();
+        ry_param p = {"from", {RY_PT_POINT, RY_PC_UNIFORM, 1}, 3, (float[]){-1, 1, -2}, NULL, NULL};
+        ry_paramlist_add(&s->lights[0].shader.params, &p);
+        s->lights[1].shader.name = strdup("ambientlight");
+        s->lights[1].light_to_world = ry_mat_identity();
+        ry_param q = {"intensity", {RY_PT_FLOAT, RY_PC_UNIFORM, 1}, 1, (float[]){0.15f}, NULL, NULL};
+        ry_paramlist_add(&s->lights[1].shader.params, &q);
+        obj.attrs.lights = malloc(2 * sizeof(int));
+        if (obj.attrs.lights) {
+            obj.attrs.lights[0] = 0;
+            obj.attrs.lights[1] = 1;
+            obj.attrs.nlights = 2;
+        }
+    }
+    char out[4096];
+    snprintf(out, sizeof out, "%s", path);
+    char *dot = strrchr(out, '.');
+    if (dot)
+        strcpy(dot, ".png");
+    s->opt.displays = calloc(1, sizeof *s->opt.displays);
+    if (s->opt.displays) {
+        s->opt.ndisplays = 1;
+        s->opt.displays[0].name = strdup(out);
+        s->opt.displays[0].type = strdup("file");
+        s->opt.displays[0].mode = strdup("rgba");
+    }
+    ry_scene_add_object(s, &obj);
+    return on_frame(r, s);
+}
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t a = strlen(s), b = strlen(suffix);
+    if (a < b)
+        return 0;
+    for (size_t k = 0; k < b; k++)
+        if (tolower((unsigned char)s[a - b + k]) != suffix[k])
+            return 0;
+    return 1;
+}
+
+static int cmd_render(int argc, char **argv)
+{
+    cli c;
+    memset(&c, 0, sizeof c);
+    c.verbosity = RY_NORMAL;
+    const char **files = calloc((size_t)argc + 1, sizeof *files);
+    int nfiles = 0;
+    if (!files)
+        return 1;
+#define NEED(k) do { if (i + (k) >= argc) { fprintf(stderr, "reyes: %s needs %d value%s\n%s", a, (k), (k) > 1 ? "s" : "", usage_text); goto usage; } } while (0)
+#define BAD() do { fprintf(stderr, "reyes: bad value for %s\n%s", a, usage_text); goto usage; } while (0)
+    for (int i = 0; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
+            NEED(1);
+            c.ro.output = argv[++i];
+        } else if (!strcmp(a, "--res")) {
+            NEED(1);
+            int w, h;
+            char tail;
+            if (sscanf(argv[++i], "%dx%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1 ||
+                w > 65536 || h > 65536 || (long)w * h > (1L << 28))
+                BAD();
+            c.ro.xres = w;
+            c.ro.yres = h;
+        } else if (!strcmp(a, "--crop")) {
+            NEED(4);
+            for (int k = 0; k < 4; k++)
+                if (parse_float(argv[++i], &c.ro.crop[k]) || c.ro.crop[k] < 0 || c.ro.crop[k] > 1)
+                    BAD();
+            if (c.ro.crop[0] >= c.ro.crop[1] || c.ro.crop[2] >= c.ro.crop[3])
+                BAD();
+            c.ro.crop_set = 1;
+        } else if (!strcmp(a, "--frames")) {
+            NEED(1);
+            const char *v = argv[++i];
+            char *dash = strchr(v, '-');
+            char buf[64];
+            snprintf(buf, sizeof buf, "%.*s", dash ? (int)(dash - v) : (int)strlen(v), v);
+            if (parse_int(buf, 0, INT_MAX, &c.rib.frame_first))
+                BAD();
+            c.rib.frame_last = c.rib.frame_first;
+            if (dash && parse_int(dash + 1, c.rib.frame_first, INT_MAX, &c.rib.frame_last))
+                BAD();
+        } else if (!strcmp(a, "--threads")) {
+            NEED(1);
+            if (parse_int(argv[++i], 1, 256, &c.ro.threads))
+                BAD();
+        } else if (!strcmp(a, "--samples")) {
+            NEED(1);
+            if (parse_int(argv[++i], 1, 64, &c.ro.samples))
+                BAD();
+        } else if (!strcmp(a, "--shading-rate")) {
+            NEED(1);
+            if (parse_float(argv[++i], &c.ro.shading_rate) || !(c.ro.shading_rate >= 0.01f) ||
+                c.ro.shading_rate > 10000)
+                BAD();
+        } else if (!strcmp(a, "--bucket")) {
+            NEED(1);
+            int w, h;
+            char tail;
+            if (sscanf(argv[++i], "%dx%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1 || w > 1024 ||
+                h > 1024)
+                BAD();
+            c.ro.bucket_w = w;
+            c.ro.bucket_h = h;
+        } else if (!strcmp(a, "--shader-path")) {
+            NEED(1);
+            c.ro.shader_path = argv[++i];
+        } else if (!strcmp(a, "--texture-path")) {
+            NEED(1);
+            c.ro.texture_path = argv[++i];
+        } else if (!strcmp(a, "--progress")) {
+            c.ro.progress = 1;
+        } else if (!strcmp(a, "--stats")) {
+            c.print_stats = 1;
+        } else if (!strcmp(a, "--stats-json")) {
+            NEED(1);
+            c.stats_json = argv[++i];
+        } else if (!strcmp(a, "--no-jitter")) {
+            c.ro.no_jitter = 1;
+        } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
+            c.verbosity = RY_QUIET;
+        } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {
+            c.verbosity = c.verbosity >= RY_VERBOSE ? RY_DEBUG : RY_VERBOSE;
+        } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            fputs(help_text, stdout);
+            free(files);
+            return 0;
+        } else if (a[0] == '-' && a[1]) {
+            fprintf(stderr, "reyes: unknown option %s\n%s", a, usage_text);
+            goto usage;
+        } else {
+            files[nfiles++] = a;
+        }
+    }
+    if (nfiles == 0) {
+        fprintf(stderr, "reyes: no scene file given\n%s", usage_text);
+        goto usage;
+    }
+    run r;
+    memset(&r, 0, sizeof r);
+    r.c = &c;
+    r.env.log = ry_log_new(stderr, c.verbosity);
+    r.env.shaders = ry_shader_lib_new(r.env.log);
+    if (!r.env.log || !r.env.shaders) {
+        fprintf(stderr, "reyes: out of memory\n");
+        return 1;
+    }
+    for (int k = 0; k < nfiles; k++) {
+        r.file = files[k];
+        if (ends_with(files[k], ".obj")) {
+            if (render_obj(&r, files[k]) != 0)
+                r.failed = 1;
+            continue;
+        }
+        ry_err err;
+        int before = r.frames;
+        int rc = ry_rib_read_file(files[k], &c.rib, on_frame, &r, r.env.log, &err);
+        if (rc < 0) {
+            ry_log_error(r.env.log, NULL, 0, 0, "%s", err.msg);
+            r.failed = 1;
+        } else if (r.frames == before) {
+            ry_log_warn(r.env.log, files[k], 0, 0, "no frame to render (no WorldEnd%s)",
+                        c.rib.frame_last ? " in the --frames range" : "");
+        }
+    }
+    int failed = r.failed || ry_log_errors(r.env.log) > 0;
+    ry_shader_lib_free(r.env.shaders);
+    ry_log_free(r.env.log);
+    free(files);
+    return failed ? 1 : 0;
+usage:
+    free(files);
+    return 2;
+#undef NEED
+#undef BAD
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    if (!strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
+        fputs(help_text, stdout);
+        return 0;
+    }
+    if (!strcmp(argv[1], "--version")) {
+        printf("reyes 0.1\n");
+        return 0;
+    }
+    if (!strcmp(argv[1], "render"))
+        return cmd_render(argc - 2, argv + 2);
+    fprintf(stderr, "reyes: unknown command \"%s\"\n%s", argv[1], usage_text);
+    return 2;
+}

@@ -1,0 +1,143 @@
+/* prim.c: geometry ops for meshes (through the OpenSubdiv shim) and
+ * spheres (analytic), and the per-object geometry set-up. */
+#include "prim.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "err.h"
+
+/* --- meshes ----------------------------------------------------------------- */
+
+static int mesh_hull(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
+                     ry_vec3 *pts, int max)
+{
+    return ry_osd_hull(o->osd, face, u0, u1, v0, v1, (float *)pts, max);
+}
+
+static int mesh_eval(const ry_robj *o, int face, int n, const float *u, const float *v,
+                     ry_vec3 *P, ry_vec3 *dPdu, ry_vec3 *dPdv)
+{
+    return ry_osd_eval(o->osd, face, n, u, v, (float *)P, (float *)dPdu, (float *)dPdv, NULL);
+}
+
+const ry_geom_ops ry_geom_mesh = {"mesh", mesh_hull, mesh_eval};
+
+/* --- spheres ---------------------------------------------------------------- */
+
+typedef struct sphere_frame {
+    float r, phimin, phimax, thetamax; /* radians */
+} sphere_frame;
+
+static sphere_frame sphere_of(const ry_robj *o)
+{
+    const ry_sphere *s = &o->obj->u.sphere;
+    sphere_frame f;
+    f.r = s->radius;
+    float r = fabsf(f.r) > 0 ? fabsf(f.r) : 1;
+    f.phimin = s->zmin > -r ? asinf(fmaxf(-1, s->zmin / r)) : -(float)M_PI_2;
+    f.phimax = s->zmax < r ? asinf(fminf(1, s->zmax / r)) : (float)M_PI_2;
+    f.thetamax = s->thetamax * (float)M_PI / 180;
+    return f;
+}
+
+static int sphere_eval(const ry_robj *o, int face, int n, const float *u, const float *v,
+                       ry_vec3 *P, ry_vec3 *dPdu, ry_vec3 *dPdv)
+{
+    sphere_frame f = sphere_of(o);
+    float dphi = f.phimax - f.phimin;
+    for (int i = 0; i < n; i++) {
+        float th = u[i] * f.thetamax, ph = f.phimin + v[i] * dphi;
+        float ct = cosf(th), st = sinf(th), cp = cosf(ph), sp = sinf(ph);
+        P[i] = ry_v3(f.r * ct * cp, f.r * st * cp, f.r * sp);
+        if (dPdu)
+            dPdu[i] = ry_v3(-f.thetamax * f.r * st * cp, f.thetamax * f.r * ct * cp, 0);
+        if (dPdv)
+            dPdv[i] = ry_v3(-dphi * f.r * ct * sp, -dphi * f.r * st * sp, dphi * f.r * cp);
+    }
+    return 0;
+}
+
+/* The box of a 5x5 lattice of the rectangle, grown by how far the sphere
+ * can bulge past the chords between lattice points. */
+static int sphere_hull(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
+                       ry_vec3 *pts, int max)
+{
+    if (max < 8)
+        return 8;
+    sphere_frame f = sphere_of(o);
+    float uu[25], vv[25];
+    ry_vec3 P[25];
+    for (int j = 0; j < 5; j++)
+        for (int i = 0; i < 5; i++) {
+            uu[j * 5 + i] = u0 + (u1 - u0) * i / 4;
+            vv[j * 5 + i] = v0 + (v1 - v0) * j / 4;
+        }
+    sphere_eval(o, face, 25, uu, vv, P, NULL, NULL);
+    ry_box3 b = ry_box_empty();
+    for (int k = 0; k < 25; k++)
+        ry_box_add(&b, P[k]);
+    float ang = fabsf(u1 - u0) * fabsf(f.thetamax) / 4 + fabsf(v1 - v0) * (f.phimax - f.phimin) / 4;
+    float grow = fabsf(f.r) * (1 - cosf(fminf(ang, (float)M_PI) * 0.5f)) * 1.01f + 1e-6f * fabsf(f.r);
+    b.lo = ry_sub(b.lo, ry_v3(grow, grow, grow));
+    b.hi = ry_add(b.hi, ry_v3(grow, grow, grow));
+    for (int k = 0; k < 8; k++)
+        pts[k] = ry_v3(k & 1 ? b.hi.x : b.lo.x, k & 2 ? b.hi.y : b.lo.y, k & 4 ? b.hi.z : b.lo.z);
+    return 8;
+}
+
+const ry_geom_ops ry_geom_sphere = {"sphere", sphere_hull, sphere_eval};
+
+/* --- set-up ----------------------------------------------------------------- */
+
+int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
+{
+    o->obj = obj;
+    if (obj->kind == RY_GEOM_SPHERE) {
+        o->ops = &ry_geom_sphere;
+        o->nfaces = 1;
+        o->triangles = 0;
+        return 0;
+    }
+    const ry_mesh *m = &obj->u.mesh;
+    ry_osd_desc d;
+    memset(&d, 0, sizeof d);
+    d.scheme = m->scheme == RY_SCHEME_LOOP       ? RY_OSD_LOOP
+               : m->scheme == RY_SCHEME_BILINEAR ? RY_OSD_BILINEAR
+                                                 : RY_OSD_CATMARK;
+    d.boundary = m->boundary == RY_BOUNDARY_EDGE_ONLY         ? RY_OSD_BOUNDARY_EDGE_ONLY
+                 : m->boundary == RY_BOUNDARY_EDGE_AND_CORNER ? RY_OSD_BOUNDARY_EDGE_AND_CORNER
+                                                              : RY_OSD_BOUNDARY_NONE;
+    if (m->scheme == RY_SCHEME_BILINEAR)
+        d.boundary = RY_OSD_BOUNDARY_EDGE_AND_CORNER; /* polygons keep every face */
+    d.npoints = m->npoints;
+    d.P = m->P;
+    d.nfaces = m->nfaces;
+    d.nverts = m->nverts;
+    d.verts = m->verts;
+    d.ncreases = m->ncreases;
+    d.crease_nverts = m->crease_nverts;
+    d.crease_verts = m->crease_verts;
+    d.crease_sharp = m->crease_sharp;
+    d.ncorners = m->ncorners;
+    d.corner_verts = m->corner_verts;
+    d.corner_sharp = m->corner_sharp;
+    d.nholes = m->nholes;
+    d.holes = m->holes;
+    int rc = ry_osd_new(&d, &o->osd, err);
+    if (rc)
+        return rc;
+    o->ops = &ry_geom_mesh;
+    o->nfaces = ry_osd_num_ptex(o->osd);
+    o->triangles = ry_osd_is_triangle(o->osd);
+    o->faceid_offset = m->faceindex_base;
+    return 0;
+}
+
+void ry_robj_release(ry_robj *o)
+{
+    if (o->osd)
+        ry_osd_free(o->osd);
+    o->osd = NULL;
+}

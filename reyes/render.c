@@ -1,0 +1,877 @@
+/* render.c: one frame, bucket by bucket, on a pool of threads.
+ *
+ * Every primitive rectangle the loop meets is a node of a split tree whose
+ * root is a Ptex face.  Nodes live in a shared cache, keyed by (object,
+ * face, rectangle): the first bucket that needs a node bounds it, decides
+ * split or dice, and for a diced node dices, displaces and shades the grid
+ * and projects it to raster space.  Later buckets reuse the node.  Each
+ * node knows how many buckets its raster bound touches (`refs`); every
+ * bucket that touches it releases it once, and the last one frees it, so
+ * memory holds only the grids of buckets still to come near the ones
+ * being rendered.
+ *
+ * Determinism: a node's content is a pure function of the node (sample
+ * positions, plans and shading never depend on which bucket or thread
+ * made them), and within a bucket nodes are hidden in tree order, so the
+ * image is the same for any thread count and any bucket order.  Two
+ * threads that race to make the same node both compute it and one copy is
+ * dropped.
+ *
+ * A bucket hides into the samples of its pixels plus a margin as wide as
+ * the pixel filter's radius, so the filter reads across bucket borders. */
+#include "render.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "camera.h"
+#include "dice.h"
+#include "framebuf.h"
+#include "grid.h"
+#include "hider.h"
+#include "pixfilter.h"
+#include "prim.h"
+#include "progress.h"
+
+#define NLOCKS 64
+
+typedef struct gnode {
+    struct gnode *next;
+    uint64_t hash;
+    ry_prim key;
+    int refs;
+    ry_plan plan;
+    ry_prim kid[2];     /* split nodes: the halves and their bounds */
+    ry_rbound kidb[2];
+    ry_mpgrid mp;       /* diced nodes: what the hider needs */
+    void *mem;          /* one block holding mp's arrays */
+    size_t bytes;
+} gnode;
+
+typedef struct frame {
+    const ry_scene *scene;
+    const ry_render_opts *ro;
+    const ry_render_env *env;
+    ry_options opt;            /* the scene's options with overrides (displays shared) */
+    ry_camera cam;
+    float shading_rate_override;
+    ry_robj *objs;
+    int nobjs;
+    ry_shader_inst **lights;   /* bound lights, NULL where binding failed */
+    ry_shader_inst *default_surface;
+    ry_prim *roots;
+    ry_rbound *rootb;
+    int nroots;
+    int bw, bh, nbx, nby, margin;
+    int **broots;              /* per bucket: indices of roots touching it, in order */
+    int *nbroots;
+    gnode **table;
+    size_t tmask;
+    pthread_mutex_t locks[NLOCKS];
+    ry_hider_cfg hcfg;
+    ry_pixfilter_kind pf;
+    float fw, fh;
+    ry_framebuf fb;
+    ry_shade_frame sframe;
+    atomic_int next_bucket;
+    atomic_int failed;
+    ry_err first_err;
+    pthread_mutex_t err_mu;
+    atomic_size_t grid_bytes, peak_bytes;
+    ry_progress progress;
+} frame;
+
+typedef struct worker {
+    frame *f;
+    ry_shade_ctx ctx;
+    ry_samples *samples;
+    ry_pixels px;
+    ry_stats st;
+} worker;
+
+static void fail(frame *f, int code, const char *msg)
+{
+    pthread_mutex_lock(&f->err_mu);
+    if (!atomic_load(&f->failed)) {
+        ry_errf(&f->first_err, code, "%s", msg);
+        atomic_store(&f->failed, 1);
+    }
+    pthread_mutex_unlock(&f->err_mu);
+}
+
+/* --- buckets ------------------------------------------------------------------ */
+
+static long floor_div(long a, long b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+static long ceil_div(long a, long b) { return -floor_div(-a, b); }
+
+/* Buckets whose sample region (bucket plus margin) a bound touches:
+ * r = {bx0, bx1, by0, by1}, inclusive; empty when bx0 > bx1.  Counting and
+ * visiting both use this one function, so the counts are exact. */
+static void bucket_range(const frame *f, const ry_rbound *b, int r[4])
+{
+    if (b->culled) {
+        r[0] = r[2] = 1;
+        r[1] = r[3] = 0;
+        return;
+    }
+    if (b->crosses_eye) {
+        r[0] = r[2] = 0;
+        r[1] = f->nbx - 1;
+        r[3] = f->nby - 1;
+        return;
+    }
+    double lim = 1e9;
+    long px0 = (long)floor(fmax(-lim, fmin(lim, b->x0)));
+    long px1 = (long)floor(fmax(-lim, fmin(lim, b->x1)));
+    long py0 = (long)floor(fmax(-lim, fmin(lim, b->y0)));
+    long py1 = (long)floor(fmax(-lim, fmin(lim, b->y1)));
+    long m = f->margin, wx = f->cam.x0, wy = f->cam.y0;
+    long bx0 = ceil_div(px0 - wx - m + 1, f->bw) - 1, bx1 = floor_div(px1 - wx + m, f->bw);
+    long by0 = ceil_div(py0 - wy - m + 1, f->bh) - 1, by1 = floor_div(py1 - wy + m, f->bh);
+    r[0] = (int)(bx0 < 0 ? 0 : bx0);
+    r[1] = (int)(bx1 >= f->nbx ? f->nbx - 1 : bx1);
+    r[2] = (int)(by0 < 0 ? 0 : by0);
+    r[3] = (int)(by1 >= f->nby ? f->nby - 1 : by1);
+}
+
+static int bucket_touches(const frame *f, int bx, int by, const ry_rbound *b)
+{
+    int r[4];
+    bucket_range(f, b, r);
+    return bx >= r[0] && bx <= r[1] && by >= r[2] && by <= r[3];
+}
+
+static int bucket_count(const frame *f, const ry_rbound *b)
+{
+    int r[4];
+    bucket_range(f, b, r);
+    if (r[0] > r[1] || r[2] > r[3])
+        return 0;
+    return (r[1] - r[0] + 1) * (r[3] - r[2] + 1);
+}
+
+/* --- the node cache ------------------------------------------------------------ */
+
+static uint64_t node_hash(const ry_prim *p)
+{
+    uint32_t w[6];
+    w[0] = (uint32_t)p->obj;
+    w[1] = (uint32_t)p->face;
+    memcpy(&w[2], &p->u0, 4);
+    memcpy(&w[3], &p->u1, 4);
+    memcpy(&w[4], &p->v0, 4);
+    memcpy(&w[5], &p->v1, 4);
+    uint64_t h = 0xcbf29ce484222325ull;
+    for (int k = 0; k < 6; k++)
+        h = (h ^ w[k]) * 0x100000001b3ull;
+    return h ^ (h >> 29);
+}
+
+static int same_node(const ry_prim *a, const ry_prim *b)
+{
+    return a->obj == b->obj && a->face == b->face && a->u0 == b->u0 && a->u1 == b->u1 &&
+           a->v0 == b->v0 && a->v1 == b->v1;
+}
+
+static gnode *cache_find(frame *f, const ry_prim *p, uint64_t h)
+{
+    for (gnode *n = f->table[h & f->tmask]; n; n = n->next)
+        if (n->hash == h && same_node(&n->key, p))
+            return n;
+    return NULL;
+}
+
+static void node_free(frame *f, gnode *n)
+{
+    atomic_fetch_sub(&f->grid_bytes, n->bytes);
+    free(n->mem);
+    free(n);
+}
+
+/* Drops one reference; the last one unlinks and frees the node. */
+static void cache_release(frame *f, gnode *n)
+{
+    pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS];
+    pthread_mutex_lock(mu);
+    if (--n->refs > 0) {
+        pthread_mutex_unlock(mu);
+        return;
+    }
+    gnode **pp = &f->table[n->hash & f->tmask];
+    while (*pp != n)
+        pp = &(*pp)->next;
+    *pp = n->next;
+    pthread_mutex_unlock(mu);
+    node_free(f, n);
+}
+
+/* --- making nodes ---------------------------------------------------------------- */
+
+static float shading_rate_of(const frame *f, const ry_robj *o)
+{
+    return f->shading_rate_override > 0 ? f->shading_rate_override : o->obj->attrs.shading_rate;
+}
+
+/* Copies what the hider needs out of a shaded grid into one block. */
+static int keep_grid(frame *f, const ry_robj *o, const ry_grid *g, gnode *n)
+{
+    int np = g->npts, na = f->fb.naov;
+    size_t bytes = (size_t)np * (3 * sizeof(ry_vec3) + (size_t)na * sizeof(float));
+    char *mem = malloc(bytes);
+    if (!mem)
+        return RY_ENOMEM;
+    ry_vec3 *R = (ry_vec3 *)mem, *C = R + np, *O = C + np;
+    float *aov = na ? (float *)(O + np) : NULL;
+    for (int i = 0; i < np; i++) {
+        R[i] = ry_camera_raster(&f->cam, g->P[i]);
+        C[i] = g->Ci[i];
+        O[i] = g->Oi[i];
+    }
+    for (int s = 0; s < f->fb.nslots; s++) {
+        const ry_aov_slot *sl = &f->fb.slot[s];
+        for (int i = 0; i < np; i++) {
+            float *d = &aov[(size_t)i * na + sl->offset];
+            const ry_vec3 *vsrc = NULL;
+            const float *fsrc = NULL;
+            switch (sl->source) {
+            case RY_AOV_N: vsrc = g->N; break;
+            case RY_AOV_NG: vsrc = g->Ng; break;
+            case RY_AOV_P: vsrc = g->P; break;
+            case RY_AOV_CS: vsrc = g->Cs; break;
+            case RY_AOV_OS: vsrc = g->Os; break;
+            case RY_AOV_DPDU: vsrc = g->dPdu; break;
+            case RY_AOV_DPDV: vsrc = g->dPdv; break;
+            case RY_AOV_U: fsrc = g->u; break;
+            case RY_AOV_V: fsrc = g->v; break;
+            case RY_AOV_S: fsrc = g->s; break;
+            case RY_AOV_T: fsrc = g->t; break;
+            case RY_AOV_FACEID: d[0] = (float)g->faceid; continue;
+            case RY_AOV_SHADER: {
+                const ry_aov *a = ry_grid_find_aov(g, sl->name);
+                for (int c = 0; c < sl->nfloats; c++)
+                    d[c] = a && c < a->nfloats ? a->data[(size_t)i * a->nfloats + c] : 0;
+                continue;
+            }
+            }
+            if (vsrc) {
+                ry_vec3 v = vsrc[i];
+                if (sl->source == RY_AOV_N || sl->source == RY_AOV_NG)
+                    v = ry_norm(v);
+                d[0] = v.x; d[1] = v.y; d[2] = v.z;
+            } else {
+                d[0] = fsrc ? fsrc[i] : 0;
+            }
+        }
+    }
+    const ry_attrs *a = &o->obj->attrs;
+    n->mem = mem;
+    n->bytes = bytes;
+    n->mp.nu = g->nu;
+    n->mp.nv = g->nv;
+    n->mp.R = R;
+    n->mp.C = C;
+    n->mp.O = O;
+    n->mp.aov = aov;
+    n->mp.smooth = a->interp == RY_INTERP_SMOOTH;
+    n->mp.matte = a->matte;
+    n->mp.cull_back = a->sides == 1;
+    n->mp.back_sign = o->flip_normals ? 1 : -1;
+    n->mp.near_clip = f->cam.near_clip;
+    n->mp.far_clip = f->cam.far_clip;
+    size_t now = atomic_fetch_add(&f->grid_bytes, bytes) + bytes;
+    size_t peak = atomic_load(&f->peak_bytes);
+    while (now > peak && !atomic_compare_exchange_weak(&f->peak_bytes, &peak, now))
+        ;
+    return 0;
+}
+
+static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const ry_plan *pl,
+                          gnode *n)
+{
+    frame *f = w->f;
+    ry_grid g;
+    double t0 = ry_now();
+    int rc = ry_dice(o, p, &f->cam, pl->nu, pl->nv, o->vars, &g);
+    double t1 = ry_now();
+    w->st.t[RY_T_DICE] += t1 - t0;
+    if (rc)
+        return rc;
+    w->st.grids++;
+    w->st.micropolygons += (long)g.nu * g.nv;
+    w->st.shaded_points += g.npts;
+    if (o->displacement) {
+        ry_vec3 *before = malloc((size_t)g.npts * sizeof *before);
+        if (!before) {
+            ry_grid_free(&g);
+            return RY_ENOMEM;
+        }
+        memcpy(before, g.P, (size_t)g.npts * sizeof *before);
+        rc = ry_shade_run(&w->ctx, &o->shade, o->displacement, &g);
+        float lim = o->dbound * 1.0001f + 1e-6f;
+        for (int i = 0; i < g.npts; i++)
+            if (ry_len(ry_sub(g.P[i], before[i])) > lim)
+                w->st.displace_exceeded++;
+        free(before);
+        ry_grid_normals_from_P(&g, o->flip_normals);
+        memcpy(g.N, g.Ng, (size_t)g.npts * sizeof *g.N);
+        if (g.I && f->cam.proj == RY_PROJ_PERSPECTIVE)
+            memcpy(g.I, g.P, (size_t)g.npts * sizeof *g.I);
+        double t2 = ry_now();
+        w->st.t[RY_T_DISPLACE] += t2 - t1;
+        t1 = t2;
+    }
+    if (!rc)
+        rc = ry_shade_run(&w->ctx, &o->shade, o->surface, &g);
+    w->st.t[RY_T_SHADE] += ry_now() - t1;
+    if (!rc)
+        rc = keep_grid(f, o, &g, n);
+    ry_grid_free(&g);
+    return rc;
+}
+
+/* Makes the node for p (whose bound is b): plan, and the children's
+ * bounds or the shaded grid.  Returns NULL on failure (already reported). */
+static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
+{
+    frame *f = w->f;
+    const ry_robj *o = &f->objs[p->obj];
+    gnode *n = calloc(1, sizeof *n);
+    if (!n) {
+        fail(f, RY_ENOMEM, "out of memory for a primitive");
+        return NULL;
+    }
+    n->key = *p;
+    n->refs = bucket_count(f, b);
+    double t0 = ry_now();
+    int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
+                          f->opt.eyesplits, &n->plan);
+    w->st.nodes++;
+    if (rc) {
+        n->plan.kind = RY_PLAN_CULL; /* cannot be evaluated: dropped */
+    } else if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
+        w->st.splits++;
+        if (b->crosses_eye)
+            w->st.eyesplits++;
+        ry_prim_split(p, n->plan.kind, n->kid);
+        for (int k = 0; k < 2; k++) {
+            if (b->crosses_eye)
+                n->kid[k].eyesplits++;
+            if (ry_prim_bound(o, &n->kid[k], &f->cam, (float)f->margin + 1, &n->kidb[k]) != 0) {
+                n->kidb[k].culled = 1;
+                continue;
+            }
+            /* A half lies inside its parent: clip to the parent's bound so
+             * that no bucket reaches a child without reaching the parent. */
+            if (!n->kidb[k].crosses_eye && !b->crosses_eye) {
+                ry_rbound *kb = &n->kidb[k];
+                kb->x0 = fmaxf(kb->x0, b->x0); kb->x1 = fminf(kb->x1, b->x1);
+                kb->y0 = fmaxf(kb->y0, b->y0); kb->y1 = fminf(kb->y1, b->y1);
+            }
+            if (n->kidb[k].culled)
+                w->st.culled++;
+        }
+    } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
+        w->st.eye_dropped++;
+        char key[64];
+        snprintf(key, sizeof key, "eyesplit:%d", p->obj);
+        const ry_object *ob = o->obj;
+        ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
+                         "%s: part of the object still crosses the eye plane after %d eye "
+                         "splits and is not rendered", ob->attrs.name ? ob->attrs.name : "object",
+                         f->opt.eyesplits);
+    }
+    w->st.t[RY_T_BOUND] += ry_now() - t0;
+    if (n->plan.kind == RY_PLAN_DICE) {
+        rc = dice_and_shade(w, o, p, &n->plan, n);
+        if (rc) {
+            char msg[256];
+            snprintf(msg, sizeof msg, "cannot dice and shade face %d of object %d (%s)", p->face,
+                     p->obj, rc == RY_ENOMEM ? "out of memory" : "evaluation failed");
+            fail(f, rc, msg);
+            free(n);
+            return NULL;
+        }
+    }
+    return n;
+}
+
+/* Finds the node for p, making it if no bucket has yet. */
+static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
+{
+    frame *f = w->f;
+    uint64_t h = node_hash(p);
+    pthread_mutex_t *mu = &f->locks[h % NLOCKS];
+    pthread_mutex_lock(mu);
+    gnode *n = cache_find(f, p, h);
+    pthread_mutex_unlock(mu);
+    if (n)
+        return n;
+    gnode *made = make_node(w, p, b);
+    if (!made)
+        return NULL;
+    made->hash = h;
+    pthread_mutex_lock(mu);
+    n = cache_find(f, p, h);
+    if (!n) {
+        made->next = f->table[h & f->tmask];
+        f->table[h & f->tmask] = made;
+        n = made;
+        made = NULL;
+    }
+    pthread_mutex_unlock(mu);
+    if (made)
+        node_free(f, made); /* another thread made the same node first */
+    return n;
+}
+
+static void visit(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *b)
+{
+    frame *f = w->f;
+    if (atomic_load(&f->failed))
+        return;
+    gnode *n = get_node(w, p, b);
+    if (!n)
+        return;
+    if (n->plan.kind == RY_PLAN_DICE) {
+        double t0 = ry_now();
+        w->st.sample_hits += ry_hide_grid(w->samples, &n->mp);
+        w->st.t[RY_T_HIDE] += ry_now() - t0;
+    } else if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
+        for (int k = 0; k < 2; k++)
+            if (bucket_touches(f, bx, by, &n->kidb[k]))
+                visit(w, bx, by, &n->kid[k], &n->kidb[k]);
+    }
+    cache_release(f, n);
+}
+
+static void render_bucket(worker *w, int b)
+{
+    frame *f = w->f;
+    int bx = b % f->nbx, by = b / f->nbx;
+    int x0 = f->cam.x0 + bx * f->bw, y0 = f->cam.y0 + by * f->bh;
+    int x1 = x0 + f->bw < f->cam.x1 ? x0 + f->bw : f->cam.x1;
+    int y1 = y0 + f->bh < f->cam.y1 ? y0 + f->bh : f->cam.y1;
+    int m = f->margin;
+    if (ry_samples_begin(w->samples, x0 - m, y0 - m, x1 - x0 + 2 * m, y1 - y0 + 2 * m)) {
+        fail(f, RY_ENOMEM, "out of memory for bucket samples");
+        return;
+    }
+    w->st.samples += (long)(x1 - x0) * (y1 - y0) * f->hcfg.xs * f->hcfg.ys;
+    for (int k = 0; k < f->nbroots[b]; k++) {
+        int r = f->broots[b][k];
+        visit(w, bx, by, &f->roots[r], &f->rootb[r]);
+    }
+    double t0 = ry_now();
+    w->px.x0 = x0;
+    w->px.y0 = y0;
+    w->px.w = x1 - x0;
+    w->px.h = y1 - y0;
+    ry_samples_filter(w->samples, f->pf, f->fw, f->fh, f->fb.nearest, &w->px);
+    ry_framebuf_put(&f->fb, &w->px);
+    w->st.t[RY_T_FILTER] += ry_now() - t0;
+    w->st.buckets++;
+    ry_progress_step(&f->progress);
+}
+
+static void *worker_main(void *arg)
+{
+    worker *w = arg;
+    frame *f = w->f;
+    int nb = f->nbx * f->nby;
+    for (;;) {
+        int b = atomic_fetch_add(&f->next_bucket, 1);
+        if (b >= nb || atomic_load(&f->failed))
+            break;
+        render_bucket(w, b);
+    }
+    return NULL;
+}
+
+static int worker_init(frame *f, worker *w)
+{
+    memset(w, 0, sizeof *w);
+    w->f = f;
+    ry_shade_ctx_init(&w->ctx, &f->sframe);
+    w->samples = ry_samples_new(&f->hcfg);
+    int bw = f->bw, bh = f->bh, na = f->fb.naov;
+    w->px.rgba = malloc((size_t)bw * bh * 4 * sizeof(float));
+    w->px.z = malloc((size_t)bw * bh * sizeof(float));
+    w->px.aov = na ? malloc((size_t)bw * bh * na * sizeof(float)) : NULL;
+    if (!w->samples || !w->px.rgba || !w->px.z || (na && !w->px.aov))
+        return RY_ENOMEM;
+    return 0;
+}
+
+static void worker_release(worker *w)
+{
+    ry_shade_ctx_release(&w->ctx);
+    ry_samples_free(w->samples);
+    free(w->px.rgba);
+    free(w->px.z);
+    free(w->px.aov);
+}
+
+/* --- frame set-up ------------------------------------------------------------------ */
+
+static float det3(const ry_mat4 *m)
+{
+    const float(*a)[4] = m->m;
+    return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+           a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+           a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+}
+
+/* An upper bound of how much a linear map can stretch a length. */
+static float max_stretch(const ry_mat4 *m)
+{
+    double s = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            s += (double)m->m[i][j] * m->m[i][j];
+    return (float)sqrt(s);
+}
+
+static char *join_path(const char *a, const char *b)
+{
+    size_t la = a ? strlen(a) : 0, lb = b ? strlen(b) : 0;
+    char *r = malloc(la + lb + 2);
+    if (!r)
+        return NULL;
+    r[0] = 0;
+    if (la)
+        strcpy(r, a);
+    if (la && lb)
+        strcat(r, ":");
+    if (lb)
+        strcat(r, b);
+    return r;
+}
+
+static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, ry_err *err)
+{
+    const ry_scene *sc = f->scene;
+    ry_log *log = f->env->log;
+    f->nobjs = sc->nobjects;
+    f->objs = calloc((size_t)(sc->nobjects ? sc->nobjects : 1), sizeof *f->objs);
+    f->lights = calloc((size_t)(sc->nlights ? sc->nlights : 1), sizeof *f->lights);
+    if (!f->objs || !f->lights)
+        return ry_errf(err, RY_ENOMEM, "out of memory");
+    for (int k = 0; k < sc->nlights; k++) {
+        const ry_light *l = &sc->lights[k];
+        ry_mat4 to_cam = ry_mat_mul(&l->light_to_world, &f->opt.world_to_camera);
+        if (ry_shader_bind(ctx, &l->shader, RY_SHADER_LIGHT, &to_cam, shader_path, &f->lights[k]))
+            f->lights[k] = NULL;
+    }
+    ry_mat4 id = ry_mat_identity();
+    ry_shader_ref dflt = {"defaultsurface", {0}, {NULL, 0}};
+    if (ry_shader_bind(ctx, &dflt, RY_SHADER_SURFACE, &id, NULL, &f->default_surface))
+        return ry_errf(err, RY_EINTERNAL, "the default surface shader is missing");
+    for (int k = 0; k < sc->nobjects; k++) {
+        const ry_object *ob = &sc->objects[k];
+        ry_robj *o = &f->objs[k];
+        ry_err e;
+        if (ry_robj_geometry(o, ob, &e) != 0) {
+            ry_log_error(log, ob->loc.file, ob->loc.line, 0, "%s", e.msg);
+            return ry_errf(err, RY_EINVAL, "%s:%d: %s", ob->loc.file ? ob->loc.file : "?",
+                           ob->loc.line, e.msg);
+        }
+        const ry_attrs *a = &ob->attrs;
+        o->to_camera = ry_mat_mul(&a->object_to_world, &f->opt.world_to_camera);
+        o->flip_normals = (det3(&o->to_camera) < 0) != (a->reverse_orientation != 0);
+        ry_mat4 dspace = o->to_camera;
+        if (a->displacement_bound_space) {
+            ry_mat4 m;
+            if (ry_shade_space(ctx, NULL, a->displacement_bound_space, &m) == 0)
+                dspace = m;
+        }
+        o->dbound = a->displacement_bound > 0 ? a->displacement_bound * max_stretch(&dspace) : 0;
+        if (a->surface.name)
+            ry_shader_bind(ctx, &a->surface, RY_SHADER_SURFACE, &o->to_camera, shader_path,
+                           &o->surface);
+        if (a->displacement.name)
+            ry_shader_bind(ctx, &a->displacement, RY_SHADER_DISPLACEMENT, &o->to_camera,
+                           shader_path, &o->displacement);
+        ry_shader_inst **ls = calloc((size_t)(a->nlights ? a->nlights : 1), sizeof *ls);
+        if (!ls)
+            return ry_errf(err, RY_ENOMEM, "out of memory");
+        int nl = 0;
+        for (int j = 0; j < a->nlights; j++)
+            if (a->lights[j] >= 0 && a->lights[j] < sc->nlights && f->lights[a->lights[j]])
+                ls[nl++] = f->lights[a->lights[j]];
+        o->shade.attrs = a;
+        o->shade.object_to_camera = o->to_camera;
+        o->shade.lights = ls;
+        o->shade.nlights = nl;
+        const ry_shader_inst *surf = o->surface ? o->surface : f->default_surface;
+        o->vars = RY_VAR_P | surf->cls->reads | surf->cls->writes;
+        if (o->displacement)
+            o->vars |= o->displacement->cls->reads | RY_VAR_N | RY_VAR_NG;
+        for (int j = 0; j < nl; j++)
+            o->vars |= ls[j]->cls->reads;
+        for (int s = 0; s < f->fb.nslots; s++) {
+            static const uint32_t need[] = {RY_VAR_N, RY_VAR_NG, RY_VAR_P, RY_VAR_UV, RY_VAR_UV,
+                                            RY_VAR_ST, RY_VAR_ST, 0, RY_VAR_CS, RY_VAR_OS,
+                                            RY_VAR_DPDU, RY_VAR_DPDV, 0};
+            o->vars |= need[f->fb.slot[s].source];
+        }
+    }
+    return 0;
+}
+
+static int setup_roots(frame *f, ry_err *err)
+{
+    long n = 0;
+    for (int k = 0; k < f->nobjs; k++)
+        n += f->objs[k].nfaces;
+    if (n > (1L << 26))
+        return ry_errf(err, RY_EINVAL, "%ld faces is more than this renderer takes", n);
+    f->roots = calloc((size_t)(n ? n : 1), sizeof *f->roots);
+    f->rootb = calloc((size_t)(n ? n : 1), sizeof *f->rootb);
+    int nb = f->nbx * f->nby;
+    f->nbroots = calloc((size_t)nb, sizeof *f->nbroots);
+    f->broots = calloc((size_t)nb, sizeof *f->broots);
+    int *cap = calloc((size_t)nb, sizeof *cap);
+    if (!f->roots || !f->rootb || !f->nbroots || !f->broots || !cap) {
+        free(cap);
+        return ry_errf(err, RY_ENOMEM, "out of memory for %ld primitives", n);
+    }
+    int r = 0;
+    for (int k = 0; k < f->nobjs; k++) {
+        const ry_robj *o = &f->objs[k];
+        for (int face = 0; face < o->nfaces; face++) {
+            if (o->osd && ry_osd_ptex_is_hole(o->osd, face))
+                continue;
+            ry_prim p = {k, face, 0, 1, 0, 1, 0};
+            ry_rbound b;
+            if (ry_prim_bound(o, &p, &f->cam, (float)f->margin + 1, &b) != 0 || b.culled)
+                continue;
+            f->roots[r] = p;
+            f->rootb[r] = b;
+            int rg[4];
+            bucket_range(f, &b, rg);
+            for (int by = rg[2]; by <= rg[3]; by++)
+                for (int bx = rg[0]; bx <= rg[1]; bx++) {
+                    int bi = by * f->nbx + bx;
+                    if (f->nbroots[bi] == cap[bi]) {
+                        int nc = cap[bi] ? 2 * cap[bi] : 8;
+                        int *nl = realloc(f->broots[bi], (size_t)nc * sizeof *nl);
+                        if (!nl) {
+                            free(cap);
+                            return ry_errf(err, RY_ENOMEM, "out of memory for bucket lists");
+                        }
+                        f->broots[bi] = nl;
+                        cap[bi] = nc;
+                    }
+                    f->broots[bi][f->nbroots[bi]++] = r;
+                }
+            r++;
+        }
+    }
+    free(cap);
+    f->nroots = r;
+    return 0;
+}
+
+static void frame_release(frame *f)
+{
+    if (f->table) {
+        for (size_t k = 0; k <= f->tmask; k++)
+            for (gnode *n = f->table[k], *nx; n; n = nx) {
+                nx = n->next;
+                node_free(f, n);
+            }
+        free(f->table);
+    }
+    for (int k = 0; k < NLOCKS; k++)
+        pthread_mutex_destroy(&f->locks[k]);
+    pthread_mutex_destroy(&f->err_mu);
+    if (f->broots) {
+        for (int b = 0; b < f->nbx * f->nby; b++)
+            free(f->broots[b]);
+        free(f->broots);
+    }
+    free(f->nbroots);
+    free(f->roots);
+    free(f->rootb);
+    if (f->objs) {
+        for (int k = 0; k < f->nobjs; k++) {
+            ry_robj_release(&f->objs[k]);
+            ry_shader_inst_free(f->objs[k].surface);
+            ry_shader_inst_free(f->objs[k].displacement);
+            free((void *)f->objs[k].shade.lights);
+        }
+        free(f->objs);
+    }
+    if (f->lights) {
+        for (int k = 0; k < f->scene->nlights; k++)
+            ry_shader_inst_free(f->lights[k]);
+        free(f->lights);
+    }
+    ry_shader_inst_free(f->default_surface);
+    ry_framebuf_free(&f->fb);
+}
+
+static int ncores(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n < 1 ? 1 : n > 256 ? 256 : (int)n;
+}
+
+int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_render_env *env,
+                    ry_stats *stats, ry_err *err)
+{
+    static const ry_render_opts no_opts;
+    if (!ro)
+        ro = &no_opts;
+    memset(stats, 0, sizeof *stats);
+    double t_start = ry_now();
+    frame *f = calloc(1, sizeof *f);
+    if (!f)
+        return ry_errf(err, RY_ENOMEM, "out of memory");
+    for (int k = 0; k < NLOCKS; k++)
+        pthread_mutex_init(&f->locks[k], NULL);
+    pthread_mutex_init(&f->err_mu, NULL);
+    f->scene = scene;
+    f->ro = ro;
+    f->env = env;
+    f->opt = scene->opt;
+    if (ro->xres > 0 && ro->yres > 0) {
+        f->opt.xres = ro->xres;
+        f->opt.yres = ro->yres;
+    }
+    if (ro->crop_set)
+        memcpy(f->opt.crop, ro->crop, sizeof f->opt.crop);
+    if (ro->samples > 0)
+        f->opt.xsamples = f->opt.ysamples = ro->samples;
+    if (ro->bucket_w > 0)
+        f->opt.bucket_w = ro->bucket_w;
+    if (ro->bucket_h > 0)
+        f->opt.bucket_h = ro->bucket_h;
+    f->shading_rate_override = ro->shading_rate;
+    int rc = ry_camera_setup(&f->cam, &f->opt, err);
+    if (rc)
+        goto done;
+    f->pf = ry_pixfilter_parse(f->opt.pixel_filter);
+    if (f->pf == RY_PF_UNKNOWN) {
+        ry_log_warn(env->log, NULL, 0, 0, "unknown PixelFilter \"%s\"; using gaussian 2 2",
+                    f->opt.pixel_filter);
+        f->pf = RY_PF_GAUSSIAN;
+        f->opt.filter_width[0] = f->opt.filter_width[1] = 2;
+    }
+    f->fw = f->opt.filter_width[0] > 0 ? f->opt.filter_width[0] : 1;
+    f->fh = f->opt.filter_width[1] > 0 ? f->opt.filter_width[1] : 1;
+    f->margin = (int)ceilf(0.5f * fmaxf(f->fw, f->fh));
+    f->bw = f->opt.bucket_w >= 1 && f->opt.bucket_w <= 1024 ? f->opt.bucket_w : 16;
+    f->bh = f->opt.bucket_h >= 1 && f->opt.bucket_h <= 1024 ? f->opt.bucket_h : 16;
+    f->nbx = (f->cam.x1 - f->cam.x0 + f->bw - 1) / f->bw;
+    f->nby = (f->cam.y1 - f->cam.y0 + f->bh - 1) / f->bh;
+    if ((rc = ry_framebuf_init(&f->fb, &f->cam, &f->opt, env->log, err)))
+        goto done;
+    f->hcfg.xs = f->opt.xsamples > 0 ? f->opt.xsamples : 1;
+    f->hcfg.ys = f->opt.ysamples > 0 ? f->opt.ysamples : 1;
+    if (f->hcfg.xs > 64 || f->hcfg.ys > 64) {
+        rc = ry_errf(err, RY_EINVAL, "PixelSamples %d %d is more than 64 per axis", f->hcfg.xs,
+                     f->hcfg.ys);
+        goto done;
+    }
+    f->hcfg.jitter = f->opt.jitter && !ro->no_jitter;
+    f->hcfg.frame = f->opt.frame;
+    f->hcfg.othreshold = fminf(f->opt.othreshold[0], fminf(f->opt.othreshold[1], f->opt.othreshold[2]));
+    f->hcfg.depthfilter = f->opt.depthfilter;
+    f->hcfg.naov = f->fb.naov;
+
+    f->sframe.scene = scene;
+    f->sframe.world_to_camera = f->opt.world_to_camera;
+    ry_mat_invert(&f->opt.world_to_camera, &f->sframe.camera_to_world);
+    f->sframe.textures = env->textures;
+    char *tpath = join_path(ro->texture_path, f->opt.texture_path);
+    char *spath = join_path(ro->shader_path, f->opt.shader_path);
+    f->sframe.texture_path = tpath;
+    f->sframe.log = env->log;
+    f->sframe.shaders = env->shaders;
+    ry_shade_ctx setup_ctx;
+    ry_shade_ctx_init(&setup_ctx, &f->sframe);
+    rc = setup_objects(f, &setup_ctx, spath, err);
+    ry_shade_ctx_release(&setup_ctx);
+    size_t tsize = 1u << 16;
+    f->table = calloc(tsize, sizeof *f->table);
+    f->tmask = tsize - 1;
+    if (!rc && !f->table)
+        rc = ry_errf(err, RY_ENOMEM, "out of memory");
+    if (!rc)
+        rc = setup_roots(f, err);
+    stats->t[RY_T_SETUP] = ry_now() - t_start;
+    stats->prims = f->nroots;
+    if (!rc) {
+        int nt = ro->threads > 0 ? ro->threads : ncores();
+        int nb = f->nbx * f->nby;
+        if (nt > nb)
+            nt = nb;
+        stats->threads = nt;
+        worker *ws = calloc((size_t)nt, sizeof *ws);
+        pthread_t *th = calloc((size_t)nt, sizeof *th);
+        if (!ws || !th)
+            rc = ry_errf(err, RY_ENOMEM, "out of memory");
+        ry_progress_init(&f->progress, ro->progress, nb, stderr);
+        int started = 0;
+        for (int k = 0; !rc && k < nt; k++)
+            if (worker_init(f, &ws[k]))
+                rc = ry_errf(err, RY_ENOMEM, "out of memory for worker %d", k);
+        for (int k = 1; !rc && k < nt; k++) {
+            if (pthread_create(&th[k], NULL, worker_main, &ws[k]) != 0)
+                break;
+            started = k;
+        }
+        if (!rc)
+            worker_main(&ws[0]);
+        for (int k = 1; k <= started; k++)
+            pthread_join(th[k], NULL);
+        if (!rc)
+            ry_progress_finish(&f->progress);
+        ry_progress_destroy(&f->progress);
+        for (int k = 0; ws && k < nt; k++) {
+            ry_stats_add(stats, &ws[k].st);
+            worker_release(&ws[k]);
+        }
+        free(ws);
+        free(th);
+        if (!rc && atomic_load(&f->failed)) {
+            rc = f->first_err.code ? f->first_err.code : RY_EINTERNAL;
+            if (err)
+                *err = f->first_err;
+        }
+    }
+    stats->peak_grid_bytes = atomic_load(&f->peak_bytes);
+    if (!rc) {
+        double t0 = ry_now();
+        stats->t[RY_T_TOTAL] = t0 - t_start;
+        char sbuf[8][64];
+        snprintf(sbuf[0], 64, "%.3f", stats->t[RY_T_TOTAL]);
+        snprintf(sbuf[1], 64, "%ld", stats->micropolygons);
+        snprintf(sbuf[2], 64, "%ld", stats->grids);
+        snprintf(sbuf[3], 64, "%d", stats->threads);
+        snprintf(sbuf[4], 64, "%d %d", f->hcfg.xs, f->hcfg.ys);
+        snprintf(sbuf[5], 64, "%s %g %g", ry_pixfilter_name(f->pf), f->fw, f->fh);
+        ry_img_meta meta[] = {
+            {"Software", "reyes (REYES micropolygon renderer with Ptex)"},
+            {"reyes:render_seconds", sbuf[0]}, {"reyes:micropolygons", sbuf[1]},
+            {"reyes:grids", sbuf[2]}, {"reyes:threads", sbuf[3]},
+            {"reyes:pixel_samples", sbuf[4]}, {"reyes:pixel_filter", sbuf[5]},
+        };
+        rc = ry_framebuf_write(&f->fb, &f->opt, ro->output, meta, (int)(sizeof meta / sizeof *meta),
+                               env->log, err);
+        stats->t[RY_T_OUTPUT] = ry_now() - t0;
+    }
+    stats->t[RY_T_TOTAL] = ry_now() - t_start;
+    free(tpath);
+    free(spath);
+done:
+    frame_release(f);
+    free(f);
+    return rc;
+}

@@ -1,0 +1,350 @@
+/* shade.c: the shading context, lighting helpers and shader binding.
+ *
+ * Scratch memory is a chain of chunks that only grows: ry_shade_run resets
+ * the fill of every chunk after a grid, so steady-state shading allocates
+ * nothing.  Each light's L and Cl for the current grid live in scratch and
+ * are computed on first request (light_cache[k].done). */
+#include "shade.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "err.h"
+
+typedef struct ry_chunk {
+    struct ry_chunk *next;
+    size_t size, used;
+    _Alignas(16) unsigned char data[];
+} ry_chunk;
+
+typedef struct ry_light_eval {
+    int done, ambient;
+    ry_vec3 *L, *Cl;
+} ry_light_eval;
+
+void ry_shade_ctx_init(ry_shade_ctx *ctx, const ry_shade_frame *frame)
+{
+    memset(ctx, 0, sizeof *ctx);
+    ctx->frame = frame;
+}
+
+void ry_shade_ctx_release(ry_shade_ctx *ctx)
+{
+    for (ry_chunk *c = ctx->chunks, *n; c; c = n) {
+        n = c->next;
+        free(c);
+    }
+    free(ctx->light_cache);
+    ctx->chunks = NULL;
+    ctx->light_cache = NULL;
+    ctx->nlight_cache = 0;
+}
+
+static void scratch_reset(ry_shade_ctx *ctx)
+{
+    for (ry_chunk *c = ctx->chunks; c; c = c->next)
+        c->used = 0;
+}
+
+void *ry_shade_scratch(ry_shade_ctx *ctx, size_t bytes)
+{
+    bytes = (bytes + 15) & ~(size_t)15;
+    for (ry_chunk *c = ctx->chunks; c; c = c->next)
+        if (c->size - c->used >= bytes) {
+            void *p = c->data + c->used;
+            c->used += bytes;
+            return p;
+        }
+    size_t size = bytes > (1u << 20) ? bytes : (1u << 20);
+    ry_chunk *c = malloc(sizeof *c + size);
+    if (!c) {
+        fprintf(stderr, "reyes: out of memory for %zu bytes of shading scratch\n", bytes);
+        abort();
+    }
+    c->size = size;
+    c->used = bytes;
+    c->next = ctx->chunks;
+    ctx->chunks = c;
+    return c->data;
+}
+
+/* --- lights ---------------------------------------------------------------- */
+
+int ry_shade_nlights(ry_shade_ctx *ctx) { return ctx->obj ? ctx->obj->nlights : 0; }
+
+void ry_light_outputs(ry_shade_ctx *ctx, ry_vec3 **L, ry_vec3 **Cl)
+{
+    *L = ctx->out_L;
+    *Cl = ctx->out_Cl;
+}
+
+void ry_light_ambient(ry_shade_ctx *ctx) { ctx->out_ambient = 1; }
+
+int ry_shade_light(ry_shade_ctx *ctx, const ry_grid *g, int k, const ry_vec3 **L,
+                   const ry_vec3 **Cl)
+{
+    ry_light_eval *e = &ctx->light_cache[k];
+    if (!e->done) {
+        const ry_shader_inst *light = ctx->obj->lights[k];
+        e->L = ry_shade_scratch(ctx, (size_t)g->npts * sizeof(ry_vec3));
+        e->Cl = ry_shade_scratch(ctx, (size_t)g->npts * sizeof(ry_vec3));
+        memset(e->Cl, 0, (size_t)g->npts * sizeof(ry_vec3));
+        ctx->out_L = e->L;
+        ctx->out_Cl = e->Cl;
+        ctx->out_ambient = 0;
+        const ry_shader_inst *was = ctx->current;
+        ctx->current = light;
+        light->cls->shade(light, ctx, (ry_grid *)g);
+        ctx->current = was;
+        e->ambient = ctx->out_ambient;
+        e->done = 1;
+    }
+    *L = e->L;
+    *Cl = e->Cl;
+    return e->ambient;
+}
+
+void ry_shade_ambient(ry_shade_ctx *ctx, const ry_grid *g, ry_vec3 *out)
+{
+    for (int k = 0; k < ry_shade_nlights(ctx); k++) {
+        const ry_vec3 *L, *Cl;
+        if (!ry_shade_light(ctx, g, k, &L, &Cl))
+            continue;
+        for (int i = 0; i < g->npts; i++)
+            out[i] = ry_add(out[i], Cl[i]);
+    }
+}
+
+void ry_shade_diffuse(ry_shade_ctx *ctx, const ry_grid *g, const ry_vec3 *Nf, ry_vec3 *out)
+{
+    for (int k = 0; k < ry_shade_nlights(ctx); k++) {
+        const ry_vec3 *L, *Cl;
+        if (ry_shade_light(ctx, g, k, &L, &Cl))
+            continue;
+        for (int i = 0; i < g->npts; i++) {
+            float d = ry_dot(Nf[i], L[i]);
+            if (d > 0)
+                out[i] = ry_add(out[i], ry_scale(Cl[i], d));
+        }
+    }
+}
+
+void ry_shade_specular(ry_shade_ctx *ctx, const ry_grid *g, const ry_vec3 *Nf, const ry_vec3 *V,
+                       float roughness, ry_vec3 *out)
+{
+    float e = 1.0f / (roughness > 1e-4f ? roughness : 1e-4f);
+    for (int k = 0; k < ry_shade_nlights(ctx); k++) {
+        const ry_vec3 *L, *Cl;
+        if (ry_shade_light(ctx, g, k, &L, &Cl))
+            continue;
+        for (int i = 0; i < g->npts; i++) {
+            if (ry_dot(Nf[i], L[i]) <= 0)
+                continue;
+            ry_vec3 H = ry_norm(ry_add(L[i], V[i]));
+            float d = ry_dot(Nf[i], H);
+            if (d > 0)
+                out[i] = ry_add(out[i], ry_scale(Cl[i], powf(d, e)));
+        }
+    }
+}
+
+void ry_shade_faceforward(const ry_grid *g, ry_vec3 *Nf)
+{
+    for (int i = 0; i < g->npts; i++) {
+        ry_vec3 n = ry_norm(g->N[i]);
+        Nf[i] = ry_dot(n, g->I[i]) > 0 ? ry_scale(n, -1) : n;
+    }
+}
+
+void ry_shade_view(const ry_grid *g, ry_vec3 *V)
+{
+    for (int i = 0; i < g->npts; i++)
+        V[i] = ry_scale(ry_norm(g->I[i]), -1);
+}
+
+int ry_shade_space(ry_shade_ctx *ctx, const ry_shader_inst *inst, const char *space,
+                   ry_mat4 *to_camera)
+{
+    const ry_shade_frame *f = ctx->frame;
+    if (!strcmp(space, "camera") || !strcmp(space, "current")) {
+        *to_camera = ry_mat_identity();
+    } else if (!strcmp(space, "world")) {
+        *to_camera = f->world_to_camera;
+    } else if (!strcmp(space, "object") && ctx->obj) {
+        *to_camera = ctx->obj->object_to_camera;
+    } else if (!strcmp(space, "shader") && inst) {
+        *to_camera = inst->shader_to_camera;
+    } else {
+        const ry_coordsys *cs = f->scene ? ry_scene_coordsys(f->scene, space) : NULL;
+        if (!cs)
+            return -1;
+        *to_camera = ry_mat_mul(&cs->to_world, &f->world_to_camera);
+    }
+    return 0;
+}
+
+void ry_shade_warn_once(ry_shade_ctx *ctx, const char *key, const char *fmt, ...)
+{
+    char msg[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    const char *who = ctx->current ? ctx->current->cls->name : "shader";
+    char fullkey[1200];
+    snprintf(fullkey, sizeof fullkey, "shader:%s:%s", who, key);
+    ry_log_warn_once(ctx->frame->log, fullkey, NULL, 0, 0, "shader \"%s\": %s", who, msg);
+}
+
+/* --- running --------------------------------------------------------------- */
+
+int ry_shade_run(ry_shade_ctx *ctx, const ry_shade_object *obj, const ry_shader_inst *inst,
+                 ry_grid *g)
+{
+    ctx->obj = obj;
+    if (ctx->nlight_cache < obj->nlights) {
+        ry_light_eval *lc = realloc(ctx->light_cache, (size_t)obj->nlights * sizeof *lc);
+        if (!lc)
+            return RY_ENOMEM;
+        ctx->light_cache = lc;
+        ctx->nlight_cache = obj->nlights;
+    }
+    for (int k = 0; k < obj->nlights; k++)
+        ctx->light_cache[k].done = 0;
+    ctx->current = inst;
+    inst->cls->shade(inst, ctx, g);
+    ctx->current = NULL;
+    scratch_reset(ctx);
+    return 0;
+}
+
+/* --- binding --------------------------------------------------------------- */
+
+static const char *kind_name(ry_shader_kind k)
+{
+    switch (k) {
+    case RY_SHADER_SURFACE: return "surface";
+    case RY_SHADER_DISPLACEMENT: return "displacement";
+    case RY_SHADER_LIGHT: return "light";
+    default: return "imager";
+    }
+}
+
+/* Copies a given RIB value into a declared slot; returns 0 or -1 if the
+ * given value cannot be that parameter. */
+static int set_value(const ry_sparam_decl *d, const ry_param *p, ry_sval *v)
+{
+    if (d->type == RY_PT_STRING) {
+        if (!p->s || p->count < 1)
+            return -1;
+        v->s = p->s[0];
+        return 0;
+    }
+    int n = ry_ptype_size(d->type) * (d->arraylen > 0 ? d->arraylen : 1);
+    if (n > 16)
+        n = 16;
+    if (p->f && p->count >= n) {
+        memcpy(v->f, p->f, (size_t)n * sizeof(float));
+        return 0;
+    }
+    if (p->i && p->count >= n) {
+        for (int k = 0; k < n; k++)
+            v->f[k] = (float)p->i[k];
+        return 0;
+    }
+    /* A single float for a color: RenderMan accepts that for uniform grey. */
+    if (p->f && p->count == 1 && d->type == RY_PT_COLOR) {
+        v->f[0] = v->f[1] = v->f[2] = p->f[0];
+        return 0;
+    }
+    return -1;
+}
+
+int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind kind,
+                   const ry_mat4 *shader_to_camera, const char *shader_path,
+                   ry_shader_inst **out)
+{
+    const ry_shade_frame *f = ctx->frame;
+    const char *file = ref->loc.file;
+    int line = ref->loc.line;
+    char key[512];
+    *out = NULL;
+    const ry_shader_class *cls = ry_shader_lib_find(f->shaders, ref->name, shader_path);
+    if (!cls) {
+        snprintf(key, sizeof key, "noshader:%s", ref->name);
+        ry_log_warn_once(f->log, key, file, line, 0,
+                         "unknown %s shader \"%s\" (not built in, no %s.so on the shader path); "
+                         "using the default", kind_name(kind), ref->name, ref->name);
+        return RY_EINVAL;
+    }
+    if (cls->kind != kind) {
+        snprintf(key, sizeof key, "kind:%s", ref->name);
+        ry_log_warn_once(f->log, key, file, line, 0,
+                         "shader \"%s\" is a %s shader, not a %s shader; using the default",
+                         ref->name, kind_name(cls->kind), kind_name(kind));
+        return RY_EINVAL;
+    }
+    ry_shader_inst *inst = calloc(1, sizeof *inst);
+    ry_sval *val = calloc((size_t)(cls->nparams > 0 ? cls->nparams : 1), sizeof *val);
+    if (!inst || !val) {
+        free(inst);
+        free(val);
+        return RY_ENOMEM;
+    }
+    inst->cls = cls;
+    inst->val = val;
+    inst->shader_to_camera = *shader_to_camera;
+    for (int k = 0; k < cls->nparams; k++) {
+        memcpy(val[k].f, cls->params[k].dflt, sizeof val[k].f);
+        val[k].s = cls->params[k].sdflt;
+    }
+    for (int j = 0; j < ref->params.n; j++) {
+        const ry_param *p = &ref->params.p[j];
+        int k;
+        for (k = 0; k < cls->nparams; k++)
+            if (strcmp(cls->params[k].name, p->name) == 0)
+                break;
+        if (k == cls->nparams) {
+            snprintf(key, sizeof key, "param:%s:%s", ref->name, p->name);
+            ry_log_warn_once(f->log, key, file, line, 0,
+                             "shader \"%s\" has no parameter \"%s\"; ignored", ref->name, p->name);
+            continue;
+        }
+        if (set_value(&cls->params[k], p, &val[k]) != 0) {
+            snprintf(key, sizeof key, "ptype:%s:%s", ref->name, p->name);
+            ry_log_warn_once(f->log, key, file, line, 0,
+                             "shader \"%s\" parameter \"%s\" wants %s%s; value ignored",
+                             ref->name, p->name, cls->params[k].arraylen > 1 ? "an array of " : "a ",
+                             ry_ptype_name(cls->params[k].type));
+        }
+    }
+    /* Strings point into ref, which outlives the binding (the scene is
+     * frozen for the frame). */
+    if (cls->init) {
+        ctx->current = inst;
+        int rc = cls->init(inst, ctx);
+        ctx->current = NULL;
+        if (rc != 0) {
+            snprintf(key, sizeof key, "init:%s", ref->name);
+            ry_log_warn_once(f->log, key, file, line, 0,
+                             "shader \"%s\" failed to initialise; using the default", ref->name);
+            free(val);
+            free(inst);
+            return RY_EINVAL;
+        }
+    }
+    *out = inst;
+    return 0;
+}
+
+void ry_shader_inst_free(ry_shader_inst *inst)
+{
+    if (!inst)
+        return;
+    if (inst->cls->release)
+        inst->cls->release(inst);
+    free(inst->val);
+    free(inst);
+}

@@ -1,0 +1,158 @@
+/* shader.h: the interface between the renderer and shaders written in C.
+ *
+ * A shader is a class (name, kind, declared parameters with defaults, the
+ * grid variables it reads and writes) plus a function that runs over a
+ * whole grid at once.  The renderer binds a class to an object with the
+ * parameter values of a RIB Surface/Displacement/LightSource request; the
+ * values of one binding are a ry_shader_inst.
+ *
+ * Built-in classes are registered in registry.c.  User shaders are shared
+ * objects named NAME.so on the shader search path that export
+ *
+ *     const ry_shader_class ry_shader = { RY_SHADER_ABI, "NAME", ... };
+ *
+ * and may call every ry_shade_* function below (the reyes binary exports
+ * them).  See shaders/examples/ for a complete one.
+ *
+ * All positions and directions a shader sees are in camera space; a shader
+ * transforms its own parameters with ry_shade_xform_* when it needs another
+ * space.  Shaders must not keep pointers to grid arrays after returning. */
+#ifndef RY_SHADER_H
+#define RY_SHADER_H
+
+#include <stdint.h>
+
+#include "grid.h"
+#include "mathx.h"
+#include "param.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RY_SHADER_ABI 1
+
+typedef enum {
+    RY_SHADER_SURFACE,
+    RY_SHADER_DISPLACEMENT,
+    RY_SHADER_LIGHT,
+    RY_SHADER_IMAGER
+} ry_shader_kind;
+
+/* A declared parameter.  Floats, colors, points, vectors and normals keep
+ * their defaults in dflt (arraylen * element size floats, at most 16);
+ * strings in sdflt. */
+typedef struct ry_sparam_decl {
+    const char *name;
+    ry_ptype type;
+    int arraylen;   /* 1 for a scalar */
+    float dflt[16];
+    const char *sdflt;
+} ry_sparam_decl;
+
+/* The value of one parameter in one binding. */
+typedef struct ry_sval {
+    float f[16];
+    const char *s; /* owned by the instance */
+} ry_sval;
+
+typedef struct ry_shader_class ry_shader_class;
+typedef struct ry_shader_inst ry_shader_inst;
+typedef struct ry_shade_ctx ry_shade_ctx;
+
+struct ry_shader_inst {
+    const ry_shader_class *cls;
+    ry_sval *val;             /* [cls->nparams], in declaration order */
+    void *state;              /* whatever cls->init made; NULL if no init */
+    ry_mat4 shader_to_camera; /* "shader" space: the transform at the binding */
+};
+
+struct ry_shader_class {
+    int abi;                  /* RY_SHADER_ABI */
+    const char *name;
+    ry_shader_kind kind;
+    uint32_t reads;           /* RY_VAR_* the shader reads */
+    uint32_t writes;          /* RY_VAR_* it writes */
+    const ry_sparam_decl *params;
+    int nparams;
+    /* Optional: called once per binding; returns 0 or a negative code
+     * (the binding then falls back to the default shader, with a warning). */
+    int (*init)(ry_shader_inst *inst, ry_shade_ctx *ctx);
+    void (*shade)(const ry_shader_inst *inst, ry_shade_ctx *ctx, ry_grid *g);
+    void (*release)(ry_shader_inst *inst); /* optional: frees inst->state */
+};
+
+/* --- Services for shaders ------------------------------------------------ */
+
+/* Per-grid scratch memory, 16-byte aligned, released after the grid has
+ * been shaded.  Never NULL (the renderer aborts the grid on OOM). */
+void *ry_shade_scratch(ry_shade_ctx *ctx, size_t bytes);
+
+/* Lighting over the whole grid, from the lights that illuminate the object
+ * being shaded.  Nf is the forward-facing shading normal per point; V the
+ * unit vector toward the eye (-normalize(I)).  Results are added into out
+ * (npts colors), which the caller initialises. */
+void ry_shade_ambient(ry_shade_ctx *ctx, const ry_grid *g, ry_vec3 *out);
+void ry_shade_diffuse(ry_shade_ctx *ctx, const ry_grid *g, const ry_vec3 *Nf, ry_vec3 *out);
+void ry_shade_specular(ry_shade_ctx *ctx, const ry_grid *g, const ry_vec3 *Nf, const ry_vec3 *V,
+                       float roughness, ry_vec3 *out);
+
+/* An illuminance loop for shaders that light in their own way: the number
+ * of lights, and light k evaluated at the grid's points: L[i] is the unit
+ * vector from the point toward the light, Cl[i] the colour arriving.
+ * Returns 1 for an ambient light (L undefined), 0 otherwise. */
+int ry_shade_nlights(ry_shade_ctx *ctx);
+int ry_shade_light(ry_shade_ctx *ctx, const ry_grid *g, int k, const ry_vec3 **L,
+                   const ry_vec3 **Cl);
+
+/* For light shaders: the arrays to fill for the grid being lit (L: unit
+ * vector from the point toward the light; Cl: colour arriving, zeroed
+ * beforehand).  An ambient light calls ry_light_ambient and fills only Cl. */
+void ry_light_outputs(ry_shade_ctx *ctx, ry_vec3 **L, ry_vec3 **Cl);
+void ry_light_ambient(ry_shade_ctx *ctx);
+
+/* Shading helpers. */
+void ry_shade_faceforward(const ry_grid *g, ry_vec3 *Nf); /* unit N facing -I */
+void ry_shade_view(const ry_grid *g, ry_vec3 *V);          /* -normalize(I) */
+
+/* Named spaces: "camera"/"current", "world", "object", "shader", "screen"
+ * is not supported; a coordinate system from the scene.  Returns 0 and the
+ * transform from that space to camera space, or -1 if unknown. */
+int ry_shade_space(ry_shade_ctx *ctx, const ry_shader_inst *inst, const char *space,
+                   ry_mat4 *to_camera);
+
+/* Ptex lookups over the whole grid, by file name through the renderer's
+ * shared texture cache, with the grid's own du x dv as the footprint.  out
+ * receives npts * nchan floats.  A missing or bad texture fills `missing`
+ * (nchan floats, or zeros when NULL) and warns once per file.  Returns the
+ * number of channels the file actually has from firstchan (<= nchan), or
+ * 0 when the texture could not be used. */
+typedef struct ry_ptex_lookup {
+    const char *filter;  /* "point" "bilinear" "box" "gaussian" "bicubic" "bspline"
+                          * "catmullrom" "mitchell"; NULL = "bspline" */
+    float width;         /* footprint scale, 0 = 1 */
+    float blur;
+    float sharpness;     /* bicubic only */
+    int lerp;
+    int firstchan;
+    int nchan;
+    int faceoffset;      /* added to the grid's face id */
+    const float *missing;
+} ry_ptex_lookup;
+int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const ry_ptex_lookup *lk,
+                  float *out);
+
+/* Messages, attributed to the shader binding; warn_once drops repeats of key. */
+void ry_shade_warn_once(ry_shade_ctx *ctx, const char *key, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/* --- Registry -------------------------------------------------------------- */
+
+/* The built-in class of that name and kind, or NULL. */
+const ry_shader_class *ry_shader_builtin(const char *name);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
