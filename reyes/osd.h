@@ -15,7 +15,8 @@
  *     at its 1st..3rd vertex.
  * Derivatives are with respect to that face's own (u, v) (for subfaces, the
  * subface's u and v: the shim corrects OpenSubdiv 3.5.0, which returns them
- * twice too large there). */
+ * twice too large there, and which flips the sign of second derivatives on
+ * half of the Loop sub-triangles). */
 #ifndef RY_OSD_H
 #define RY_OSD_H
 
@@ -77,10 +78,15 @@ int ry_osd_ptex_is_hole(const ry_osd *osd, int ptex);
  * fill 3 entries and set adjfaces[3] = -1, adjedges[3] = 0. */
 void ry_osd_ptex_adjacency(const ry_osd *osd, int ptex, int adjfaces[4], int adjedges[4]);
 
-/* Evaluates n points of one Ptex face at (u[i], v[i]).  Outputs are 3*n
- * floats each; any output pointer may be NULL to skip it.  d2 receives
- * three vectors per point (Puu, Puv, Pvv: 9*n floats).  Positions are in
- * the mesh's space.  Returns 0, or RY_EINVAL for a bad ptex id or a hole. */
+/* Evaluates n points of one Ptex face at (u[i], v[i]), clamped to the
+ * face's domain ([0,1]^2, or the triangle u + v <= 1 for Loop).  Outputs
+ * are 3*n floats each; any output pointer may be NULL to skip it.  d2
+ * receives three vectors per point (Puu, Puv, Pvv: 9*n floats).  Positions
+ * are in the mesh's space.  A point on an edge shared by two faces comes
+ * out the same from either side to within a few 1e-7 of the mesh's size,
+ * but not always bitwise: evaluate shared points from one canonical face
+ * where bits matter.  Returns 0, or
+ * RY_EINVAL for a bad ptex id or a hole. */
 int ry_osd_eval(const ry_osd *osd, int ptex, int n, const float *u, const float *v, float *P,
                 float *dPdu, float *dPdv, float *d2);
 
@@ -89,7 +95,11 @@ int ry_osd_eval(const ry_osd *osd, int ptex, int n, const float *u, const float 
  * control points of the patches covering it, restricted to the rectangle
  * where the patch type allows).  Writes at most maxpts points (3 floats
  * each) and returns how many there are in all (call again with a larger
- * buffer if the result exceeds maxpts), or a negative error. */
+ * buffer if the result exceeds maxpts): 0 for a hole, a negative error for
+ * a bad ptex id or an empty rectangle (u0 > u1 or v0 > v1).  Regular
+ * patches give the Bezier net of the surface over the part of the
+ * rectangle they cover; Loop patches the Bezier net over the whole patch;
+ * Gregory end caps their control points. */
 int ry_osd_hull(const ry_osd *osd, int ptex, float u0, float u1, float v0, float v1, float *pts,
                 int maxpts);
 

@@ -34,8 +34,13 @@ using namespace OpenSubdiv;
 typedef Far::PatchTable::PatchHandle Handle;
 
 /* Deep enough that semi-sharp creases up to sharpness 6 are resolved by
- * regular patches; what is left near extraordinary vertices goes to Gregory
- * end caps, which are watertight with their neighbours. */
+ * regular patches; what is left near extraordinary vertices goes to end
+ * caps.  Gregory end caps are OpenSubdiv's recommended, most accurate
+ * kind; B-spline end caps would make every patch polynomial (tighter
+ * hulls) and passed the same seam tests here, but approximate the surface
+ * near extraordinary vertices more coarsely, and bounds only need to be
+ * conservative: a Gregory patch's basis is non-negative, so its 20 control
+ * points bound it. */
 static const int ISOLATION = 6;
 
 namespace {
@@ -59,7 +64,7 @@ struct ry_osd {
     std::vector<int> adjf, adje;                /* 4 per ptex face */
     std::vector<int> pstart;                    /* ptex -> its patches in phandle (CSR) */
     std::vector<Handle> phandle;
-    double bez3[4][4], bez1[2][2], bezt4[15][15]; /* inverse Bernstein interpolation matrices */
+    double bez3[4][4], bezt4[15][15]; /* inverse Bernstein interpolation matrices */
 };
 
 /* --- validation and topology ------------------------------------------------------------ */
@@ -231,13 +236,10 @@ static int tidx(int i, int j) { return j * 5 - j * (j - 1) / 2 + i; }
 
 static void bezier_tables(ry_osd *o)
 {
-    double m3[16], m1[4], mt[225];
+    double m3[16], mt[225];
     for (int k = 0; k < 4; k++)
         for (int i = 0; i < 4; i++)
             m3[k * 4 + i] = binom(3, i) * std::pow(k / 3.0, i) * std::pow(1 - k / 3.0, 3 - i);
-    for (int k = 0; k < 2; k++)
-        for (int i = 0; i < 2; i++)
-            m1[k * 2 + i] = i == k;
     for (int kj = 0; kj <= 4; kj++)
         for (int ki = 0; ki + kj <= 4; ki++) {
             double s = ki / 4.0, t = kj / 4.0, w = 1 - s - t;
@@ -249,7 +251,6 @@ static void bezier_tables(ry_osd *o)
                 }
         }
     invert(4, m3, &o->bez3[0][0]);
-    invert(2, m1, &o->bez1[0][0]);
     invert(15, mt, &o->bezt4[0][0]);
 }
 
@@ -261,9 +262,8 @@ static int build(const ry_osd_desc *d, ry_osd *o, ry_err *err)
 
     /* Crease chains become vertex pairs; pairs that are not mesh edges are
      * dropped here (as RenderMan does) instead of making OpenSubdiv warn. */
-    std::vector<int> nf, ne, pairs;
+    std::vector<int> pairs;
     std::vector<float> weights;
-    base_neighbours(d, fstart, nf, ne);
     std::vector<long long> edges;
     for (int f = 0; f < d->nfaces; f++)
         for (int i = 0, n = d->nverts[f]; i < n; i++) {
@@ -437,8 +437,9 @@ static int hull_patch(const ry_osd *o, const Handle &h, double u0, double u1, do
         /* One polynomial over the patch: its Bezier net over the clipped
          * rectangle, from values at lattice nodes (this includes the
          * boundary-mask extrapolation OpenSubdiv applies to the weights). */
+        static const double id2[4] = {1, 0, 0, 1}; /* a bilinear patch: its corners */
         int deg = t == Far::PatchDescriptor::REGULAR ? 3 : 1;
-        const double *m = deg == 3 ? &o->bez3[0][0] : &o->bez1[0][0];
+        const double *m = deg == 3 ? &o->bez3[0][0] : id2;
         for (int j = 0; j <= deg; j++)
             for (int i = 0; i <= deg; i++) {
                 eval_patch(o, h, u0 + (u1 - u0) * i / deg, v0 + (v1 - v0) * j / deg, 0, e);

@@ -296,17 +296,19 @@ Test(osd, limit_positions_agree_across_every_shared_edge)
 {
     char names[64][64];
     int ptex[64], n = mesh_names(names, ptex), total = 0;
+    double worst = 0;
     for (int i = 0; i < n; i++) {
         char rel[128];
         snprintf(rel, sizeof rel, "meshes/%.63s.obj", names[i]);
         tmesh *t = tm_load(rel, RY_OSD_CATMARK, 1);
         int edges = 0;
-        worst_seam(t, &edges);
+        worst = fmax(worst, worst_seam(t, &edges));
         cr_assert_gt(edges, 0, "%s has no interior edges?", names[i]);
         total += edges;
         tm_free(t);
     }
     cr_assert_gt(total, 10000);
+    cr_log_info("%d shared Ptex edges, largest gap %.3g of the bounding-box diagonal", total, worst);
 }
 
 Test(osd, loop_and_bilinear_seams)
