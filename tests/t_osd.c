@@ -869,3 +869,43 @@ Test(osd, concurrent_evaluation_gives_the_same_bits)
         free(j[k].out);
     tm_free(t);
 }
+
+/* Arbitrary topology (repeated vertices, edges used three times, faces
+ * folded onto each other) builds or fails cleanly, and what builds
+ * evaluates and bounds. */
+Test(osd, random_topology_never_crashes)
+{
+    unsigned s = 2024;
+    float P[3 * 12];
+    for (int i = 0; i < 36; i++)
+        P[i] = frand(&s);
+    int built = 0, iters = getenv("OSD_FUZZ_ITERS") ? atoi(getenv("OSD_FUZZ_ITERS")) : 300;
+    for (int it = 0; it < iters; it++) {
+        int nf = 1 + (int)(frand(&s) * 8), nv[8], vv[64], k = 0;
+        for (int f = 0; f < nf; f++) {
+            nv[f] = 3 + (int)(frand(&s) * 4);
+            for (int i = 0; i < nv[f]; i++)
+                vv[k++] = (int)(frand(&s) * (it % 2 ? 12 : 6));
+        }
+        ry_osd_desc d = {.scheme = it % 3 == 0 ? RY_OSD_BILINEAR : RY_OSD_CATMARK,
+                         .boundary = (ry_osd_boundary)(it % 3), .npoints = 12, .P = P, .nfaces = nf,
+                         .nverts = nv, .verts = vv};
+        ry_osd *o;
+        ry_err e = {0};
+        int rc = ry_osd_new(&d, &o, &e);
+        if (rc) {
+            cr_assert(rc < 0 && e.msg[0]);
+            continue;
+        }
+        float pts[3 * 256], u[3] = {0, 0.5f, 1}, v[3] = {0.3f, 0.5f, 1}, out[9], du[9], dv[9], d2[27];
+        for (int p = 0; p < ry_osd_num_ptex(o); p++) {
+            if (ry_osd_ptex_is_hole(o, p))
+                continue;
+            cr_assert_eq(ry_osd_eval(o, p, 3, u, v, out, du, dv, d2), 0);
+            cr_assert_geq(ry_osd_hull(o, p, 0.2f, 0.7f, 0, 1, pts, 256), 0);
+        }
+        ry_osd_free(o);
+        built++;
+    }
+    cr_assert_gt(built, iters / 2);
+}
