@@ -13,8 +13,9 @@
  * patches overlapping a rectangle.
  *
  * Everything is built in ry_osd_new and never changed afterwards: the
- * queries are const and need no locks.  Every entry point catches C++
- * exceptions and turns them into ry_err codes. */
+ * queries are const and need no locks.  Every entry point that allocates
+ * or calls into OpenSubdiv catches C++ exceptions and turns them into
+ * ry_err codes (the others only read our own arrays). */
 #include "osd.h"
 
 #include <opensubdiv/far/patchMap.h>

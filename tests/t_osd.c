@@ -909,3 +909,57 @@ Test(osd, random_topology_never_crashes)
     }
     cr_assert_gt(built, iters / 2);
 }
+
+/* With boundary EDGE_ONLY a valence-2 corner is smooth: the boundary is the
+ * cubic B-spline of the boundary polygon, whose limit at a vertex is
+ * (prev + 4 v + next) / 6.  OpenSubdiv's legacy sharp-corner patches
+ * (on by default) would put the corner at v itself. */
+Test(osd, edge_only_corners_are_smooth)
+{
+    tmesh *t = tm_load("meshes/catmark_flap.obj", RY_OSD_CATMARK, 1);
+    cr_assert_eq(t->bnd, RY_OSD_BOUNDARY_EDGE_ONLY);
+    const float cu[4] = {0, 1, 1, 0}, cv[4] = {0, 0, 1, 1};
+    int corners = 0;
+    for (int f = 0; f < t->m.nfaces; f++) {
+        const int *q = t->m.verts + 4 * f;
+        cr_assert_eq(t->m.nverts[f], 4);
+        for (int c = 0; c < 4; c++) {
+            int users = 0;
+            for (int i = 0; i < t->m.nindices; i++)
+                users += t->m.verts[i] == q[c];
+            if (users != 1)
+                continue;
+            const float *a = t->m.P + 3 * q[(c + 3) % 4], *v = t->m.P + 3 * q[c], *b = t->m.P + 3 * q[(c + 1) % 4];
+            float P[3], L[3];
+            for (int k = 0; k < 3; k++)
+                L[k] = (a[k] + 4 * v[k] + b[k]) / 6;
+            eval1(t, f, cu[c], cv[c], P, NULL, NULL, NULL);
+            cr_expect_lt(dist3(P, L), 1e-5 * t->diag, "face %d corner %d: %g from the smooth limit", f, c,
+                         dist3(P, L) / t->diag);
+            corners++;
+        }
+    }
+    cr_assert_gt(corners, 0);
+    tm_free(t);
+}
+
+/* OpenSubdiv fills derivative weights only for whole orders; asking for
+ * one output alone must still give it. */
+Test(osd, outputs_do_not_depend_on_which_others_are_asked_for)
+{
+    tmesh *t = tm_load("meshes/catmark_nonquads.obj", RY_OSD_CATMARK, 1);
+    float u[5] = {0.1f, 0.3f, 0.5f, 0.7f, 0.93f}, v[5] = {0.2f, 0.9f, 0.5f, 0.05f, 0.6f};
+    for (int p = 0; p < ry_osd_num_ptex(t->osd); p++) {
+        float P[15], du[15], dv[15], d2[45], x[45];
+        cr_assert_eq(ry_osd_eval(t->osd, p, 5, u, v, P, du, dv, d2), 0);
+        cr_assert_eq(ry_osd_eval(t->osd, p, 5, u, v, x, NULL, NULL, NULL), 0);
+        cr_assert_eq(memcmp(x, P, sizeof P), 0);
+        cr_assert_eq(ry_osd_eval(t->osd, p, 5, u, v, NULL, x, NULL, NULL), 0);
+        cr_assert_eq(memcmp(x, du, sizeof du), 0);
+        cr_assert_eq(ry_osd_eval(t->osd, p, 5, u, v, NULL, NULL, x, NULL), 0);
+        cr_assert_eq(memcmp(x, dv, sizeof dv), 0);
+        cr_assert_eq(ry_osd_eval(t->osd, p, 5, u, v, NULL, NULL, NULL, x), 0);
+        cr_assert_eq(memcmp(x, d2, sizeof d2), 0);
+    }
+    tm_free(t);
+}
