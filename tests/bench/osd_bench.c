@@ -16,6 +16,8 @@
 #include "obj.h"
 #include "osd.h"
 
+#define TWO_PI 6.283185307179586
+
 static double now(void)
 {
     struct timespec ts;
@@ -37,7 +39,7 @@ static void torus(mesh *m, int n)
     m->verts = malloc(sizeof(int) * (size_t)m->nidx);
     for (int j = 0; j < n; j++)
         for (int i = 0; i < n; i++) {
-            double a = 2 * M_PI * i / n, b = 2 * M_PI * j / n, r = 3 + cos(b);
+            double a = TWO_PI * i / n, b = TWO_PI * j / n, r = 3 + cos(b);
             float *p = m->P + 3 * (j * n + i);
             p[0] = (float)(r * cos(a)), p[1] = (float)(r * sin(a)), p[2] = (float)sin(b);
             int f = j * n + i, i1 = (i + 1) % n, j1 = (j + 1) % n;
