@@ -8,7 +8,32 @@
  * Unimplemented requests and options warn once (file:line, name) through the
  * log and reading goes on.  A syntax error, a missing archive, an include
  * loop or too deep nesting stop reading with an error "file:line:col: what
- * was expected" in err and a negative return. */
+ * was expected" in err and a negative return.
+ *
+ * What the reader does beyond the RI basics, and how:
+ *   - Frames: options set inside FrameBegin/FrameEnd are restored at
+ *     FrameEnd; each WorldEnd hands over one scene whose opt.frame is the
+ *     FrameBegin number (0 for a world outside any frame).  frame_first and
+ *     frame_last filter on that number (last 0 = no upper bound); filtered
+ *     worlds are still parsed, but no geometry is built for them.
+ *   - ReadArchive "name" looks, in order, beside the file that reads it, on
+ *     Option "searchpath" "archive", on opts.archive_path, then in the
+ *     current directory.  Archives nest at most max_include_depth deep, and
+ *     an archive that is already open (an include loop) is an error naming
+ *     the chain.  A name ending in ".obj" (any case) is not RIB: it is loaded
+ *     with ry_obj_load as a Catmull-Clark mesh with the current attributes
+ *     and transform, like a SubdivisionMesh at that place.
+ *   - Option "searchpath": "&" is the previous value, "@" (the renderer's
+ *     default places, which it always searches) is dropped, and a relative
+ *     entry is made relative to the directory of the file that sets it.
+ *   - IfBegin/ElseIf/Else/IfEnd are evaluated ($Frame, $user:name,
+ *     comparisons, && || !, =~); MotionBegin blocks use their first sample;
+ *     ObjectBegin and ArchiveBegin bodies are skipped with a warning.
+ *   - "__faceindex" or "faceid" that numbers a mesh's faces base, base+1,
+ *     ... becomes ry_mesh.faceindex_base; Attribute "user" goes to
+ *     attrs.user by name, other unknown attributes as "category:name".
+ * Not supported: the binary RIB encoding (a clear error), motion blur,
+ * instancing, quadrics other than Sphere, patches, curves, points. */
 #ifndef RY_RIB_H
 #define RY_RIB_H
 

@@ -1,0 +1,667 @@
+/* rib_geom.c: geometry requests, decoded, validated and handed to ri.c.
+ * SPDX-License-Identifier: Apache-2.0
+ *
+ * Every mesh request ends in one ry_mesh that obeys the invariants scene.h
+ * promises: every face has >= 3 vertices, every vertex index is in
+ * [0, npoints), "P" holds exactly 3 * npoints floats, every other primitive
+ * variable holds as many values as its class asks for (constant 1,
+ * uniform nfaces, vertex/varying npoints, facevarying/facevertex nindices,
+ * times the size of its type), and tag indices point at real vertices and
+ * faces.  Anything else is an error naming the file and line, so nothing
+ * downstream ever checks again.
+ *
+ * A "__faceindex" or "faceid" primitive variable that numbers the faces
+ * base, base+1, ... (constant, uniform, or facevarying with one value per
+ * face repeated at its corners, as Maya's exporter writes it) becomes
+ * faceindex_base; any other numbering stays in prims with a warning. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "obj.h"
+#include "rib_int.h"
+
+static int oom(ryi_req *q) { return ryi_req_fail(q, NULL, RY_ENOMEM, "out of memory"); }
+
+/* Removes the parameter called name from pl into *out; 1 if found. */
+static int take_param(ry_paramlist *pl, const char *name, ry_param *out)
+{
+    for (int k = pl->n - 1; k >= 0; k--)
+        if (strcmp(pl->p[k].name, name) == 0) {
+            *out = pl->p[k];
+            memmove(&pl->p[k], &pl->p[k + 1], (size_t)(pl->n - k - 1) * sizeof *pl->p);
+            pl->n--;
+            return 1;
+        }
+    return 0;
+}
+
+static const char *class_name(ry_pclass c)
+{
+    static const char *n[] = {"constant", "uniform", "varying", "vertex", "facevarying",
+                              "facevertex"};
+    return (unsigned)c < 6 ? n[c] : "?";
+}
+
+/* Takes "P" (or "Pw", divided through) out of pl into m->P / m->npoints. */
+static int take_points(ryi_req *q, ry_paramlist *pl, ry_mesh *m)
+{
+    ry_param p;
+    if (take_param(pl, "P", &p)) {
+        if (p.decl.type != RY_PT_POINT || p.decl.arraylen != 1) {
+            ry_param_free(&p);
+            return ryi_req_fail(q, NULL, RY_EPARSE, "\"P\" must be declared point");
+        }
+        m->P = p.f;
+        m->npoints = p.count / 3;
+        p.f = NULL;
+        ry_param_free(&p);
+        return RY_OK;
+    }
+    if (take_param(pl, "Pw", &p)) {
+        if (p.decl.type != RY_PT_HPOINT || p.decl.arraylen != 1) {
+            ry_param_free(&p);
+            return ryi_req_fail(q, NULL, RY_EPARSE, "\"Pw\" must be declared hpoint");
+        }
+        int n = p.count / 4;
+        float *P = malloc((size_t)(n ? n : 1) * 3 * sizeof *P);
+        if (!P) {
+            ry_param_free(&p);
+            return oom(q);
+        }
+        for (int k = 0; k < n; k++) {
+            float w = p.f[4 * k + 3];
+            if (w == 0) {
+                free(P);
+                ry_param_free(&p);
+                return ryi_req_fail(q, NULL, RY_EINVAL, "\"Pw\" point %d has w = 0", k);
+            }
+            for (int j = 0; j < 3; j++)
+                P[3 * k + j] = p.f[4 * k + j] / w;
+        }
+        m->P = P;
+        m->npoints = n;
+        ry_param_free(&p);
+        return RY_OK;
+    }
+    return ryi_req_fail(q, NULL, RY_EPARSE, "expected a \"P\" parameter with the vertex positions");
+}
+
+/* Integer value of a one-number-per-element variable, or -1 if it has no
+ * integral value at k. */
+static int int_value(const ry_param *p, int k, int *out)
+{
+    if (p->i) {
+        *out = p->i[k];
+        return 0;
+    }
+    return p->f ? ryi_to_int(p->f[k], out) : -1;
+}
+
+static void map_faceindex(ryi_req *q, ry_mesh *m)
+{
+    static const char *names[] = {"__faceindex", "faceid"};
+    for (int nk = 0; nk < 2; nk++) {
+        const ry_param *p = ry_paramlist_find(&m->prims, names[nk]);
+        if (!p || ry_ptype_size(p->decl.type) != 1 || p->decl.arraylen != 1 || p->s)
+            continue;
+        int base = 0, ok = int_value(p, 0, &base) == 0, v;
+        switch (p->decl.klass) {
+        case RY_PC_CONSTANT:
+            break;
+        case RY_PC_UNIFORM:
+            for (int f = 0; ok && f < m->nfaces; f++)
+                ok = int_value(p, f, &v) == 0 && (long long)v == (long long)base + f;
+            break;
+        case RY_PC_FACEVARYING:
+        case RY_PC_FACEVERTEX:
+            for (int f = 0, c = 0; ok && f < m->nfaces; c += m->nverts[f], f++)
+                for (int j = 0; ok && j < m->nverts[f]; j++)
+                    ok = int_value(p, c + j, &v) == 0 && (long long)v == (long long)base + f;
+            break;
+        default:
+            ok = 0;
+        }
+        if (!ok) {
+            char detail[64];
+            snprintf(detail, sizeof detail, "faceindex:%s", names[nk]);
+            ryi_req_warn_once(q, detail,
+                              "%s: \"%s\" does not number the faces consecutively; kept as a "
+                              "primitive variable, Ptex face ids follow the face order",
+                              q->name, names[nk]);
+            continue;
+        }
+        m->faceindex_base = base;
+        ry_param tmp;
+        if (take_param(&m->prims, names[nk], &tmp))
+            ry_param_free(&tmp);
+        return;
+    }
+}
+
+/* Checks faces, indices and the value counts of every primitive variable,
+ * and moves P and the primitive variables into m (pl is emptied). */
+static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
+{
+    int rc = take_points(q, pl, m);
+    if (rc)
+        return rc;
+    for (int f = 0, c = 0; f < m->nfaces; c += m->nverts[f], f++)
+        for (int j = 0; j < m->nverts[f]; j++) {
+            int v = m->verts[c + j];
+            if (v < 0 || v >= m->npoints)
+                return ryi_req_fail(q, NULL, RY_EINVAL,
+                                    "face %d names vertex %d, outside [0, %d) (the points in \"P\")",
+                                    f, v, m->npoints);
+        }
+    for (int k = 0; k < pl->n; k++) {
+        const ry_param *p = &pl->p[k];
+        long long per = 1;
+        switch (p->decl.klass) {
+        case RY_PC_CONSTANT: per = 1; break;
+        case RY_PC_UNIFORM: per = m->nfaces; break;
+        case RY_PC_VARYING:
+        case RY_PC_VERTEX: per = m->npoints; break;
+        default: per = m->nindices;
+        }
+        long long elem = (long long)ry_ptype_size(p->decl.type) * p->decl.arraylen;
+        if ((long long)p->count != per * elem)
+            return ryi_req_fail(q, NULL, RY_EINVAL,
+                                "\"%s\" (%s %s%s) needs %lld x %lld = %lld values, got %d", p->name,
+                                class_name(p->decl.klass), ry_ptype_name(p->decl.type),
+                                p->decl.arraylen > 1 ? "[]" : "", per, elem, per * elem, p->count);
+    }
+    m->prims = *pl;
+    *pl = (ry_paramlist){0};
+    map_faceindex(q, m);
+    return RY_OK;
+}
+
+/* nverts/verts checks shared by every polygonal request; the arrays are
+ * moved into m. */
+static int set_faces(ryi_req *q, ry_mesh *m, int *nverts, int nfaces, int *verts, int nindices)
+{
+    m->nverts = nverts;
+    m->nfaces = nfaces;
+    m->verts = verts;
+    m->nindices = nindices;
+    if (nfaces == 0)
+        return ryi_req_fail(q, NULL, RY_EINVAL, "the mesh has no faces");
+    long long sum = 0;
+    for (int f = 0; f < nfaces; f++) {
+        if (nverts[f] < 3)
+            return ryi_req_fail(q, NULL, RY_EINVAL, "face %d has %d vertices; at least 3 are needed",
+                                f, nverts[f]);
+        sum += nverts[f];
+    }
+    if (sum != nindices)
+        return ryi_req_fail(q, NULL, RY_EINVAL,
+                            "the face sizes add up to %lld vertices, but %d vertex indices are given",
+                            sum, nindices);
+    return RY_OK;
+}
+
+static int add_mesh(ryi_req *q, ry_mesh *m)
+{
+    ry_object obj;
+    memset(&obj, 0, sizeof obj);
+    obj.kind = RY_GEOM_MESH;
+    obj.u.mesh = *m;
+    memset(m, 0, sizeof *m);
+    return ryi_ri_add_object(q->ri, &q->loc, &obj, q->err);
+}
+
+/* ----------------------------------------------------------- tags */
+
+static int append_ints(int **dst, int *n, const int *src, int k)
+{
+    if (k == 0)
+        return 0;
+    int *nd = realloc(*dst, (size_t)(*n + k) * sizeof *nd);
+    if (!nd)
+        return -1;
+    memcpy(nd + *n, src, (size_t)k * sizeof *nd);
+    *dst = nd;
+    *n += k;
+    return 0;
+}
+
+static int append_floats(float **dst, int n, const float *src, int k)
+{
+    float *nd = realloc(*dst, (size_t)(n + k) * sizeof *nd);
+    if (!nd)
+        return -1;
+    memcpy(nd + n, src, (size_t)k * sizeof *nd);
+    *dst = nd;
+    return 0;
+}
+
+static int check_verts(ryi_req *q, const char *tag, const ry_mesh *m, const int *v, int n)
+{
+    for (int k = 0; k < n; k++)
+        if (v[k] < 0 || v[k] >= m->npoints)
+            return ryi_req_fail(q, NULL, RY_EINVAL, "tag \"%s\" names vertex %d, outside [0, %d)",
+                                tag, v[k], m->npoints);
+    return RY_OK;
+}
+
+static int apply_tag(ryi_req *q, ry_mesh *m, const char *tag, const int *iv, int ni,
+                     const float *fv, int nf)
+{
+    int rc;
+    if (strcmp(tag, "interpolateboundary") == 0) {
+        int v = ni > 0 ? iv[0] : 1; /* bare tag: the classic "edges and corners" */
+        if (v < 0 || v > 2)
+            return ryi_req_fail(q, NULL, RY_EINVAL,
+                                "interpolateboundary %d: expected 0, 1 (edges and corners) or 2 "
+                                "(edges only)",
+                                v);
+        m->boundary = v == 0 ? RY_BOUNDARY_NONE : v == 1 ? RY_BOUNDARY_EDGE_AND_CORNER
+                                                         : RY_BOUNDARY_EDGE_ONLY;
+    } else if (strcmp(tag, "facevaryinginterpolateboundary") == 0) {
+        m->fvar_boundary = ni > 0 ? iv[0] : 1;
+    } else if (strcmp(tag, "crease") == 0) {
+        if ((rc = check_verts(q, tag, m, iv, ni)))
+            return rc;
+        if (ni < 2 || !(nf == 1 || nf == ni - 1))
+            return ryi_req_fail(q, NULL, RY_EINVAL,
+                                "crease needs >= 2 vertices and 1 sharpness (or one per edge), got "
+                                "%d and %d",
+                                ni, nf);
+        /* One sharpness per edge: split the chain into its edges. */
+        int chains = nf == 1 ? 1 : ni - 1;
+        for (int c = 0; c < chains; c++) {
+            int len = chains == 1 ? ni : 2, first = chains == 1 ? 0 : c;
+            int nv = 0, cn = m->ncreases;
+            for (int k = 0; k < m->ncreases; k++)
+                nv += m->crease_nverts[k];
+            if (append_ints(&m->crease_verts, &nv, iv + first, len) != 0 ||
+                append_ints(&m->crease_nverts, &cn, &len, 1) != 0 ||
+                append_floats(&m->crease_sharp, m->ncreases, fv + first, 1) != 0)
+                return oom(q);
+            m->ncreases++;
+        }
+    } else if (strcmp(tag, "corner") == 0) {
+        if ((rc = check_verts(q, tag, m, iv, ni)))
+            return rc;
+        if (!(nf == ni || (nf == 1 && ni >= 1)))
+            return ryi_req_fail(q, NULL, RY_EINVAL,
+                                "corner needs one sharpness per vertex (or one for all), got %d "
+                                "vertices and %d",
+                                ni, nf);
+        for (int k = 0; k < ni; k++) {
+            int n = m->ncorners;
+            if (append_ints(&m->corner_verts, &n, &iv[k], 1) != 0 ||
+                append_floats(&m->corner_sharp, m->ncorners, &fv[nf == 1 ? 0 : k], 1) != 0)
+                return oom(q);
+            m->ncorners++;
+        }
+    } else if (strcmp(tag, "hole") == 0) {
+        for (int k = 0; k < ni; k++)
+            if (iv[k] < 0 || iv[k] >= m->nfaces)
+                return ryi_req_fail(q, NULL, RY_EINVAL, "hole names face %d, outside [0, %d)",
+                                    iv[k], m->nfaces);
+        if (append_ints(&m->holes, &m->nholes, iv, ni) != 0)
+            return oom(q);
+    } else {
+        char detail[160];
+        snprintf(detail, sizeof detail, "tag:%.100s", tag);
+        ryi_req_warn_once(q, detail, "SubdivisionMesh tag \"%s\" is not supported and is ignored",
+                          tag);
+    }
+    return RY_OK;
+}
+
+typedef struct tags {
+    const char *const *names;
+    int ntags;
+    int *nargs;
+    int nnargs;
+    int *ints;
+    int nints;
+    const double *floats;
+    int nfloats;
+} tags;
+
+static int read_tags(ryi_req *q, tags *t)
+{
+    int rc;
+    const double *fl;
+    if ((rc = ryi_req_str_array(q, "tags", &t->names, &t->ntags)) ||
+        (rc = ryi_req_int_array(q, "tag argument counts", &t->nargs, &t->nnargs)) ||
+        (rc = ryi_req_int_array(q, "tag integer arguments", &t->ints, &t->nints)) ||
+        (rc = ryi_req_num_array(q, "tag float arguments", &fl, &t->nfloats)))
+        return rc;
+    t->floats = fl;
+    int per = t->ntags > 0 && t->nnargs == 3 * t->ntags ? 3 : 2;
+    if (t->nnargs != per * t->ntags)
+        return ryi_req_fail(q, NULL, RY_EPARSE,
+                            "expected 2 (or 3) argument counts per tag, got %d for %d tags",
+                            t->nnargs, t->ntags);
+    if (per == 3) { /* newer RIB: string arguments follow */
+        const char *const *sv;
+        int ns;
+        if ((rc = ryi_req_str_array(q, "tag string arguments", &sv, &ns)))
+            return rc;
+    }
+    long long si = 0, sf = 0;
+    for (int k = 0; k < t->ntags; k++) {
+        int a = t->nargs[per * k], b = t->nargs[per * k + 1];
+        if (a < 0 || b < 0)
+            return ryi_req_fail(q, NULL, RY_EPARSE, "tag \"%s\" has a negative argument count",
+                                t->names[k]);
+        si += a;
+        sf += b;
+    }
+    if (si != t->nints || sf != t->nfloats)
+        return ryi_req_fail(q, NULL, RY_EPARSE,
+                            "the tag counts ask for %lld integers and %lld floats, but %d and %d "
+                            "are given",
+                            si, sf, t->nints, t->nfloats);
+    return RY_OK;
+}
+
+static int apply_tags(ryi_req *q, ry_mesh *m, const tags *t)
+{
+    int per = t->ntags > 0 && t->nnargs == 3 * t->ntags ? 3 : 2;
+    int io = 0, fo = 0;
+    for (int k = 0; k < t->ntags; k++) {
+        int ni = t->nargs[per * k], nf = t->nargs[per * k + 1];
+        float *fv = malloc((size_t)(nf ? nf : 1) * sizeof *fv);
+        if (!fv)
+            return oom(q);
+        for (int j = 0; j < nf; j++) { /* sharpness beyond 1e30 is infinitely sharp anyway */
+            double d = t->floats[fo + j];
+            fv[j] = d > 1e30 ? 1e30f : d < -1e30 ? -1e30f : (float)d;
+        }
+        int rc = apply_tag(q, m, t->names[k], t->ints + io, ni, fv, nf);
+        free(fv);
+        if (rc)
+            return rc;
+        io += ni;
+        fo += nf;
+    }
+    return RY_OK;
+}
+
+/* ------------------------------------------------------------- requests */
+
+int ryi_geom_subdivision_mesh(ryi_req *q)
+{
+    const char *scheme;
+    int *nverts = NULL, *verts = NULL, nf = 0, nv = 0;
+    tags t;
+    memset(&t, 0, sizeof t);
+    ry_paramlist pl = {0};
+    ry_mesh m;
+    memset(&m, 0, sizeof m);
+    int rc;
+    if ((rc = ryi_req_string(q, "scheme", &scheme)) ||
+        (rc = ryi_req_int_array(q, "vertex counts", &nverts, &nf)) ||
+        (rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)))
+        goto done;
+    const ryi_arg *a = ryi_req_peek(q);
+    if (a && a->is_array && (a->kind == RYI_ARG_STR || a->n == 0) && (rc = read_tags(q, &t)))
+        goto done;
+    if ((rc = ryi_req_params(q, &pl)))
+        goto done;
+    if (strcmp(scheme, "catmull-clark") == 0)
+        m.scheme = RY_SCHEME_CATMARK;
+    else if (strcmp(scheme, "loop") == 0)
+        m.scheme = RY_SCHEME_LOOP;
+    else if (strcmp(scheme, "bilinear") == 0)
+        m.scheme = RY_SCHEME_BILINEAR;
+    else {
+        rc = ryi_req_fail(q, &q->args[0], RY_EINVAL,
+                          "expected scheme \"catmull-clark\", \"loop\" or \"bilinear\", got \"%.60s\"",
+                          scheme);
+        goto done;
+    }
+    rc = set_faces(q, &m, nverts, nf, verts, nv);
+    nverts = verts = NULL;
+    if (rc)
+        goto done;
+    if (m.scheme == RY_SCHEME_LOOP)
+        for (int f = 0; f < m.nfaces; f++)
+            if (m.nverts[f] != 3) {
+                rc = ryi_req_fail(q, NULL, RY_EINVAL,
+                                  "the loop scheme needs triangles, but face %d has %d vertices", f,
+                                  m.nverts[f]);
+                goto done;
+            }
+    if ((rc = finish_mesh(q, &m, &pl)) || (rc = apply_tags(q, &m, &t)))
+        goto done;
+    if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+        rc = add_mesh(q, &m);
+done:
+    free(nverts);
+    free(verts);
+    free(t.nargs);
+    free(t.ints);
+    ry_paramlist_free(&pl);
+    ry_mesh_free(&m);
+    return rc;
+}
+
+int ryi_geom_points_polygons(ryi_req *q)
+{
+    int *nverts = NULL, *verts = NULL, nf = 0, nv = 0;
+    ry_paramlist pl = {0};
+    ry_mesh m;
+    memset(&m, 0, sizeof m);
+    int rc;
+    if ((rc = ryi_req_int_array(q, "vertex counts", &nverts, &nf)) ||
+        (rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)) ||
+        (rc = ryi_req_params(q, &pl)))
+        goto done;
+    m.scheme = RY_SCHEME_BILINEAR;
+    m.boundary = RY_BOUNDARY_EDGE_AND_CORNER;
+    rc = set_faces(q, &m, nverts, nf, verts, nv);
+    nverts = verts = NULL;
+    if (rc || (rc = finish_mesh(q, &m, &pl)))
+        goto done;
+    if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+        rc = add_mesh(q, &m);
+done:
+    free(nverts);
+    free(verts);
+    ry_paramlist_free(&pl);
+    ry_mesh_free(&m);
+    return rc;
+}
+
+/* Holes are not supported: each polygon keeps its first loop, and the
+ * facevarying values of the dropped loops go with them. */
+int ryi_geom_points_general_polygons(ryi_req *q)
+{
+    int *nloops = NULL, *nverts = NULL, *verts = NULL, np = 0, nl = 0, nv = 0;
+    int *fn = NULL, *fv = NULL;
+    char *keep = NULL;
+    ry_paramlist pl = {0};
+    ry_mesh m;
+    memset(&m, 0, sizeof m);
+    int rc;
+    if ((rc = ryi_req_int_array(q, "loop counts", &nloops, &np)) ||
+        (rc = ryi_req_int_array(q, "vertex counts", &nverts, &nl)) ||
+        (rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)) ||
+        (rc = ryi_req_params(q, &pl)))
+        goto done;
+    long long sl = 0, sv = 0;
+    for (int k = 0; k < np; k++) {
+        if (nloops[k] < 1) {
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "polygon %d has %d loops", k, nloops[k]);
+            goto done;
+        }
+        sl += nloops[k];
+    }
+    if (sl != nl) {
+        rc = ryi_req_fail(q, NULL, RY_EINVAL, "the loop counts add up to %lld, but %d loops are given",
+                          sl, nl);
+        goto done;
+    }
+    for (int k = 0; k < nl; k++) {
+        if (nverts[k] < 0) {
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "loop %d has %d vertices", k, nverts[k]);
+            goto done;
+        }
+        sv += nverts[k];
+    }
+    if (sv != nv) {
+        rc = ryi_req_fail(q, NULL, RY_EINVAL,
+                          "the loop sizes add up to %lld vertices, but %d vertex indices are given",
+                          sv, nv);
+        goto done;
+    }
+    fn = malloc((size_t)(np ? np : 1) * sizeof *fn);
+    fv = malloc((size_t)(nv ? nv : 1) * sizeof *fv);
+    keep = calloc((size_t)(nv ? nv : 1), 1);
+    if (!fn || !fv || !keep) {
+        rc = oom(q);
+        goto done;
+    }
+    int li = 0, vi = 0, kept = 0, dropped = 0;
+    for (int p = 0; p < np; p++)
+        for (int l = 0; l < nloops[p]; l++, li++) {
+            if (l == 0) {
+                fn[p] = nverts[li];
+                for (int j = 0; j < nverts[li]; j++) {
+                    keep[vi + j] = 1;
+                    fv[kept++] = verts[vi + j];
+                }
+            } else {
+                dropped++;
+            }
+            vi += nverts[li];
+        }
+    if (dropped) {
+        ryi_req_warn_once(q, "holes", "PointsGeneralPolygons: holes are not supported; only the "
+                          "outer loop of each polygon is kept");
+        for (int k = 0; k < pl.n; k++) {
+            ry_param *p = &pl.p[k];
+            if (p->decl.klass != RY_PC_FACEVARYING && p->decl.klass != RY_PC_FACEVERTEX)
+                continue;
+            int elem = ry_ptype_size(p->decl.type) * p->decl.arraylen;
+            if ((long long)p->count != (long long)nv * elem)
+                continue; /* finish_mesh reports the count */
+            int w = 0;
+            for (int c = 0; c < nv; c++)
+                if (keep[c]) {
+                    for (int e = 0; e < elem; e++) {
+                        if (p->f)
+                            p->f[w * elem + e] = p->f[c * elem + e];
+                        else if (p->i)
+                            p->i[w * elem + e] = p->i[c * elem + e];
+                        else { /* strings: free the dropped ones */
+                            char *s = p->s[c * elem + e];
+                            p->s[c * elem + e] = NULL;
+                            p->s[w * elem + e] = s;
+                        }
+                    }
+                    w++;
+                }
+            if (p->s)
+                for (int c = w * elem; c < p->count; c++)
+                    free(p->s[c]), p->s[c] = NULL;
+            p->count = w * elem;
+        }
+    }
+    m.scheme = RY_SCHEME_BILINEAR;
+    m.boundary = RY_BOUNDARY_EDGE_AND_CORNER;
+    rc = set_faces(q, &m, fn, np, fv, kept);
+    fn = fv = NULL;
+    if (rc || (rc = finish_mesh(q, &m, &pl)))
+        goto done;
+    for (int k = 0; k < nv; k++)
+        if (verts[k] < 0 || verts[k] >= m.npoints) {
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "a hole loop names vertex %d, outside [0, %d)",
+                              verts[k], m.npoints);
+            goto done;
+        }
+    if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+        rc = add_mesh(q, &m);
+done:
+    free(nloops);
+    free(nverts);
+    free(verts);
+    free(fn);
+    free(fv);
+    free(keep);
+    ry_paramlist_free(&pl);
+    ry_mesh_free(&m);
+    return rc;
+}
+
+int ryi_geom_polygon(ryi_req *q)
+{
+    ry_paramlist pl = {0};
+    ry_mesh m;
+    memset(&m, 0, sizeof m);
+    int rc = ryi_req_params(q, &pl);
+    if (rc)
+        goto done;
+    const ry_param *P = ry_paramlist_find(&pl, "P");
+    if (!P) {
+        rc = ryi_req_fail(q, NULL, RY_EPARSE, "expected a \"P\" parameter with the vertex positions");
+        goto done;
+    }
+    int n = P->count / 3;
+    int *nverts = malloc(sizeof *nverts), *verts = malloc((size_t)(n ? n : 1) * sizeof *verts);
+    if (!nverts || !verts) {
+        free(nverts);
+        free(verts);
+        rc = oom(q);
+        goto done;
+    }
+    nverts[0] = n;
+    for (int k = 0; k < n; k++)
+        verts[k] = k;
+    m.scheme = RY_SCHEME_BILINEAR;
+    m.boundary = RY_BOUNDARY_EDGE_AND_CORNER;
+    if ((rc = set_faces(q, &m, nverts, 1, verts, n)) || (rc = finish_mesh(q, &m, &pl)))
+        goto done;
+    if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+        rc = add_mesh(q, &m);
+done:
+    ry_paramlist_free(&pl);
+    ry_mesh_free(&m);
+    return rc;
+}
+
+int ryi_geom_sphere(ryi_req *q)
+{
+    float v[4];
+    ry_paramlist pl = {0};
+    int rc = ryi_req_floats(q, "radius zmin zmax thetamax", 4, v);
+    if (rc || (rc = ryi_req_params(q, &pl))) {
+        ry_paramlist_free(&pl);
+        return rc;
+    }
+    if (pl.n > 0)
+        ryi_req_warn_once(q, "params", "Sphere: primitive variables are not supported and are "
+                          "ignored");
+    ry_paramlist_free(&pl);
+    if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+        return RY_OK;
+    ry_object obj;
+    memset(&obj, 0, sizeof obj);
+    obj.kind = RY_GEOM_SPHERE;
+    obj.u.sphere = (ry_sphere){v[0], v[1], v[2], v[3]};
+    return ryi_ri_add_object(q->ri, &q->loc, &obj, q->err);
+}
+
+int ryi_geom_obj(ryi_ri *ri, const ryi_loc *loc, const char *path, ry_err *err)
+{
+    if (!ryi_ri_wants_geometry(ri, loc, "ReadArchive"))
+        return RY_OK;
+    ry_mesh m;
+    memset(&m, 0, sizeof m);
+    ry_err oerr = {0, ""};
+    int rc = ry_obj_load(path, &m, &oerr);
+    if (rc)
+        return ry_errf(err, rc, "%s:%d: ReadArchive: %s", loc->file, loc->line, oerr.msg);
+    ry_object obj;
+    memset(&obj, 0, sizeof obj);
+    obj.kind = RY_GEOM_MESH;
+    obj.u.mesh = m;
+    return ryi_ri_add_object(ri, loc, &obj, err);
+}
