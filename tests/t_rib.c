@@ -1,0 +1,1319 @@
+/* t_rib.c: the RIB reader, from tokens to scenes.
+ * SPDX-License-Identifier: Apache-2.0
+ *
+ * Two kinds of tests.  The legacy RIBs in ../shared/ptex-legacy were
+ * exported by Maya for RenderMan long before this project: their expected
+ * meshes come from the OBJ files beside them (counted here with code that
+ * shares nothing with the reader), their camera from the camera position
+ * Maya wrote into a user attribute, and everything else from reading the
+ * RIB text by eye (the line is quoted in a comment).  The small scenes
+ * written inline check one rule each, with values worked out by hand. */
+#include <criterion/criterion.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <zlib.h>
+
+#include "rib.h"
+#include "testutil.h"
+
+#define MAXF 8
+
+typedef struct run {
+    ry_scene *s[MAXF];
+    int n;
+    int rc;
+    ry_err err;
+    char *log;
+    int warnings;
+    int stop_after; /* callback returns stop_value after this many frames */
+    int stop_value;
+} run;
+
+static int keep(void *ud, ry_scene *s)
+{
+    run *r = ud;
+    if (r->n < MAXF)
+        r->s[r->n++] = s;
+    else
+        ry_scene_free(s);
+    if (r->stop_after && r->n >= r->stop_after)
+        return r->stop_value;
+    return 0;
+}
+
+static void run_free(run *r)
+{
+    for (int k = 0; k < r->n; k++)
+        ry_scene_free(r->s[k]);
+    free(r->log);
+    memset(r, 0, sizeof *r);
+}
+
+/* Reads a file (text == NULL) or a buffer, capturing the log. */
+static void read_any(run *r, const char *name, const char *text, size_t len,
+                     const ry_rib_opts *o)
+{
+    size_t loglen = 0;
+    char *logbuf = NULL;
+    FILE *lf = open_memstream(&logbuf, &loglen);
+    cr_assert(lf);
+    ry_log *log = ry_log_new(lf, RY_NORMAL);
+    cr_assert(log);
+    memset(&r->err, 0, sizeof r->err);
+    if (text)
+        r->rc = ry_rib_read_buffer(name, text, len, o, keep, r, log, &r->err);
+    else
+        r->rc = ry_rib_read_file(name, o, keep, r, log, &r->err);
+    r->warnings = ry_log_warnings(log);
+    ry_log_free(log);
+    fclose(lf);
+    r->log = logbuf;
+}
+
+static void read_text(run *r, const char *text) { read_any(r, "t.rib", text, strlen(text), NULL); }
+static void read_file(run *r, const char *path) { read_any(r, path, NULL, 0, NULL); }
+
+static int count_substr(const char *hay, const char *needle)
+{
+    int n = 0;
+    for (const char *p = hay; (p = strstr(p, needle)); p += strlen(needle))
+        n++;
+    return n;
+}
+
+static const ry_object *obj(const run *r, int frame, int k)
+{
+    cr_assert(frame < r->n, "only %d frames", r->n);
+    cr_assert(k < r->s[frame]->nobjects, "only %d objects", r->s[frame]->nobjects);
+    return &r->s[frame]->objects[k];
+}
+
+static const ry_mesh *mesh(const run *r, int k)
+{
+    const ry_object *o = obj(r, 0, k);
+    cr_assert_eq(o->kind, RY_GEOM_MESH);
+    return &o->u.mesh;
+}
+
+static void assert_ok(const run *r)
+{
+    cr_assert_eq(r->rc, 0, "rc %d: %s\nlog:\n%s", r->rc, r->err.msg, r->log ? r->log : "");
+}
+
+static void assert_translation(const ry_mat4 *m, float x, float y, float z)
+{
+    cr_assert_float_eq(m->m[3][0], x, 1e-5);
+    cr_assert_float_eq(m->m[3][1], y, 1e-5);
+    cr_assert_float_eq(m->m[3][2], z, 1e-5);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            cr_assert_float_eq(m->m[i][j], i == j ? 1.0f : 0.0f, 1e-6);
+}
+
+/* The camera's position in world space: the world_to_camera inverse
+ * applied to the camera-space origin. */
+static ry_vec3 camera_position(const ry_scene *s)
+{
+    ry_mat4 inv;
+    cr_assert_eq(ry_mat_invert(&s->opt.world_to_camera, &inv), 0);
+    return ry_xform_point(&inv, ry_v3(0, 0, 0));
+}
+
+/* An OBJ counted independently: faces, points, indices and (0-based)
+ * face-vertex lists of its "v" and "f" lines. */
+typedef struct objcount {
+    int nfaces, npoints, nindices;
+    int verts[4096];
+    int nverts[1024];
+    float P[3 * 1024];
+} objcount;
+
+static void count_obj(const char *path, objcount *c)
+{
+    memset(c, 0, sizeof *c);
+    char *text = tu_read_file(path, NULL);
+    cr_assert(text, "cannot read %s", path);
+    for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+        if (line[0] == 'v' && line[1] == ' ') {
+            cr_assert(c->npoints < 1024);
+            sscanf(line + 2, "%f %f %f", &c->P[3 * c->npoints], &c->P[3 * c->npoints + 1],
+                   &c->P[3 * c->npoints + 2]);
+            c->npoints++;
+        } else if (line[0] == 'f' && line[1] == ' ') {
+            int nv = 0;
+            for (char *p = line + 1; *p;) {
+                while (*p == ' ')
+                    p++;
+                if (!*p || *p == '\r')
+                    break;
+                c->verts[c->nindices + nv++] = atoi(p) - 1;
+                while (*p && *p != ' ')
+                    p++;
+            }
+            c->nverts[c->nfaces++] = nv;
+            c->nindices += nv;
+        }
+    }
+    free(text);
+}
+
+/* ================================================ the legacy Maya RIBs */
+
+Test(rib_legacy, bordermodes)
+{
+    const char *modes[] = {"black", "clamp", "periodic"};
+    for (int k = 0; k < 3; k++) {
+        char rel[128], want[64];
+        snprintf(rel, sizeof rel, "ptex-legacy/bordermodes/%s.rib", modes[k]);
+        run r = {0};
+        read_file(&r, tu_shared(rel));
+        assert_ok(&r);
+        /* Nothing in these files is outside what the reader implements. */
+        cr_expect_eq(r.warnings, 0, "%s", r.log);
+        cr_assert_eq(r.n, 1);
+        const ry_options *o = &r.s[0]->opt;
+        cr_expect_eq(o->frame, 1);                        /* FrameBegin 1 */
+        cr_expect_eq(o->xres, 512);                       /* Format 512 512 1 */
+        cr_expect_eq(o->yres, 512);
+        cr_expect_eq(o->xsamples, 3);                     /* PixelSamples 3 3 */
+        cr_expect_eq(o->projection, RY_PROJ_ORTHOGRAPHIC);
+        cr_expect(o->screen_set);                         /* ScreenWindow -.5 .5 -.5 .5 */
+        cr_expect_float_eq(o->screen[0], -0.5f, 1e-7);
+        cr_expect_float_eq(o->screen[3], 0.5f, 1e-7);
+        cr_expect_float_eq(o->near_clip, 0.905669f, 1e-7); /* Clipping 0.905669 1.20561 */
+        cr_expect_float_eq(o->far_clip, 1.20561f, 1e-7);
+        cr_assert_eq(o->ndisplays, 1);                    /* Display "clamp.tif" "it" "rgba" */
+        snprintf(want, sizeof want, "%s.tif", modes[k]);
+        cr_expect_str_eq(o->displays[0].name, want);
+        cr_expect_str_eq(o->displays[0].type, "it");
+        cr_expect_str_eq(o->displays[0].mode, "rgba");
+        cr_expect(o->shader_path && strstr(o->shader_path, "bordermodes"), "%s", o->shader_path);
+        /* "Scale 1 1 -1" after the ConcatTransform negates its z column. */
+        const float w2c[4][4] = {{0.998752f, 0, 0.049945f, 0},
+                                 {0, 1, 0, 0},
+                                 {0.049945f, 0, -0.998752f, 0},
+                                 {0, 0, 1.055641f, 1}};
+        for (int i = 0; i < 4; i++)
+            for (int j = 0; j < 4; j++)
+                cr_expect_float_eq(o->world_to_camera.m[i][j], w2c[i][j], 1e-6, "[%d][%d]", i, j);
+        /* The plane (z = 0) is then 1.0556 in front of the camera: inside
+         * the clipping range the file chose for it. */
+        ry_vec3 c = ry_xform_point(&o->world_to_camera, ry_v3(0, 0, 0));
+        cr_expect(c.z > o->near_clip && c.z < o->far_clip);
+
+        cr_assert_eq(r.s[0]->nobjects, 1);
+        const ry_object *ob = obj(&r, 0, 0);
+        cr_expect_str_eq(ob->attrs.name, "pPlanez");
+        cr_expect_str_eq(ob->attrs.surface.name, "ptextest");
+        snprintf(want, sizeof want, "%s.ptx", modes[k]);
+        cr_expect_str_eq(ry_param_string(&ob->attrs.surface.params, "mapname", ""), want);
+        cr_expect_eq(ob->attrs.reverse_orientation, 1); /* one ReverseOrientation before */
+        cr_expect_float_eq(ob->attrs.shading_rate, 2.0f, 0); /* ShadingRate 2 */
+        cr_expect_eq(ob->attrs.sides, 2);
+        assert_translation(&ob->attrs.object_to_world, 0, 0, 0);
+        const ry_mesh *m = &ob->u.mesh;
+        cr_expect_eq(m->scheme, RY_SCHEME_CATMARK);
+        cr_assert_eq(m->nfaces, 1);
+        cr_assert_eq(m->nindices, 4);
+        const int verts[4] = {0, 1, 3, 2};
+        for (int j = 0; j < 4; j++)
+            cr_expect_eq(m->verts[j], verts[j]);
+        cr_assert_eq(m->npoints, 4);
+        cr_expect_float_eq(m->P[0], -0.5f, 0);
+        cr_expect_float_eq(m->P[9], 0.5f, 0);
+        cr_expect_float_eq(m->P[10], 0.5f, 0);
+        /* ["interpolateboundary"] [0 0]: the bare tag, edges and corners. */
+        cr_expect_eq(m->boundary, RY_BOUNDARY_EDGE_AND_CORNER);
+        /* "uniform integer faceid" [0] numbers the one face from 0. */
+        cr_expect_eq(m->faceindex_base, 0);
+        cr_expect_null(ry_paramlist_find(&m->prims, "faceid"));
+        const ry_param *st = ry_paramlist_find(&m->prims, "st");
+        cr_assert(st);
+        cr_expect_eq(st->decl.klass, RY_PC_FACEVARYING);
+        cr_expect_eq(st->decl.arraylen, 2);
+        cr_assert_eq(st->count, 8);
+        cr_expect_float_eq(st->f[0], -0.2f, 1e-7);
+        cr_expect_float_eq(st->f[2], 1.2f, 1e-7);
+        const ry_param *n = ry_paramlist_find(&m->prims, "N");
+        cr_assert(n);
+        cr_expect_eq(n->decl.type, RY_PT_NORMAL);
+        cr_expect_eq(n->count, 12);
+        run_free(&r);
+    }
+}
+
+Test(rib_legacy, cube)
+{
+    objcount oc;
+    count_obj(tu_shared("ptex-legacy/cube/cube.obj"), &oc);
+    run r = {0};
+    read_file(&r, tu_shared("ptex-legacy/cube/cube.rib"));
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    const ry_scene *s = r.s[0];
+    const ry_options *o = &s->opt;
+    cr_expect_eq(o->xres, 1024);
+    cr_expect_eq(o->projection, RY_PROJ_PERSPECTIVE);
+    cr_expect_float_eq(o->fov, 54.432098f, 1e-5);          /* "fov" [54.432098] */
+    cr_expect_str_eq(o->pixel_filter, "separable-catmull-rom"); /* PixelFilter ... 4 4 */
+    cr_expect_float_eq(o->filter_width[0], 4.0f, 0);
+    cr_expect_eq(o->xsamples, 5);
+    cr_expect_eq(o->eyesplits, 3);                         /* Option "limits" "eyesplits" [3] */
+    cr_expect_eq(o->bucket_w, 16);
+    cr_expect_eq(o->gridsize, 256);
+    cr_expect_eq(o->texture_memory, (size_t)32768 * 1024); /* KiB */
+    cr_expect_float_eq(o->othreshold[1], 0.99599999f, 1e-7);
+    cr_expect_eq(o->jitter, 1);
+    cr_expect_eq(o->depthfilter, RY_DEPTH_MIN);
+    cr_expect_str_eq(o->displays[0].name, "untitled.0001.tif");
+    /* Maya wrote the camera's world position into "xgCamera":
+     * "false,-1.840427,-1.551293,4.245284". */
+    ry_vec3 cam = camera_position(s);
+    cr_expect_float_eq(cam.x, -1.840427f, 1e-4);
+    cr_expect_float_eq(cam.y, -1.551293f, 1e-4);
+    cr_expect_float_eq(cam.z, 4.245284f, 1e-4);
+
+    /* Named in the world block: _YTOZ is "Rotate -90 1 0 0", which by the
+     * right-hand rule about +x turns +y into -z. */
+    const ry_coordsys *cs = ry_scene_coordsys(s, "_YTOZ");
+    cr_assert(cs);
+    ry_vec3 y = ry_xform_vector(&cs->to_world, ry_v3(0, 1, 0));
+    cr_expect_float_eq(y.x, 0.0f, 1e-6);
+    cr_expect_float_eq(y.y, 0.0f, 1e-6);
+    cr_expect_float_eq(y.z, -1.0f, 1e-6);
+    /* "CoordSysTransform _YTOZ" then "CoordinateSystem worldspace". */
+    const ry_coordsys *ws = ry_scene_coordsys(s, "worldspace");
+    cr_assert(ws);
+    for (int i = 0; i < 16; i++)
+        cr_expect_float_eq(ws->to_world.m[i / 4][i % 4], cs->to_world.m[i / 4][i % 4], 1e-7);
+    cr_expect(ry_scene_coordsys(s, "_XTOZ"));
+
+    cr_assert_eq(s->nobjects, 1);
+    const ry_object *ob = obj(&r, 0, 0);
+    cr_expect_str_eq(ob->attrs.name, "hc_polySurface1Tile0001_xxxxXX");
+    cr_expect_str_eq(ob->attrs.surface.name, "ptextest");
+    const ry_paramlist *sp = &ob->attrs.surface.params;
+    cr_expect_str_eq(ry_param_string(sp, "mapname", ""), "text/cube.ptx");
+    cr_expect_str_eq(ry_param_string(sp, "filter", ""), "bspline");
+    cr_expect_float_eq(ry_param_float(sp, "width", 0), 10.0f, 0);
+    cr_expect_float_eq(ry_param_float(sp, "lerp", 1), 0.0f, 0);
+    cr_expect_str_eq(ry_param_string(&ob->attrs.user, "shaderSurf", ""), "true");
+    /* ConcatTransform identity, then [-1 0 0 0  0 -1 0 0  0 0 1 0  0 0 0 1]. */
+    const ry_mat4 *m2w = &ob->attrs.object_to_world;
+    cr_expect_float_eq(m2w->m[0][0], -1.0f, 0);
+    cr_expect_float_eq(m2w->m[1][1], -1.0f, 0);
+    cr_expect_float_eq(m2w->m[2][2], 1.0f, 0);
+    cr_expect_float_eq(m2w->m[3][0], 0.0f, 0);
+
+    const ry_mesh *m = mesh(&r, 0);
+    cr_expect_eq(m->scheme, RY_SCHEME_CATMARK);
+    cr_expect_eq(oc.nfaces, 72); /* also the face count of text/cube.ptx */
+    cr_expect_eq(m->nfaces, oc.nfaces);
+    cr_expect_eq(m->npoints, oc.npoints);
+    cr_expect_eq(m->nindices, oc.nindices);
+    for (int f = 0; f < m->nfaces; f++)
+        cr_expect_eq(m->nverts[f], 4);
+    /* "facevarying float __faceindex" [0 0 0 0 1 1 1 1 ...]: face f is f. */
+    cr_expect_eq(m->faceindex_base, 0);
+    cr_expect_null(ry_paramlist_find(&m->prims, "__faceindex"));
+    cr_expect_eq(m->boundary, RY_BOUNDARY_NONE); /* no interpolateboundary tag */
+    /* ErrorHandler "printonce" is line 50 and not implemented. */
+    cr_expect(strstr(r.log, "cube.rib:50: warning: ErrorHandler"), "%s", r.log);
+    run_free(&r);
+}
+
+/* tritest.rib and uv.rib share the mesh in tritest_obj.rib, which is the
+ * same as tritest.obj: compare point by point and face by face. */
+static void check_tritest_mesh(const run *r)
+{
+    objcount oc;
+    count_obj(tu_shared("ptex-legacy/nonquad/tritest.obj"), &oc);
+    cr_assert_eq(r->s[0]->nobjects, 1);
+    const ry_object *ob = obj(r, 0, 0);
+    cr_expect(strstr(ob->loc.file, "tritest_obj.rib"), "%s", ob->loc.file);
+    cr_expect_eq(ob->loc.line, 3);
+    cr_expect_str_eq(ob->attrs.name, "pPlane2");
+    /* ConcatTransform translation (21.230429 0 -3.8245997) plus
+     * Translate -1.6054616 0 -2.1016016. */
+    assert_translation(&ob->attrs.object_to_world, 21.230429f - 1.6054616f, 0,
+                       -3.8245997f - 2.1016016f);
+    const ry_mesh *m = &ob->u.mesh;
+    cr_assert_eq(m->nfaces, oc.nfaces);
+    cr_assert_eq(m->nindices, oc.nindices);
+    cr_assert_eq(m->npoints, oc.npoints);
+    for (int f = 0; f < m->nfaces; f++)
+        cr_expect_eq(m->nverts[f], oc.nverts[f], "face %d", f);
+    for (int k = 0; k < m->nindices; k++)
+        cr_expect_eq(m->verts[k], oc.verts[k], "index %d", k);
+    for (int k = 0; k < 3 * m->npoints; k++)
+        cr_expect_float_eq(m->P[k], oc.P[k], 2e-6, "P[%d]", k);
+    /* Ptex faces: a quad is one, an n-gon n; pPlane1Unsub.ptx has 21. */
+    int nptex = 0;
+    for (int f = 0; f < m->nfaces; f++)
+        nptex += m->nverts[f] == 4 ? 1 : m->nverts[f];
+    cr_expect_eq(nptex, 21);
+    /* ["interpolateboundary" "facevaryinginterpolateboundary"] [1 0 1 0] [2 0] */
+    cr_expect_eq(m->boundary, RY_BOUNDARY_EDGE_ONLY);
+    cr_expect_eq(m->fvar_boundary, 0);
+    cr_expect_eq(m->faceindex_base, 0); /* "constant integer __faceindex" [0] */
+    cr_expect_eq(m->prims.n, 0);
+}
+
+static void check_tritest_camera(const ry_scene *s)
+{
+    /* "xgCamera" ["false,21.219160,16.512901,-0.596395"] */
+    ry_vec3 cam = camera_position(s);
+    cr_expect_float_eq(cam.x, 21.219160f, 1e-3);
+    cr_expect_float_eq(cam.y, 16.512901f, 1e-3);
+    cr_expect_float_eq(cam.z, -0.596395f, 1e-3);
+    cr_expect_float_eq(s->opt.fov, 54.432129f, 1e-5);
+    cr_expect_str_eq(s->opt.pixel_filter, "mitchell");
+    const ry_display *d = &s->opt.displays[0];
+    cr_expect_str_eq(d->mode, "rgba");
+    /* Declare "originOffset" "constant float[2]", then "originOffset" [0 0]. */
+    const ry_param *oo = ry_paramlist_find(&d->params, "originOffset");
+    cr_assert(oo);
+    cr_expect_eq(oo->decl.arraylen, 2);
+    cr_expect_eq(oo->count, 2);
+    cr_expect_eq(ry_param_int(&d->params, "merge", -1), 0);
+    cr_expect(strstr(ry_param_string(&d->params, "dspyParams", ""), "-port 7000"));
+}
+
+Test(rib_legacy, tritest)
+{
+    run r = {0};
+    read_file(&r, tu_shared("ptex-legacy/nonquad/tritest.rib"));
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    check_tritest_mesh(&r);
+    check_tritest_camera(r.s[0]);
+    /* CropWindow 0.081134 0.630499 0.375367 0.930596 */
+    const float crop[4] = {0.081134f, 0.630499f, 0.375367f, 0.930596f};
+    for (int k = 0; k < 4; k++)
+        cr_expect_float_eq(r.s[0]->opt.crop[k], crop[k], 1e-7);
+    const ry_object *ob = obj(&r, 0, 0);
+    cr_expect_str_eq(ob->attrs.surface.name, "ptextest");
+    const ry_paramlist *sp = &ob->attrs.surface.params;
+    cr_expect_str_eq(ry_param_string(sp, "mapname", ""), "test5/pPlane1Unsub.ptx");
+    cr_expect_float_eq(ry_param_float(sp, "blur", 0), 0.245f, 1e-7);
+    cr_expect_float_eq(ry_param_float(sp, "width", 0), 1.0f, 0);
+    cr_expect_float_eq(ry_param_float(sp, "lerp", 0), 1.0f, 0);
+    cr_expect_float_eq(ry_param_float(sp, "sharpness", 1), 0.0f, 0);
+    run_free(&r);
+}
+
+Test(rib_legacy, uv)
+{
+    run r = {0};
+    read_file(&r, tu_shared("ptex-legacy/nonquad/uv.rib"));
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    check_tritest_mesh(&r);
+    check_tritest_camera(r.s[0]);
+    const ry_object *ob = obj(&r, 0, 0);
+    cr_expect_str_eq(ob->attrs.surface.name, "uv"); /* Surface "uv", no parameters */
+    cr_expect_eq(ob->attrs.surface.params.n, 0);
+    cr_expect_float_eq(r.s[0]->opt.crop[1], 1.0f, 0); /* no CropWindow here */
+    run_free(&r);
+}
+
+Test(rib_legacy, tritest_obj_alone)
+{
+    /* The archive on its own has no world block: its mesh is ignored with a
+     * warning, and there is no scene. */
+    run r = {0};
+    read_file(&r, tu_shared("ptex-legacy/nonquad/tritest_obj.rib"));
+    assert_ok(&r);
+    cr_expect_eq(r.n, 0);
+    cr_expect(strstr(r.log, "tritest_obj.rib:3: warning: SubdivisionMesh outside"), "%s", r.log);
+    run_free(&r);
+}
+
+Test(rib_legacy, triangle)
+{
+    run r = {0};
+    read_file(&r, tu_shared("ptex-legacy/tri/triangle.rib"));
+    /* The file reads "sphere.rib", which does not exist, but only in the
+     * Else branch of IfBegin "1==1": reading must succeed. */
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    const ry_options *o = &r.s[0]->opt;
+    /* The true branch: PixelFilter "mitchell" 4 4 and PixelSamples 5 5 (the
+     * Else branch has "box" 1 1 and 1 1). */
+    cr_expect_str_eq(o->pixel_filter, "mitchell");
+    cr_expect_eq(o->xsamples, 5);
+    cr_expect_eq(o->xres, 512);
+    cr_assert_eq(r.s[0]->nobjects, 1);
+    const ry_object *ob = obj(&r, 0, 0);
+    cr_expect_eq(ob->attrs.interp, RY_INTERP_SMOOTH); /* not the Else's "constant" */
+    cr_expect_float_eq(ob->attrs.shading_rate, 1.0f, 0); /* not 100 */
+    cr_expect_str_eq(ob->attrs.surface.name, "test");
+    cr_expect_str_eq(ob->attrs.name, "pPlanePPP_1");
+    /* Attribute "displacementbound" "float sphere" [1.0] inside IfBegin. */
+    cr_expect_float_eq(ob->attrs.displacement_bound, 1.0f, 0);
+    const ry_mesh *m = &ob->u.mesh;
+    /* The Else branch of IfBegin "1==0": SubdivisionMesh "loop" [3 x 9]. */
+    cr_expect_eq(m->scheme, RY_SCHEME_LOOP);
+    cr_expect_eq(m->nfaces, 9); /* tri.ptx has 9 triangle faces */
+    cr_expect_eq(m->npoints, 10);
+    for (int f = 0; f < m->nfaces; f++)
+        cr_expect_eq(m->nverts[f], 3);
+    cr_expect_eq(m->boundary, RY_BOUNDARY_EDGE_AND_CORNER); /* [1 0] [1] */
+    cr_expect_eq(m->faceindex_base, 0); /* "uniform float __faceindex" [0 1 ... 8] */
+    cr_expect_eq(m->prims.n, 0);
+    /* The last point, "-0.001346 0.56985098 0". */
+    cr_expect_float_eq(m->P[27], -0.001346f, 1e-7);
+    cr_expect_float_eq(m->P[28], 0.56985098f, 1e-7);
+    run_free(&r);
+}
+
+Test(rib_legacy, warnings_name_what_is_ignored)
+{
+    run r = {0};
+    read_file(&r, tu_shared("ptex-legacy/tri/triangle.rib"));
+    assert_ok(&r);
+    /* Line 36 "GeometricApproximation" and line 66 "ErrorHandler". */
+    cr_expect(strstr(r.log, "triangle.rib:36: warning: GeometricApproximation"), "%s", r.log);
+    cr_expect(strstr(r.log, "triangle.rib:66: warning: ErrorHandler"), "%s", r.log);
+    cr_expect(strstr(r.log, "Option \"trace\" \"maxdepth\""), "%s", r.log);
+    cr_expect_eq(count_substr(r.log, "Attribute \"trace\" \"bias\""), 1);
+    run_free(&r);
+}
+
+/* ====================================================== tokens, syntax */
+
+Test(rib_lex, numbers_and_exponents)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "Attribute \"user\" \"float[9] v\" [1 -2 +3 .5 -.25 1e-3 2.5E2 -7. 6e+1]\n"
+                  "Attribute \"user\" \"integer i\" [-12] \"color c\" [0 0.5 1]\n"
+                  "Sphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_paramlist *u = &obj(&r, 0, 0)->attrs.user;
+    const ry_param *v = ry_paramlist_find(u, "v");
+    cr_assert(v && v->f);
+    const float want[9] = {1, -2, 3, 0.5f, -0.25f, 0.001f, 250, -7, 60};
+    cr_assert_eq(v->count, 9);
+    for (int k = 0; k < 9; k++)
+        cr_expect_float_eq(v->f[k], want[k], 1e-7, "v[%d]", k);
+    cr_expect_eq(ry_param_int(u, "i", 0), -12);
+    cr_expect_eq(ry_paramlist_find(u, "c")->decl.type, RY_PT_COLOR);
+    run_free(&r);
+}
+
+Test(rib_lex, bad_numbers)
+{
+    const char *bad[] = {"Color 1.2.3 0 0\n", "Color 1e 0 0\n", "Color 1e999 0 0\n",
+                         "Color - 0 0\n", "Color 12abc 0 0\n"};
+    for (int k = 0; k < 5; k++) {
+        run r = {0};
+        read_text(&r, bad[k]);
+        cr_expect_eq(r.rc, RY_EPARSE, "%s", bad[k]);
+        cr_expect(strstr(r.err.msg, "t.rib:1:7:"), "%s -> %s", bad[k], r.err.msg);
+        run_free(&r);
+    }
+}
+
+Test(rib_lex, strings_and_comments)
+{
+    run r = {0};
+    read_text(&r, "# a comment\n##RenderMan RIB-Structure 1.1\nversion 3.04\n"
+                  "WorldBegin # trailing comment\n"
+                  "Attribute \"identifier\" \"name\" [\"a\\\"b\\n\\tc\\\\d\\101\"]\n"
+                  "Attribute \"user\" \"string s\" \"multi\\\nline\"\n"
+                  "Sphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_str_eq(obj(&r, 0, 0)->attrs.name, "a\"b\n\tc\\dA"); /* \101 is 'A' */
+    /* A backslash-newline continues the string. */
+    cr_expect_str_eq(ry_param_string(&obj(&r, 0, 0)->attrs.user, "s", ""), "multiline");
+    cr_expect_eq(r.warnings, 0, "%s", r.log);
+    run_free(&r);
+}
+
+Test(rib_lex, unterminated_string)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nSurface \"plastic\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    /* The string starts at line 2, column 9. */
+    cr_expect(strstr(r.err.msg, "t.rib:2:9:"), "%s", r.err.msg);
+    cr_expect(strstr(r.err.msg, "unterminated string"), "%s", r.err.msg);
+    run_free(&r);
+}
+
+Test(rib_lex, bad_arrays)
+{
+    struct { const char *text, *where, *what; } cases[] = {
+        {"Color [1 [2] 3]\n", "t.rib:1:10:", "expected ']'"},
+        {"Color [1 \"a\" 3]\n", "t.rib:1:10:", "expected a number"},
+        {"Color [1 2\n", "t.rib:2:1:", "got end of file"},
+        {"Color 1 0 0 ]\n", "t.rib:1:13:", "']' without '['"},
+        {"Color [1 0 Sphere]\n", "t.rib:1:12:", "got request Sphere"},
+    };
+    for (int k = 0; k < 5; k++) {
+        run r = {0};
+        read_text(&r, cases[k].text);
+        cr_expect_eq(r.rc, RY_EPARSE, "%s", cases[k].text);
+        cr_expect(strstr(r.err.msg, cases[k].where), "%s -> %s", cases[k].text, r.err.msg);
+        cr_expect(strstr(r.err.msg, cases[k].what), "%s -> %s", cases[k].text, r.err.msg);
+        run_free(&r);
+    }
+}
+
+Test(rib_lex, value_before_any_request)
+{
+    run r = {0};
+    read_text(&r, "\n  42 WorldBegin\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:2:3: expected a request name, got number 42"), "%s",
+              r.err.msg);
+    run_free(&r);
+}
+
+Test(rib_lex, binary_rib_is_unsupported)
+{
+    const char bin[] = "WorldBegin\n\x81\x02\x03";
+    run r = {0};
+    read_any(&r, "b.rib", bin, sizeof bin - 1, NULL);
+    cr_expect_eq(r.rc, RY_EUNSUP);
+    cr_expect(strstr(r.err.msg, "b.rib:2:1:") && strstr(r.err.msg, "binary"), "%s", r.err.msg);
+    run_free(&r);
+}
+
+Test(rib_lex, gzip_file)
+{
+    char *dir = tu_tmpdir("rib_gz");
+    cr_assert(dir);
+    char path[1300];
+    snprintf(path, sizeof path, "%s/scene.rib.gz", dir);
+    const char *text = "Format 320 240 1\nWorldBegin\nSphere 2 -2 2 360\nWorldEnd\n";
+    gzFile gz = gzopen(path, "wb");
+    cr_assert(gz);
+    cr_assert_eq(gzwrite(gz, text, (unsigned)strlen(text)), (int)strlen(text));
+    cr_assert_eq(gzclose(gz), Z_OK);
+    run r = {0};
+    read_file(&r, path);
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_expect_eq(r.s[0]->opt.xres, 320);
+    cr_expect_eq(r.s[0]->opt.yres, 240);
+    const ry_object *o = obj(&r, 0, 0);
+    cr_expect_eq(o->kind, RY_GEOM_SPHERE);
+    cr_expect_float_eq(o->u.sphere.radius, 2.0f, 0);
+    cr_expect_eq(o->loc.line, 3); /* lines count in the inflated text */
+    run_free(&r);
+
+    /* Truncated gzip data is an error, not a silent partial scene. */
+    size_t len;
+    char *bytes = tu_read_file(path, &len);
+    cr_assert(bytes && len > 12);
+    read_any(&r, "cut.rib.gz", bytes, len - 10, NULL);
+    cr_expect_neq(r.rc, 0);
+    cr_expect(strstr(r.err.msg, "gzip"), "%s", r.err.msg);
+    run_free(&r);
+    free(bytes);
+    free(dir);
+}
+
+/* ============================================================ requests */
+
+Test(rib_req, unknown_request_warns_once)
+{
+    run r = {0};
+    read_text(&r, "Frobnicate 1 [2 3] \"x\"\nWorldBegin\nFrobnicate\nSphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.n, 1);
+    cr_expect_eq(r.s[0]->nobjects, 1);
+    cr_expect_eq(count_substr(r.log, "Frobnicate"), 1, "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:1:1: warning: unknown request \"Frobnicate\""), "%s", r.log);
+    cr_expect_eq(r.warnings, 1);
+    run_free(&r);
+}
+
+Test(rib_req, string_expected)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nSurface 3\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:2:9: Surface: expected a string (shader name), got number 3"),
+              "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "Option \"searchpath\" \"shader\" [3]\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "\"shader\" is declared string, got numbers"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "Format 640 \"480\" 1\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:1:12: Format: expected an integer (yresolution)"), "%s",
+              r.err.msg);
+    run_free(&r);
+    read_text(&r, "Translate 1 2\nWorldBegin\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "Translate: expected 3 numbers"), "%s", r.err.msg);
+    run_free(&r);
+}
+
+Test(rib_req, declare_and_inline_types)
+{
+    run r = {0};
+    read_text(&r, "Declare \"Kfoo\" \"uniform color\"\n"
+                  "Declare \"pair\" \"constant float[2]\"\n"
+                  "WorldBegin\n"
+                  "Surface \"s\" \"Kfoo\" [1 2 3] \"pair\" [4 5] \"varying normal nn\" [0 0 1]\n"
+                  "  \"integer count\" [7] \"string names\" [\"a\" \"b\"] \"Kd\" 0.5\n"
+                  "Sphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_paramlist *p = &obj(&r, 0, 0)->attrs.surface.params;
+    const ry_param *k = ry_paramlist_find(p, "Kfoo");
+    cr_assert(k);
+    cr_expect_eq(k->decl.type, RY_PT_COLOR);
+    cr_expect_eq(k->decl.klass, RY_PC_UNIFORM);
+    cr_expect_eq(k->count, 3);
+    const ry_param *pr = ry_paramlist_find(p, "pair");
+    cr_expect_eq(pr->decl.klass, RY_PC_CONSTANT);
+    cr_expect_eq(pr->decl.arraylen, 2);
+    const ry_param *nn = ry_paramlist_find(p, "nn");
+    cr_expect_eq(nn->decl.type, RY_PT_NORMAL);
+    cr_expect_eq(nn->decl.klass, RY_PC_VARYING);
+    cr_expect(ry_paramlist_find(p, "count")->i);
+    cr_expect_eq(ry_paramlist_find(p, "names")->count, 2);
+    cr_expect_eq(ry_paramlist_find(p, "Kd")->decl.type, RY_PT_FLOAT); /* standard */
+    cr_expect_eq(r.warnings, 0, "%s", r.log);
+    run_free(&r);
+
+    /* Wrong kinds are errors that name the parameter. */
+    read_text(&r, "WorldBegin\nSurface \"s\" \"string mapname\" [1]\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "\"mapname\" is declared string, got numbers"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "WorldBegin\nSurface \"s\" \"integer n\" [1.5]\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "\"n\" is declared integer, got 1.5"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "WorldBegin\nSurface \"s\" \"color c\" [1 2]\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "\"c\" (color) needs a multiple of 3 values, got 2"), "%s",
+              r.err.msg);
+    run_free(&r);
+    read_text(&r, "Declare \"x\" \"uniform flaot\"\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:1:13: Declare"), "%s", r.err.msg);
+    run_free(&r);
+
+    /* An undeclared name is kept, guessed from its values, with a warning. */
+    read_text(&r, "WorldBegin\nSurface \"s\" \"mystery\" [1 2] \"label\" \"x\"\nSphere 1 -1 1 360\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    p = &obj(&r, 0, 0)->attrs.surface.params;
+    cr_expect_eq(ry_paramlist_find(p, "mystery")->decl.type, RY_PT_FLOAT);
+    cr_expect_eq(ry_paramlist_find(p, "label")->decl.type, RY_PT_STRING);
+    cr_expect(strstr(r.log, "t.rib:2: warning: Surface: parameter \"mystery\" is not declared"),
+              "%s", r.log);
+    run_free(&r);
+}
+
+Test(rib_req, attribute_blocks_restore_state)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "Color 1 0 0\nSurface \"outer\"\nTranslate 1 0 0\n"
+                  "AttributeBegin\n"
+                  "  Color [0 1 0]\n  Surface \"inner\" \"Kd\" 1\n  Translate 0 2 0\n"
+                  "  Attribute \"identifier\" \"name\" [\"in\"]\n  Sides 1\n  Matte 1\n"
+                  "  Opacity 0.5 0.5 0.5\n  ShadingInterpolation \"constant\"\n"
+                  "  Orientation \"inside\"\n"
+                  "  Sphere 1 -1 1 360\n"
+                  "AttributeEnd\n"
+                  "Sphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_attrs *in = &obj(&r, 0, 0)->attrs, *out = &obj(&r, 0, 1)->attrs;
+    cr_expect_float_eq(in->color[1], 1.0f, 0);
+    cr_expect_str_eq(in->surface.name, "inner");
+    cr_expect_str_eq(in->name, "in");
+    cr_expect_eq(in->sides, 1);
+    cr_expect_eq(in->matte, 1);
+    cr_expect_float_eq(in->opacity[2], 0.5f, 0);
+    cr_expect_eq(in->interp, RY_INTERP_CONSTANT);
+    cr_expect_eq(in->reverse_orientation, 1);
+    assert_translation(&in->object_to_world, 1, 2, 0);
+    cr_expect_float_eq(out->color[0], 1.0f, 0);
+    cr_expect_float_eq(out->color[1], 0.0f, 0);
+    cr_expect_str_eq(out->surface.name, "outer");
+    cr_expect_null(out->name);
+    cr_expect_eq(out->sides, 2);
+    cr_expect_eq(out->matte, 0);
+    cr_expect_float_eq(out->opacity[2], 1.0f, 0);
+    cr_expect_eq(out->interp, RY_INTERP_SMOOTH);
+    cr_expect_eq(out->reverse_orientation, 0);
+    assert_translation(&out->object_to_world, 1, 0, 0);
+    run_free(&r);
+}
+
+Test(rib_req, transform_blocks_restore_only_the_transform)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nTranslate 1 0 0\n"
+                  "TransformBegin\n  Translate 0 5 0\n  Color 0 0 1\n  Sphere 1 -1 1 360\n"
+                  "TransformEnd\nSphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    assert_translation(&obj(&r, 0, 0)->attrs.object_to_world, 1, 5, 0);
+    assert_translation(&obj(&r, 0, 1)->attrs.object_to_world, 1, 0, 0);
+    /* Color is an attribute: TransformEnd does not restore it. */
+    cr_expect_float_eq(obj(&r, 0, 1)->attrs.color[2], 1.0f, 0);
+    cr_expect_float_eq(obj(&r, 0, 1)->attrs.color[0], 0.0f, 0);
+    run_free(&r);
+}
+
+Test(rib_req, transform_order)
+{
+    /* RenderMan applies the latest transform to the points first: here
+     * the point (1,0,0) is rotated to (0,1,0), then moved by (0,0,5). */
+    run r = {0};
+    read_text(&r, "WorldBegin\nTranslate 0 0 5\nRotate 90 0 0 1\nSphere 1 -1 1 360\n"
+                  "Identity\nScale 2 3 4\nSphere 1 -1 1 360\n"
+                  "Transform [1 0 0 0 0 1 0 0 0 0 1 0 7 8 9 1]\nSphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    ry_vec3 p = ry_xform_point(&obj(&r, 0, 0)->attrs.object_to_world, ry_v3(1, 0, 0));
+    cr_expect_float_eq(p.x, 0.0f, 1e-6);
+    cr_expect_float_eq(p.y, 1.0f, 1e-6);
+    cr_expect_float_eq(p.z, 5.0f, 1e-6);
+    const ry_mat4 *s = &obj(&r, 0, 1)->attrs.object_to_world;
+    cr_expect_float_eq(s->m[0][0], 2.0f, 0);
+    cr_expect_float_eq(s->m[2][2], 4.0f, 0);
+    cr_expect_float_eq(s->m[3][2], 0.0f, 0); /* Identity dropped the Translate */
+    assert_translation(&obj(&r, 0, 2)->attrs.object_to_world, 7, 8, 9);
+    run_free(&r);
+}
+
+Test(rib_req, coordinate_systems)
+{
+    run r = {0};
+    read_text(&r, "CoordinateSystem \"atcam\"\n" /* camera space, before the camera move */
+                  "Translate 0 0 10\n"               /* world origin 10 in front */
+                  "WorldBegin\n"
+                  "TransformBegin\n  Translate 0 0 7\n  CoordinateSystem \"lamp\"\nTransformEnd\n"
+                  "Translate 9 9 9\n"
+                  "CoordSysTransform \"lamp\"\nSphere 1 -1 1 360\n"
+                  "CoordSysTransform \"atcam\"\nSphere 1 -1 1 360\n"
+                  "CoordSysTransform \"camera\"\nSphere 1 -1 1 360\n"
+                  "AttributeBegin\n  Translate 1 1 1\n  ScopedCoordinateSystem \"tmp\"\n"
+                  "  CoordSysTransform \"tmp\"\n  Sphere 1 -1 1 360\nAttributeEnd\n"
+                  "CoordSysTransform \"tmp\"\nSphere 1 -1 1 360\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    assert_translation(&obj(&r, 0, 0)->attrs.object_to_world, 0, 0, 7);
+    /* Camera space: world->camera moves by +10 in z, so back by -10. */
+    assert_translation(&obj(&r, 0, 1)->attrs.object_to_world, 0, 0, -10);
+    assert_translation(&obj(&r, 0, 2)->attrs.object_to_world, 0, 0, -10);
+    /* "tmp" is (1,1,1) from camera space, i.e. (1,1,-9) in world space. */
+    assert_translation(&obj(&r, 0, 3)->attrs.object_to_world, 1, 1, -9);
+    /* After AttributeEnd "tmp" is gone: a warning, and the transform stays
+     * what AttributeEnd restored (camera space). */
+    assert_translation(&obj(&r, 0, 4)->attrs.object_to_world, 0, 0, -10);
+    cr_expect(strstr(r.log, "t.rib:21:1: warning: CoordSysTransform: unknown coordinate system "
+                            "\"tmp\""),
+              "%s", r.log);
+    const ry_coordsys *lamp = ry_scene_coordsys(r.s[0], "lamp");
+    cr_assert(lamp);
+    assert_translation(&lamp->to_world, 0, 0, 7);
+    const ry_coordsys *atcam = ry_scene_coordsys(r.s[0], "atcam");
+    cr_assert(atcam);
+    assert_translation(&atcam->to_world, 0, 0, -10);
+    run_free(&r);
+}
+
+Test(rib_req, camera_options)
+{
+    run r = {0};
+    read_text(&r, "Format 800 600 2\nFrameAspectRatio 1.5\nScreenWindow [-2 2 -1 1]\n"
+                  "CropWindow -0.5 0.5 0.25 2\nClipping 0.5 50\n"
+                  "Projection \"perspective\" \"fov\" 40\nPixelSamples 2.5 1\n"
+                  "PixelFilter \"box\" 1 1\nShadingRate 4\nExposure 1.5 2.2\n"
+                  "Quantize \"rgba\" 65535 0 65535 0\nQuantize \"z\" 0 0 0 0\n"
+                  "Hider \"hidden\" \"jitter\" [0] \"depthfilter\" \"midpoint\"\n"
+                  "Imager \"background\" \"color background\" [0.1 0.2 0.3]\n"
+                  "Option \"limits\" \"bucketsize\" [32 8] \"gridsize\" [64] \"othreshold\" [0.5 0.5 0.5]\n"
+                  "Option \"searchpath\" \"shader\" [\"/a:/b\"]\n"
+                  "Option \"searchpath\" \"shader\" [\"/c:&:@\"] \"texture\" [\"/tex\"]\n"
+                  "Display \"a.exr\" \"openexr\" \"rgba\" \"string compression\" \"zip\"\n"
+                  "Display \"+z.exr\" \"openexr\" \"z\"\n"
+                  "WorldBegin\nFormat 10 10 1\nSphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_options *o = &r.s[0]->opt;
+    cr_expect_eq(o->xres, 800); /* the Format inside the world is ignored */
+    cr_expect(strstr(r.log, "t.rib:21: warning: Format inside WorldBegin"), "%s", r.log);
+    cr_expect_float_eq(o->pixel_aspect, 2.0f, 0);
+    cr_expect_float_eq(o->frame_aspect, 1.5f, 0);
+    cr_expect_float_eq(o->screen[0], -2.0f, 0);
+    /* CropWindow is clamped to [0, 1]. */
+    cr_expect_float_eq(o->crop[0], 0.0f, 0);
+    cr_expect_float_eq(o->crop[1], 0.5f, 0);
+    cr_expect_float_eq(o->crop[3], 1.0f, 0);
+    cr_expect_float_eq(o->near_clip, 0.5f, 0);
+    cr_expect_eq(o->projection, RY_PROJ_PERSPECTIVE);
+    cr_expect_float_eq(o->fov, 40.0f, 0);
+    cr_expect_eq(o->xsamples, 3); /* rounded up */
+    cr_expect_eq(o->ysamples, 1);
+    cr_expect_str_eq(o->pixel_filter, "box");
+    cr_expect_float_eq(obj(&r, 0, 0)->attrs.shading_rate, 4.0f, 0);
+    cr_expect_float_eq(o->exposure_gamma, 2.2f, 1e-7);
+    cr_expect_float_eq(o->quant_color.one, 65535.0f, 0);
+    cr_expect_float_eq(o->quant_depth.one, 0.0f, 0);
+    cr_expect_eq(o->jitter, 0);
+    cr_expect_eq(o->depthfilter, RY_DEPTH_MIDPOINT);
+    cr_expect_eq(o->has_background, 1);
+    cr_expect_float_eq(o->background[2], 0.3f, 1e-7);
+    cr_expect_eq(o->bucket_w, 32);
+    cr_expect_eq(o->bucket_h, 8);
+    cr_expect_eq(o->gridsize, 64);
+    cr_expect_float_eq(o->othreshold[0], 0.5f, 0);
+    cr_expect_str_eq(o->shader_path, "/c:/a:/b"); /* & = previous, @ dropped */
+    cr_expect_str_eq(o->texture_path, "/tex");
+    cr_assert_eq(o->ndisplays, 2);
+    cr_expect_str_eq(o->displays[0].name, "a.exr");
+    cr_expect_str_eq(ry_param_string(&o->displays[0].params, "compression", ""), "zip");
+    cr_expect_str_eq(o->displays[1].name, "z.exr");
+    cr_expect_str_eq(o->displays[1].mode, "z");
+    cr_expect_eq(o->displays[1].loc.line, 19);
+    run_free(&r);
+
+    /* A Display without '+' starts the list again. */
+    read_text(&r, "Display \"a.exr\" \"openexr\" \"rgba\"\nDisplay \"+z.exr\" \"openexr\" \"z\"\n"
+                  "Display \"b.tif\" \"tiff\" \"rgb\"\nWorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.s[0]->opt.ndisplays, 1);
+    cr_expect_str_eq(r.s[0]->opt.displays[0].name, "b.tif");
+    run_free(&r);
+}
+
+Test(rib_req, lights_and_illuminate)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "LightSource \"ambientlight\" 1 \"intensity\" 0.25\n"
+                  "TransformBegin\nTranslate 0 4 0\n"
+                  "LightSource \"spotlight\" \"key\" \"coneangle\" 0.5 \"from\" [0 0 0]\n"
+                  "TransformEnd\n"
+                  "AttributeBegin\n  Illuminate 1 0\n  Sphere 1 -1 1 360\nAttributeEnd\n"
+                  "Sphere 1 -1 1 360\n"
+                  "Illuminate \"key\" 0\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    const ry_scene *s = r.s[0];
+    cr_assert_eq(s->nlights, 2);
+    cr_expect_str_eq(s->lights[0].shader.name, "ambientlight");
+    cr_expect_eq(s->lights[0].handle, 1);
+    cr_expect_float_eq(ry_param_float(&s->lights[0].shader.params, "intensity", 0), 0.25f, 0);
+    cr_expect_str_eq(s->lights[1].handle_name, "key");
+    assert_translation(&s->lights[1].light_to_world, 0, 4, 0);
+    /* Inside the block light 1 is off: only the spot lights the sphere. */
+    const ry_attrs *a0 = &obj(&r, 0, 0)->attrs, *a1 = &obj(&r, 0, 1)->attrs;
+    cr_assert_eq(a0->nlights, 1);
+    cr_expect_eq(a0->lights[0], 1);
+    cr_expect_eq(a1->nlights, 2);
+    /* At WorldEnd the ambient light is on, the spot was turned off. */
+    cr_expect_eq(s->lights[0].on, 1);
+    cr_expect_eq(s->lights[1].on, 0);
+    run_free(&r);
+
+    /* No handle at all: two arguments are one parameter, not a handle. */
+    read_text(&r, "WorldBegin\nLightSource \"ambientlight\" \"intensity\" 0.5\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "expected a light handle"), "%s", r.err.msg);
+    run_free(&r);
+}
+
+Test(rib_req, attributes_user_and_others)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "Attribute \"displacementbound\" \"sphere\" [0.5] \"coordinatesystem\" [\"shader\"]\n"
+                  "Attribute \"user\" \"uniform float passID\" [3]\n"
+                  "Attribute \"user\" \"uniform float passID\" [4]\n"
+                  "Attribute \"visibility\" \"int camera\" [0]\n"
+                  "Attribute \"visibility\" \"int camera\" [1]\n"
+                  "Sphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_attrs *a = &obj(&r, 0, 0)->attrs;
+    cr_expect_float_eq(a->displacement_bound, 0.5f, 0);
+    cr_expect_str_eq(a->displacement_bound_space, "shader");
+    cr_expect_float_eq(ry_param_float(&a->user, "passID", 0), 4.0f, 0); /* replaced */
+    int n = 0;
+    for (int k = 0; k < a->user.n; k++)
+        n += strcmp(a->user.p[k].name, "passID") == 0;
+    cr_expect_eq(n, 1);
+    cr_expect_eq(ry_param_int(&a->user, "visibility:camera", -1), 1);
+    cr_expect_eq(count_substr(r.log, "Attribute \"visibility\" \"camera\""), 1, "%s", r.log);
+    run_free(&r);
+}
+
+/* ============================================================== meshes */
+
+Test(rib_mesh, tags)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "SubdivisionMesh \"catmull-clark\" [4 4] [0 1 4 3 1 2 5 4]\n"
+                  "  [\"crease\" \"crease\" \"corner\" \"hole\" \"interpolateboundary\" \"smoothtriangles\"]\n"
+                  "  [3 1 3 2 2 2 1 0 1 0 1 0] [0 1 2 3 4 5 0 2 1 1 1] [2 1 2 4 5]\n"
+                  "  \"P\" [0 0 0 1 0 0 2 0 0 0 1 0 1 1 0 2 1 0]\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    const ry_mesh *m = mesh(&r, 0);
+    /* "crease" 0 1 2 with one sharpness is one chain; "crease" 3 4 5 with
+     * two is one crease per edge: 3 creases in all. */
+    cr_assert_eq(m->ncreases, 3);
+    cr_expect_eq(m->crease_nverts[0], 3);
+    cr_expect_eq(m->crease_nverts[1], 2);
+    cr_expect_eq(m->crease_verts[3], 3);
+    cr_expect_eq(m->crease_verts[4], 4);
+    cr_expect_eq(m->crease_verts[5], 4);
+    cr_expect_eq(m->crease_verts[6], 5);
+    cr_expect_float_eq(m->crease_sharp[0], 2.0f, 0);
+    cr_expect_float_eq(m->crease_sharp[2], 2.0f, 0);
+    cr_expect_float_eq(m->crease_sharp[1], 1.0f, 0);
+    cr_assert_eq(m->ncorners, 2);
+    cr_expect_eq(m->corner_verts[1], 2);
+    cr_expect_float_eq(m->corner_sharp[1], 5.0f, 0);
+    cr_assert_eq(m->nholes, 1);
+    cr_expect_eq(m->holes[0], 1);
+    cr_expect_eq(m->boundary, RY_BOUNDARY_EDGE_AND_CORNER);
+    cr_expect(strstr(r.log, "tag \"smoothtriangles\" is not supported"), "%s", r.log);
+    run_free(&r);
+}
+
+Test(rib_mesh, bad_meshes)
+{
+    struct { const char *text, *what; } cases[] = {
+        {"SubdivisionMesh \"catmull-clark\" [4] [0 1 2 4] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0]",
+         "t.rib:2:1: SubdivisionMesh: face 0 names vertex 4, outside [0, 4)"},
+        {"SubdivisionMesh \"catmull-clark\" [4 2] [0 1 2 3 0 1] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0]",
+         "face 1 has 2 vertices"},
+        {"SubdivisionMesh \"catmull-clark\" [4] [0 1 2] \"P\" [0 0 0 1 0 0 1 1 0]",
+         "add up to 4 vertices, but 3"},
+        {"SubdivisionMesh \"catmull-clark\" [3] [0 1 2] \"P\" [0 0 0 1 0 0 1 1 0] \"N\" [0 0 1]",
+         "\"N\" (varying normal) needs 3 x 3 = 9 values, got 3"},
+        {"SubdivisionMesh \"loop\" [4] [0 1 2 3] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0]",
+         "loop scheme needs triangles"},
+        {"SubdivisionMesh \"doo-sabin\" [3] [0 1 2] \"P\" [0 0 0 1 0 0 1 1 0]", "doo-sabin"},
+        {"SubdivisionMesh \"catmull-clark\" [3] [0 1 2] [\"crease\"] [2 0] [0 9] [] \"P\" [0 0 0 1 0 0 1 1 0]",
+         "names vertex 9"},
+        {"SubdivisionMesh \"catmull-clark\" [3] [0 1 2] \"N\" [0 0 1 0 0 1 0 0 1]",
+         "expected a \"P\""},
+        {"PointsPolygons [3] [0 1 -1] \"P\" [0 0 0 1 0 0 1 1 0]", "names vertex -1"},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        char text[512];
+        snprintf(text, sizeof text, "WorldBegin\n%s\nWorldEnd\n", cases[k].text);
+        run r = {0};
+        read_text(&r, text);
+        cr_expect_lt(r.rc, 0, "%s", text);
+        cr_expect(strstr(r.err.msg, cases[k].what), "%zu: %s", k, r.err.msg);
+        cr_expect(strstr(r.err.msg, "t.rib:2:"), "%zu: %s", k, r.err.msg);
+        cr_expect_eq(r.n, 0);
+        run_free(&r);
+    }
+}
+
+Test(rib_mesh, polygons)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "PointsPolygons [3 4] [0 1 2 0 2 3 4] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 2 0]\n"
+                  "  \"uniform float faceid\" [5 6] \"facevarying float[2] st\" [0 0 1 0 1 1 0 0 1 1 0 1 0 2]\n"
+                  "PointsGeneralPolygons [2 1] [4 3 3] [0 1 2 3 0 1 2 4 1 2]\n"
+                  "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 2 2 0] \"facevarying float f\" [0 1 2 3 4 5 6 7 8 9]\n"
+                  "Polygon \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 2 0]\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    const ry_mesh *pp = mesh(&r, 0);
+    cr_expect_eq(pp->scheme, RY_SCHEME_BILINEAR);
+    cr_expect_eq(pp->nfaces, 2);
+    cr_expect_eq(pp->npoints, 5);
+    cr_expect_eq(pp->faceindex_base, 5); /* faceid 5 6: faces numbered from 5 */
+    cr_expect_null(ry_paramlist_find(&pp->prims, "faceid"));
+    const ry_mesh *gp = mesh(&r, 1);
+    /* Polygon 0 keeps its outer loop (4 vertices), loses the 3-vertex hole. */
+    cr_assert_eq(gp->nfaces, 2);
+    cr_expect_eq(gp->nverts[0], 4);
+    cr_expect_eq(gp->nverts[1], 3);
+    cr_expect_eq(gp->nindices, 7);
+    cr_expect_eq(gp->verts[4], 4); /* the second polygon: 4 1 2 */
+    const ry_param *f = ry_paramlist_find(&gp->prims, "f");
+    cr_assert_eq(f->count, 7);
+    cr_expect_float_eq(f->f[3], 3.0f, 0);
+    cr_expect_float_eq(f->f[4], 7.0f, 0); /* values 4 5 6 were the hole's */
+    cr_expect(strstr(r.log, "holes are not supported"), "%s", r.log);
+    const ry_mesh *pg = mesh(&r, 2);
+    cr_expect_eq(pg->nfaces, 1);
+    cr_expect_eq(pg->nverts[0], 5);
+    run_free(&r);
+}
+
+Test(rib_mesh, faceindex_not_consecutive_is_kept)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nSubdivisionMesh \"bilinear\" [3 3] [0 1 2 0 2 3]\n"
+                  "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0] \"uniform integer __faceindex\" [4 2]\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    const ry_mesh *m = mesh(&r, 0);
+    cr_expect_eq(m->scheme, RY_SCHEME_BILINEAR);
+    cr_expect_eq(m->faceindex_base, 0);
+    const ry_param *fi = ry_paramlist_find(&m->prims, "__faceindex");
+    cr_assert(fi);
+    cr_expect_eq(fi->i[0], 4);
+    cr_expect(strstr(r.log, "does not number the faces consecutively"), "%s", r.log);
+    run_free(&r);
+}
+
+/* ========================================================== archives */
+
+static char *write_tmp(const char *dir, const char *name, const char *text)
+{
+    char *path = malloc(1400);
+    snprintf(path, 1400, "%s/%s", dir, name);
+    cr_assert_eq(tu_write_file(path, text, strlen(text)), 0);
+    return path;
+}
+
+Test(rib_archive, missing)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n  ReadArchive \"no_such_archive_zz.rib\"\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EIO);
+    cr_expect(strstr(r.err.msg, "t.rib:2:3: ReadArchive: cannot find archive \"no_such_archive_zz.rib\""),
+              "%s", r.err.msg);
+    run_free(&r);
+}
+
+Test(rib_archive, include_loop)
+{
+    char *dir = tu_tmpdir("rib_loop");
+    free(write_tmp(dir, "b.rib", "\nReadArchive \"a.rib\"\n"));
+    char *a = write_tmp(dir, "a.rib", "WorldBegin\nReadArchive \"b.rib\"\nWorldEnd\n");
+    run r = {0};
+    read_file(&r, a);
+    cr_expect_lt(r.rc, 0);
+    /* b.rib line 2 tries to reopen a.rib, which is still open. */
+    cr_expect(strstr(r.err.msg, "b.rib:2:1: ReadArchive: include loop:"), "%s", r.err.msg);
+    cr_expect(strstr(r.err.msg, "a.rib -> "), "%s", r.err.msg);
+    cr_expect_eq(r.n, 0);
+    run_free(&r);
+    free(a);
+    free(dir);
+}
+
+Test(rib_archive, depth_limit_and_relative_names)
+{
+    char *dir = tu_tmpdir("rib_depth");
+    char sub[1400];
+    snprintf(sub, sizeof sub, "%s/sub", dir);
+    cr_assert_eq(mkdir(sub, 0777), 0);
+    /* d0 -> sub/d1 -> (beside it) d2 -> d3: three archives deep. */
+    char *d0 = write_tmp(dir, "d0.rib", "WorldBegin\nReadArchive \"sub/d1.rib\"\nWorldEnd\n");
+    free(write_tmp(dir, "sub/d1.rib", "ReadArchive \"d2.rib\"\n"));
+    free(write_tmp(dir, "sub/d2.rib", "ReadArchive \"d3.rib\"\n"));
+    free(write_tmp(dir, "sub/d3.rib", "Sphere 3 -3 3 360\n"));
+    ry_rib_opts o = {0};
+    o.max_include_depth = 2;
+    run r = {0};
+    read_any(&r, d0, NULL, 0, &o);
+    cr_expect_lt(r.rc, 0);
+    cr_expect(strstr(r.err.msg, "d2.rib:1:1: ReadArchive: archives nested deeper than 2"), "%s",
+              r.err.msg);
+    run_free(&r);
+    o.max_include_depth = 3;
+    read_any(&r, d0, NULL, 0, &o);
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_expect_float_eq(obj(&r, 0, 0)->u.sphere.radius, 3.0f, 0);
+    cr_expect(strstr(obj(&r, 0, 0)->loc.file, "d3.rib"));
+    run_free(&r);
+    free(d0);
+    free(dir);
+}
+
+Test(rib_archive, search_path_option)
+{
+    char *dir = tu_tmpdir("rib_search");
+    char lib[1400];
+    snprintf(lib, sizeof lib, "%s/lib", dir);
+    cr_assert_eq(mkdir(lib, 0777), 0);
+    free(write_tmp(dir, "lib/thing.rib", "Sphere 4 -4 4 360\n"));
+    free(write_tmp(dir, "lib/other.rib", "Sphere 5 -5 5 360\n"));
+    /* "lib" is relative to the directory of main.rib. */
+    char *m = write_tmp(dir, "main.rib",
+                        "Option \"searchpath\" \"archive\" [\"lib\"]\nWorldBegin\n"
+                        "ReadArchive \"thing.rib\"\nReadArchive \"other.rib\"\nWorldEnd\n");
+    run r = {0};
+    read_file(&r, m);
+    assert_ok(&r);
+    cr_assert_eq(r.s[0]->nobjects, 2);
+    cr_expect_float_eq(obj(&r, 0, 1)->u.sphere.radius, 5.0f, 0);
+    run_free(&r);
+
+    /* The caller's archive path is searched too. */
+    char *m2 = write_tmp(dir, "main2.rib", "WorldBegin\nReadArchive \"thing.rib\"\nWorldEnd\n");
+    ry_rib_opts o = {0};
+    o.archive_path = lib;
+    read_any(&r, m2, NULL, 0, &o);
+    assert_ok(&r);
+    cr_expect_float_eq(obj(&r, 0, 0)->u.sphere.radius, 4.0f, 0);
+    run_free(&r);
+    free(m);
+    free(m2);
+    free(dir);
+}
+
+Test(rib_archive, obj_archive)
+{
+    /* A ReadArchive of an OBJ is a Catmull-Clark mesh with the attributes
+     * and transform of that place: tritest.obj has 17 faces, 25 points. */
+    run r = {0};
+    char text[512];
+    snprintf(text, sizeof text,
+             "WorldBegin\nAttributeBegin\nSurface \"ptextest\"\nTranslate 1 2 3\n"
+             "ReadArchive \"%s\"\nAttributeEnd\nWorldEnd\n",
+             tu_shared("ptex-legacy/nonquad/tritest.obj"));
+    read_text(&r, text);
+    assert_ok(&r);
+    cr_assert_eq(r.s[0]->nobjects, 1);
+    const ry_object *o = obj(&r, 0, 0);
+    cr_expect_eq(o->kind, RY_GEOM_MESH);
+    cr_expect_eq(o->u.mesh.scheme, RY_SCHEME_CATMARK);
+    cr_expect_eq(o->u.mesh.nfaces, 17);
+    cr_expect_eq(o->u.mesh.npoints, 25);
+    cr_expect_str_eq(o->attrs.surface.name, "ptextest");
+    assert_translation(&o->attrs.object_to_world, 1, 2, 3);
+    cr_expect_eq(o->loc.line, 5);
+    run_free(&r);
+
+    /* The extension is matched in any case. */
+    char *dir = tu_tmpdir("rib_obj");
+    char *q = write_tmp(dir, "quad.OBJ", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
+    char *m = write_tmp(dir, "m.rib", "WorldBegin\nReadArchive \"quad.OBJ\"\nWorldEnd\n");
+    read_file(&r, m);
+    assert_ok(&r);
+    cr_expect_eq(mesh(&r, 0)->nfaces, 1);
+    cr_expect_eq(mesh(&r, 0)->nindices, 4);
+    run_free(&r);
+    free(q);
+    free(m);
+    free(dir);
+}
+
+/* ====================================================== frames, blocks */
+
+Test(rib_frames, several_frames_restore_options)
+{
+    const char *text = "Display \"out.exr\" \"openexr\" \"rgba\"\nFormat 200 100 1\n"
+                       "FrameBegin 1\nFormat 50 50 1\nColor 1 0 0\nWorldBegin\nSphere 1 -1 1 360\n"
+                       "WorldEnd\nFrameEnd\n"
+                       "FrameBegin 2\nWorldBegin\nSphere 1 -1 1 360\nWorldEnd\nFrameEnd\n"
+                       "FrameBegin 3\nWorldBegin\nWorldEnd\nFrameEnd\n";
+    run r = {0};
+    read_text(&r, text);
+    assert_ok(&r);
+    cr_assert_eq(r.n, 3);
+    cr_expect_eq(r.s[0]->opt.frame, 1);
+    cr_expect_eq(r.s[0]->opt.xres, 50);
+    cr_expect_eq(r.s[1]->opt.frame, 2);
+    cr_expect_eq(r.s[1]->opt.xres, 200); /* frame 1's Format ended with it */
+    cr_expect_str_eq(r.s[1]->opt.displays[0].name, "out.exr");
+    cr_expect_float_eq(r.s[0]->objects[0].attrs.color[1], 0.0f, 0);
+    cr_expect_float_eq(r.s[1]->objects[0].attrs.color[1], 1.0f, 0); /* attributes too */
+    run_free(&r);
+
+    ry_rib_opts o = {0};
+    o.frame_first = o.frame_last = 2;
+    read_any(&r, "t.rib", text, strlen(text), &o);
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_expect_eq(r.s[0]->opt.frame, 2);
+    cr_expect_eq(r.s[0]->nobjects, 1);
+    run_free(&r);
+
+    /* The callback stops reading; its value comes back. */
+    r.stop_after = 1;
+    r.stop_value = 7;
+    read_text(&r, text);
+    cr_expect_eq(r.rc, 7);
+    cr_expect_eq(r.n, 1);
+    run_free(&r);
+}
+
+Test(rib_frames, block_errors)
+{
+    struct { const char *text, *what; } cases[] = {
+        {"WorldBegin\nAttributeBegin\nTransformEnd\n",
+         "t.rib:3:1: expected AttributeEnd (for the AttributeBegin at t.rib:2), got TransformEnd"},
+        {"AttributeEnd\n", "t.rib:1:1: AttributeEnd without a matching AttributeBegin"},
+        {"WorldBegin\nSphere 1 -1 1 360\n", "expected WorldEnd (for the WorldBegin at t.rib:1), got end of file"},
+        {"WorldBegin\nFrameBegin 1\n", "FrameBegin inside WorldBegin"},
+        {"FrameBegin 1\nWorldBegin\nFrameEnd\n", "expected WorldEnd"},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        run r = {0};
+        read_text(&r, cases[k].text);
+        cr_expect_eq(r.rc, RY_EPARSE, "%zu", k);
+        cr_expect(strstr(r.err.msg, cases[k].what), "%zu: %s", k, r.err.msg);
+        run_free(&r);
+    }
+    /* A forgotten AttributeEnd is closed by WorldEnd, with a warning. */
+    run r = {0};
+    read_text(&r, "WorldBegin\nAttributeBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.n, 1);
+    cr_expect(strstr(r.log, "WorldEnd closes the AttributeBegin from t.rib:2"), "%s", r.log);
+    run_free(&r);
+}
+
+Test(rib_frames, conditionals)
+{
+    run r = {0};
+    read_text(&r, "Option \"user\" \"string pass\" [\"beauty\"] \"float level\" [2]\n"
+                  "FrameBegin 4\n"
+                  "IfBegin \"$user:pass == 'shadow'\"\n  Format 1 1 1\n"
+                  "ElseIf \"$user:level >= 2 && $Frame == 4\"\n  Format 2 2 1\n"
+                  "  IfBegin \"!defined(user:nothing)\"\n    PixelSamples 7 7\n  IfEnd\n"
+                  "Else\n  Format 3 3 1\n  ReadArchive \"missing.rib\"\nIfEnd\n"
+                  "IfBegin \"$user:pass =~ 'bea.*'\"\n  Exposure 2 1\nIfEnd\n"
+                  "IfBegin \"1 == 0\"\n  IfBegin \"1\"\n    Exposure 5 1\n  Else\n    Exposure 6 1\n"
+                  "  IfEnd\nElse\n  Clipping 1 2\nIfEnd\n"
+                  "WorldBegin\nWorldEnd\nFrameEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    const ry_options *o = &r.s[0]->opt;
+    cr_expect_eq(o->xres, 2);
+    cr_expect_eq(o->xsamples, 7);
+    cr_expect_float_eq(o->exposure_gain, 2.0f, 0);
+    cr_expect_float_eq(o->near_clip, 1.0f, 0); /* the nested If of a false branch ran nothing */
+    run_free(&r);
+
+    read_text(&r, "IfBegin \"1 == \"\nIfEnd\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:1:9: IfBegin: cannot evaluate"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "Else\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    run_free(&r);
+}
+
+Test(rib_frames, motion_blocks_use_the_first_sample)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nMotionBegin [0 1]\nTranslate 1 0 0\nTranslate 2 0 0\nMotionEnd\n"
+                  "ObjectBegin 1\nSphere 9 -9 9 360\nObjectEnd\n"
+                  "Sphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.s[0]->nobjects, 1); /* the ObjectBegin body is not drawn */
+    assert_translation(&obj(&r, 0, 0)->attrs.object_to_world, 1, 0, 0);
+    cr_expect(strstr(r.log, "motion blur is not supported"), "%s", r.log);
+    cr_expect(strstr(r.log, "ObjectBegin is not supported"), "%s", r.log);
+    run_free(&r);
+}
