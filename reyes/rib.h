@@ -47,6 +47,7 @@ typedef struct ry_rib_opts {
     const char *archive_path; /* extra ':'-separated ReadArchive search path (CLI); may be NULL */
     int max_include_depth;    /* 0 = default (16) */
     int frame_first, frame_last; /* only frames in [first, last] are handed over; 0 0 = all */
+    int forbid_archives;      /* ReadArchive is an error: untrusted input never opens files */
 } ry_rib_opts;
 
 /* Receives each finished frame and takes ownership of it (free it with

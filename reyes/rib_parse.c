@@ -57,6 +57,7 @@ struct ryi_parser {
     ry_log *log;
     char *cli_archive_path;
     int max_depth;
+    int forbid_archives;
     openfile *files;
     int nfiles;
     double *nums;
@@ -224,7 +225,7 @@ static int make_views(ryi_parser *p)
         a->n = r->n;
         a->line = r->line;
         a->col = r->col;
-        a->num = r->kind == RYI_ARG_NUM ? p->nums + r->off : NULL;
+        a->num = r->kind == RYI_ARG_NUM && p->nums ? p->nums + r->off : NULL;
         a->str = r->kind == RYI_ARG_STR ? p->strptrs + r->off : NULL;
     }
     return 0;
@@ -521,6 +522,9 @@ static int search(const char *path, const char *name, char *out, size_t n, char 
 
 int ryi_parse_archive(ryi_parser *p, const ryi_loc *loc, const char *archive, ry_err *err)
 {
+    if (p->forbid_archives)
+        return ry_errf(err, RY_EINVAL, "%s:%d:%d: ReadArchive: archives are not allowed here (\"%.200s\")",
+                       loc->file, loc->line, loc->col, archive);
     char name[1024], path[2048], tried[1024] = "";
     if (strlen(archive) >= sizeof name)
         return ry_errf(err, RY_EINVAL, "%s:%d:%d: ReadArchive: archive name is too long", loc->file,
@@ -609,6 +613,7 @@ int ry_rib_read_buffer(const char *name, const char *data, size_t len, const ry_
         name = "<buffer>";
     p.log = log;
     p.max_depth = opts && opts->max_include_depth > 0 ? opts->max_include_depth : DEFAULT_MAX_DEPTH;
+    p.forbid_archives = opts && opts->forbid_archives;
     p.ri = ryi_ri_new(opts, fn, ud, log);
     if (!p.ri || (opts && opts->archive_path && !(p.cli_archive_path = strdup(opts->archive_path)))) {
         parser_free(&p);

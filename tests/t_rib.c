@@ -1317,3 +1317,30 @@ Test(rib_frames, motion_blocks_use_the_first_sample)
     cr_expect(strstr(r.log, "ObjectBegin is not supported"), "%s", r.log);
     run_free(&r);
 }
+
+/* ================================================== fuzzer findings */
+
+Test(rib_fuzz, empty_array_before_any_number)
+{
+    /* Found by fuzz_rib: an empty array as the first value of a request
+     * used to build a view from a NULL number buffer. */
+    run r = {0};
+    read_text(&r, "Hider \"hidden\" \"jitter\" [ ] \"depthfilter\" \"max\"\nWorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.s[0]->opt.jitter, 1); /* the empty value is dropped */
+    cr_expect_eq(r.s[0]->opt.depthfilter, RY_DEPTH_MAX);
+    cr_expect(strstr(r.log, "\"jitter\" has no values"), "%s", r.log);
+    run_free(&r);
+}
+
+Test(rib_fuzz, archives_can_be_forbidden)
+{
+    ry_rib_opts o = {0};
+    o.forbid_archives = 1;
+    const char *text = "WorldBegin\nReadArchive \"/etc/passwd\"\nWorldEnd\n";
+    run r = {0};
+    read_any(&r, "t.rib", text, strlen(text), &o);
+    cr_expect_eq(r.rc, RY_EINVAL);
+    cr_expect(strstr(r.err.msg, "t.rib:2:1: ReadArchive: archives are not allowed"), "%s", r.err.msg);
+    run_free(&r);
+}
