@@ -1,0 +1,261 @@
+/* ptx_int.h: private declarations shared by the files of the Ptex library.
+ *
+ * Memory model of the cache (ptx_cache.c holds the details):
+ *   - Every open texture keeps, per face, a lock-free singly linked list of
+ *     resident face data, one entry per resolution that has been asked for.
+ *     Lookups walk the list without a lock.
+ *   - Entries are added and evicted under the cache mutex only.  An evicted
+ *     entry is unlinked at once but freed only once every registered reader
+ *     has passed a quiescent point after the unlinking (quiescent-state
+ *     based reclamation): a reader announces the cache epoch at the start of
+ *     each lookup, and entries retired at an epoch older than every
+ *     announced one are freed.
+ *   - Eviction is the CLOCK approximation of least-recently-used: a hit sets
+ *     the entry's referenced bit; the hand gives set entries a second
+ *     chance and evicts the first clear one. */
+#ifndef PTX_INT_H
+#define PTX_INT_H
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "ptex.h"
+
+#define PTXI_MAX_LOG2 20         /* largest face side: 2^20 texels */
+#define PTXI_MAX_TEXELS (1u << 28)
+#define PTXI_MAX_CHANNELS 1024
+#define PTXI_ZLIB_RATIO 1100u    /* deflate never exceeds 1032:1 */
+
+enum { PTXI_ENC_CONSTANT = 0, PTXI_ENC_ZIPPED = 1, PTXI_ENC_DIFFZIPPED = 2, PTXI_ENC_TILED = 3 };
+
+/* --- face data entries ------------------------------------------------------ */
+
+enum { PTXI_FD_CONST, PTXI_FD_PACKED, PTXI_FD_TILED };
+
+typedef struct ptxi_fdata ptxi_fdata;
+struct ptxi_fdata {
+    _Atomic(ptxi_fdata *) next; /* the face's list */
+    int8_t ulog2, vlog2;
+    uint8_t kind;
+    atomic_uchar referenced;    /* CLOCK bit */
+    int8_t tulog2, tvlog2;      /* tiled: tile resolution */
+    int ntu, ntv;
+    uint8_t *data;              /* CONST: one pixel; PACKED: texels */
+    uint8_t **tile;             /* TILED: per tile, a pixel or texels */
+    uint8_t *tile_const;        /* TILED: 1 where the tile is constant */
+    size_t bytes;
+    /* cache bookkeeping, under the cache mutex */
+    ptx_texture *tex;
+    int faceid;
+    ptxi_fdata *rprev, *rnext;  /* the CLOCK ring of resident entries */
+    uint64_t retired_at;
+    ptxi_fdata *retired_next;
+};
+
+/* Allocation helpers for entries (one malloc per entry). */
+ptxi_fdata *ptxi_fd_const(int pixelsize, const void *pixel);
+ptxi_fdata *ptxi_fd_packed(int ulog2, int vlog2, int pixelsize);
+ptxi_fdata *ptxi_fd_tiled(int ulog2, int vlog2, int tulog2, int tvlog2, int pixelsize);
+/* Sets tile t of a tiled entry (copies the bytes; const tiles one pixel). */
+int ptxi_fd_set_tile(ptxi_fdata *fd, int t, int is_const, const void *src, int pixelsize);
+void ptxi_fd_free(ptxi_fdata *fd);
+/* Writes the whole face into a packed buffer (stride in bytes). */
+void ptxi_fd_copy_out(const ptxi_fdata *fd, int pixelsize, void *dst, int stride);
+
+/* --- textures ------------------------------------------------------------------ */
+
+typedef struct ptxi_level {
+    uint64_t datasize;
+    uint32_t headersize;
+    uint32_t nfaces;
+    uint64_t pos;              /* file offset of this level's header block */
+    _Atomic(uint32_t *) fdh;   /* face data headers, loaded on first use */
+    uint64_t *offsets;         /* file offset of each face block (with fdh) */
+} ptxi_level;
+
+typedef struct ptxi_edit {
+    uint64_t datapos;          /* file offset of the data block */
+    uint32_t fdh;              /* its header word (0 for a constant face) */
+} ptxi_edit;
+
+typedef struct ptxi_meta_entry {
+    char *key;
+    ptx_metatype type;
+    uint32_t size;             /* bytes */
+    uint8_t *data;             /* NULL for a large value not read yet */
+    uint64_t pos;              /* large values: file offset of the zlib block */
+    uint32_t zipsize;
+} ptxi_meta_entry;
+
+typedef struct ptxi_reader ptxi_reader;
+struct ptxi_reader {
+    _Atomic uint64_t epoch;    /* announced at each quiescent point */
+    _Atomic uint64_t hits, misses; /* written by the owner only (relaxed) */
+    ptxi_reader *next;
+};
+
+struct ptx_texture {
+    ptx_cache *cache;
+    char *path;
+    atomic_int refs;
+    ptx_texture *next;         /* the cache's list */
+    int failed;
+    ptx_err fail;              /* remembered failure */
+
+    ptx_info info;
+    int pixelsize;
+    uint64_t filesize;
+    uint32_t faceinfosize, constdatasize, levelinfosize, metazip, metamem;
+    uint32_t lmdheaderzip, lmdheadermem;
+    uint64_t leveldatasize, lmddatasize, editdatasize, editdatapos;
+    uint64_t pos_faceinfo, pos_const, pos_levelinfo, pos_leveldata, pos_meta, pos_lmdheader,
+        pos_lmddata, pos_edits;
+
+    ptx_faceinfo *faces;       /* edits applied */
+    uint8_t *constdata;        /* premultiplied if the cache premultiplies */
+    uint32_t *rfaceid;         /* slot in the reduction order */
+    ptxi_level *levels;
+    int32_t *edit_of;          /* per face: index into edits, -1 */
+    ptxi_edit *edits;
+    int nedits;
+    /* metadata from edit records, kept until the metadata is loaded */
+    uint8_t *editmeta;
+    size_t editmeta_len;
+
+    pthread_mutex_t meta_mu;
+    int meta_loaded;
+    ptxi_meta_entry *meta;
+    int nmeta;
+
+    pthread_mutex_t io_mu;     /* file handle and reads */
+    int fd;                    /* -1 when closed by the open-file limit */
+    ptx_texture *fd_prev, *fd_next; /* open-file LRU, under the cache mutex */
+
+    _Atomic(ptxi_fdata *) *facedata;
+    atomic_uchar *warned;      /* per face: damage reported */
+};
+
+/* --- cache internals ---------------------------------------------------------------- */
+
+struct ptx_cache {
+    ptx_cache_opts opts;
+    char *search_path;
+    pthread_mutex_t mu;        /* textures, entries, readers, fds */
+    ptx_texture *textures;
+    /* resident entries */
+    ptxi_fdata *ring;          /* the CLOCK hand */
+    size_t resident, peak;
+    ptxi_fdata *retired;
+    _Atomic uint64_t epoch;
+    ptxi_reader *readers;
+    uint64_t gone_hits, gone_misses; /* from readers that have left */
+    /* open files */
+    ptx_texture *fd_lru;       /* most recent first */
+    int nopen;
+    /* counters (under mu, or atomics for I/O) */
+    _Atomic uint64_t files_opened, files_reopened, files_closed, read_calls, bytes_read,
+        blocks_inflated, evictions;
+};
+
+/* Readers: a registered slot per filter (or per API call). */
+ptxi_reader *ptxi_reader_join(ptx_cache *c);
+void ptxi_reader_leave(ptx_cache *c, ptxi_reader *r);
+static inline void ptxi_count(_Atomic uint64_t *n)
+{
+    atomic_store_explicit(n, atomic_load_explicit(n, memory_order_relaxed) + 1,
+                          memory_order_relaxed);
+}
+static inline void ptxi_reader_quiesce(ptx_cache *c, ptxi_reader *r)
+{
+    atomic_store_explicit(&r->epoch, atomic_load_explicit(&c->epoch, memory_order_acquire),
+                          memory_order_release);
+}
+
+/* The face's data at a resolution, loaded or computed on a miss.  Never
+ * NULL: a damaged face gives a constant zero entry (and one warning).
+ * Valid until the reader's next quiescent point. */
+const ptxi_fdata *ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2);
+
+/* Puts a new entry on the face's list (or returns the one another thread
+ * put there first, freeing fd) and evicts as needed. */
+const ptxi_fdata *ptxi_cache_insert(ptx_texture *t, int faceid, ptxi_fdata *fd);
+void ptxi_warn(ptx_cache *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* --- file reading (ptx_io.c) ------------------------------------------------------- */
+
+/* Reads len bytes at pos; the texture's I/O mutex must be held.  Reopens
+ * the file when the open-file limit closed it. */
+int ptxi_pread(ptx_texture *t, uint64_t pos, void *buf, size_t len, ptx_err *err);
+/* Reads and inflates a zlib block of zipsize bytes that must inflate to
+ * exactly memsize bytes. */
+int ptxi_read_zip(ptx_texture *t, uint64_t pos, uint32_t zipsize, void *out, size_t memsize,
+                  ptx_err *err);
+int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen);
+/* Deflates at level; returns malloc'd bytes and their count, or NULL. */
+uint8_t *ptxi_deflate(const void *in, size_t inlen, int level, size_t *outlen);
+int ptxi_err(ptx_err *e, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+void ptxi_close_fd(ptx_cache *c, ptx_texture *t); /* cache mutex held */
+
+/* --- decoding (ptx_read.c) -----------------------------------------------------------*/
+
+int ptxi_open(ptx_cache *c, ptx_texture *t, ptx_err *err);
+void ptxi_texture_free(ptx_texture *t);
+/* Loads a face block (level 0 or a stored reduction) into a new entry. */
+ptxi_fdata *ptxi_read_face(ptx_texture *t, int level, int faceid, int ulog2, int vlog2,
+                           ptx_err *err);
+int ptxi_load_meta(ptx_texture *t, ptx_err *err);
+
+/* --- data conversions (ptx_reduce.c) --------------------------------------------------- */
+
+void ptxi_decode_diff(void *data, size_t nbytes, ptx_dtype dt);
+void ptxi_encode_diff(void *data, size_t nbytes, ptx_dtype dt);
+void ptxi_interleave(const void *planar, void *out, int npix, ptx_dtype dt, int nchan);
+void ptxi_deinterleave(const void *inter, void *out, int npix, ptx_dtype dt, int nchan);
+void ptxi_multalpha(void *data, int npix, ptx_dtype dt, int nchan, int alphachan);
+void ptxi_divalpha(void *data, int npix, ptx_dtype dt, int nchan, int alphachan);
+/* Reductions; strides in bytes; uw, vw the source size. */
+void ptxi_reduce(const void *src, int sstride, int uw, int vw, void *dst, int dstride,
+                 ptx_dtype dt, int nchan);
+void ptxi_reduce_u(const void *src, int sstride, int uw, int vw, void *dst, int dstride,
+                   ptx_dtype dt, int nchan);
+void ptxi_reduce_v(const void *src, int sstride, int uw, int vw, void *dst, int dstride,
+                   ptx_dtype dt, int nchan);
+void ptxi_reduce_tri(const void *src, int sstride, int w, int vw, void *dst, int dstride,
+                     ptx_dtype dt, int nchan);
+/* Average of a face (section 11.4) into one pixel. */
+void ptxi_average(const void *src, int sstride, int uw, int vw, void *dst, ptx_dtype dt,
+                  int nchan);
+/* Converts n values to float (normalised). */
+void ptxi_to_float(float *out, const void *src, ptx_dtype dt, int n);
+float ptxi_one_value(ptx_dtype dt);
+/* Reduction order (section 11.1): rfaceid[face] = slot. */
+void ptxi_rfaceids(const ptx_faceinfo *faces, int nfaces, uint32_t *rfaceid, uint32_t *order);
+/* Computes a face's data at a resolution from the next larger one. */
+ptxi_fdata *ptxi_reduce_face(ptx_texture *t, const ptxi_fdata *src, int ulog2, int vlog2,
+                             int which /* 0 both/tri, 1 u, 2 v */);
+
+/* --- filters --------------------------------------------------------------------------------- */
+
+struct ptx_filter {
+    ptx_texture *tex;
+    ptx_filter_opts opts;
+    ptx_filter_impl impl;
+    ptxi_reader *reader;
+    void *scratch;             /* per implementation */
+};
+
+/* The reference implementations (ptx_filter_ref.c, ptx_tri.c). */
+void ptxi_ref_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                   float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
+void ptxi_tri_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                   float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
+void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                     float v);
+/* The fast implementation (ptx_filter_fast.c). */
+void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                    float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
+int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, float *out);
+
+#endif
