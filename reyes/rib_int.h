@@ -83,10 +83,9 @@ int ryi_to_int(double v, int *out);
 /* The standard RenderMan type of a parameter name; 1 if known. */
 int ryi_std_decl(const char *name, ry_pdecl *out);
 
-/* rib_parse.c: reads an archive in place, as ReadArchive does. */
+/* rib_parse.c: reads an archive in place, as ReadArchive does (search order
+ * in rib.h).  Copies name first: the argument buffers are reused. */
 int ryi_parse_archive(ryi_parser *p, const ryi_loc *loc, const char *name, ry_err *err);
-/* The archive search path set by Option "searchpath" "archive" lives in the
- * options; the parser combines it with the CLI one and the file's own dir. */
 
 /* rib_geom.c: geometry requests. */
 int ryi_geom_subdivision_mesh(ryi_req *q);

@@ -1,9 +1,9 @@
 /* rib_lex.c: ASCII RIB tokens, with gzip input through zlib.
  * SPDX-License-Identifier: Apache-2.0
  *
- * The lexer owns a private copy of the input (or its inflated form) so the
- * caller's buffer need not be NUL-terminated or outlive it.  `p` walks that
- * copy; `line` and `col` always describe the byte at `p`.  Decoded strings
+ * The lexer reads the caller's bytes in place (they need not be
+ * NUL-terminated) or, for gzip input, its own inflated copy in `buf`.  `p`
+ * walks them; `line` and `col` always describe the byte at `p`.  Decoded strings
  * go into `scratch`, which grows as needed and is reused by every token,
  * which is why token text is only valid until the next call. */
 #include "rib_lex.h"
@@ -19,7 +19,7 @@
 
 struct ryi_lex {
     const char *file;
-    char *buf;
+    char *buf; /* inflated input, owned; NULL when reading the caller's bytes */
     size_t len;
     const char *p, *end;
     int line, col;
@@ -112,18 +112,12 @@ int ryi_lex_new(const char *file, const char *data, size_t len, ryi_lex **out, r
             free(lx);
             return rc;
         }
+        lx->p = lx->buf;
     } else {
-        lx->buf = malloc(len ? len : 1);
-        if (!lx->buf) {
-            free(lx);
-            return ry_errf(err, RY_ENOMEM, "%s: out of memory", file);
-        }
-        if (len)
-            memcpy(lx->buf, data, len);
+        lx->p = data; /* borrowed: a RIB can be large, and it is only read */
         lx->len = len;
     }
-    lx->p = lx->buf;
-    lx->end = lx->buf + lx->len;
+    lx->end = lx->p + lx->len;
     lx->line = lx->col = 1;
     *out = lx;
     return RY_OK;

@@ -37,9 +37,10 @@ typedef struct ryi_token {
 
 typedef struct ryi_lex ryi_lex;
 
-/* Creates a lexer over data[0..len) (copied, or inflated when gzip).  `file`
- * is only used in messages and must outlive the lexer.  Returns 0, or
- * RY_ENOMEM / RY_EPARSE (corrupt gzip) with err filled. */
+/* Creates a lexer over data[0..len), which must stay valid and unchanged
+ * while the lexer lives (gzip input is inflated into a copy the lexer
+ * owns).  `file` is only used in messages and must outlive the lexer.
+ * Returns 0, or RY_ENOMEM / RY_EPARSE (corrupt gzip) with err filled. */
 int ryi_lex_new(const char *file, const char *data, size_t len, ryi_lex **out, ry_err *err);
 void ryi_lex_free(ryi_lex *lx);
 

@@ -951,6 +951,34 @@ Test(rib_req, attributes_user_and_others)
     run_free(&r);
 }
 
+Test(rib_req, projection_perspective_and_ignored_requests)
+{
+    run r = {0};
+    read_text(&r, "Translate 1 2 3\nProjection \"perspective\"\n" /* Projection resets the CTM */
+                  "Perspective 90\n"
+                  "ErrorHandler \"print\"\nErrorHandler \"abort\"\n"
+                  "ResourceBegin\nResource \"r\" \"attributes\" \"string operation\" \"save\"\n"
+                  "ResourceEnd\n"
+                  "WorldBegin\nAtmosphere \"fog\" \"distance\" 2\nSkew 45 0 1 0 1 0 0\n"
+                  "Sphere 1 0.5 -0.5 180\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_mat4 *w = &r.s[0]->opt.world_to_camera;
+    /* Perspective 90: cot(45 deg) = 1, so (1, 0, 2) projects to x = 1/2. */
+    ry_vec3 p = ry_xform_point(w, ry_v3(1, 0, 2));
+    cr_expect_float_eq(p.x, 0.5f, 1e-6);
+    cr_expect_float_eq(w->m[3][0], 0.0f, 0); /* the Translate before Projection is gone */
+    cr_expect_float_eq(r.s[0]->opt.fov, 90.0f, 0); /* RI default when "fov" is not given */
+    cr_expect_eq(count_substr(r.log, "ErrorHandler"), 1, "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:7: warning: Resource is not supported"), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:10: warning: Atmosphere is not supported; \"fog\""), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:11: warning: Skew is not supported"), "%s", r.log);
+    const ry_sphere *sp = &obj(&r, 0, 0)->u.sphere;
+    cr_expect_float_eq(sp->zmin, 0.5f, 0);
+    cr_expect_float_eq(sp->zmax, -0.5f, 0);
+    cr_expect_float_eq(sp->thetamax, 180.0f, 0);
+    run_free(&r);
+}
+
 /* ============================================================== meshes */
 
 Test(rib_mesh, tags)
