@@ -226,16 +226,6 @@ static int append_ints(int **dst, int *n, const int *src, int k)
     return 0;
 }
 
-static int append_floats(float **dst, int n, const float *src, int k)
-{
-    float *nd = realloc(*dst, (size_t)(n + k) * sizeof *nd);
-    if (!nd)
-        return -1;
-    memcpy(nd + n, src, (size_t)k * sizeof *nd);
-    *dst = nd;
-    return 0;
-}
-
 static int check_verts(ryi_req *q, const char *tag, const ry_mesh *m, const int *v, int n)
 {
     for (int k = 0; k < n; k++)
@@ -268,19 +258,29 @@ static int apply_tag(ryi_req *q, ry_mesh *m, const char *tag, const int *iv, int
                                 "crease needs >= 2 vertices and 1 sharpness (or one per edge), got "
                                 "%d and %d",
                                 ni, nf);
-        /* One sharpness per edge: split the chain into its edges. */
-        int chains = nf == 1 ? 1 : ni - 1;
+        /* One sharpness per edge: split the chain into its edges.  Sizes
+         * are known up front, so each array grows once per tag. */
+        int chains = nf == 1 ? 1 : ni - 1, len = nf == 1 ? ni : 2;
+        int nv = 0;
+        for (int k = 0; k < m->ncreases; k++)
+            nv += m->crease_nverts[k];
+        int *cv = realloc(m->crease_verts, (size_t)(nv + chains * len) * sizeof *cv);
+        if (cv)
+            m->crease_verts = cv;
+        int *cn = realloc(m->crease_nverts, (size_t)(m->ncreases + chains) * sizeof *cn);
+        if (cn)
+            m->crease_nverts = cn;
+        float *cs = realloc(m->crease_sharp, (size_t)(m->ncreases + chains) * sizeof *cs);
+        if (cs)
+            m->crease_sharp = cs;
+        if (!cv || !cn || !cs)
+            return oom(q);
         for (int c = 0; c < chains; c++) {
-            int len = chains == 1 ? ni : 2, first = chains == 1 ? 0 : c;
-            int nv = 0, cn = m->ncreases;
-            for (int k = 0; k < m->ncreases; k++)
-                nv += m->crease_nverts[k];
-            if (append_ints(&m->crease_verts, &nv, iv + first, len) != 0 ||
-                append_ints(&m->crease_nverts, &cn, &len, 1) != 0 ||
-                append_floats(&m->crease_sharp, m->ncreases, fv + first, 1) != 0)
-                return oom(q);
-            m->ncreases++;
+            memcpy(cv + nv + c * len, iv + (nf == 1 ? 0 : c), (size_t)len * sizeof *cv);
+            cn[m->ncreases + c] = len;
+            cs[m->ncreases + c] = fv[nf == 1 ? 0 : c];
         }
+        m->ncreases += chains;
     } else if (strcmp(tag, "corner") == 0) {
         if ((rc = check_verts(q, tag, m, iv, ni)))
             return rc;
@@ -289,13 +289,21 @@ static int apply_tag(ryi_req *q, ry_mesh *m, const char *tag, const int *iv, int
                                 "corner needs one sharpness per vertex (or one for all), got %d "
                                 "vertices and %d",
                                 ni, nf);
+        if (ni == 0)
+            return RY_OK;
+        int *cv = realloc(m->corner_verts, (size_t)(m->ncorners + ni) * sizeof *cv);
+        if (cv)
+            m->corner_verts = cv;
+        float *cs = realloc(m->corner_sharp, (size_t)(m->ncorners + ni) * sizeof *cs);
+        if (cs)
+            m->corner_sharp = cs;
+        if (!cv || !cs)
+            return oom(q);
         for (int k = 0; k < ni; k++) {
-            int n = m->ncorners;
-            if (append_ints(&m->corner_verts, &n, &iv[k], 1) != 0 ||
-                append_floats(&m->corner_sharp, m->ncorners, &fv[nf == 1 ? 0 : k], 1) != 0)
-                return oom(q);
-            m->ncorners++;
+            cv[m->ncorners + k] = iv[k];
+            cs[m->ncorners + k] = fv[nf == 1 ? 0 : k];
         }
+        m->ncorners += ni;
     } else if (strcmp(tag, "hole") == 0) {
         for (int k = 0; k < ni; k++)
             if (iv[k] < 0 || iv[k] >= m->nfaces)

@@ -529,8 +529,7 @@ static int set_searchpath(ryi_req *q, char **slot, const char *value)
         if (n == 0)
             strcpy(dir, "/");
     }
-    size_t cap = strlen(value) * 2 + (*slot ? strlen(*slot) : 0) + 64, n = 0;
-    cap += strlen(dir) * (strlen(value) + 1);
+    size_t cap = 256, n = 0; /* grows below as pieces are added */
     char *out = malloc(cap);
     if (!out)
         return oom(q);
@@ -557,13 +556,14 @@ static int set_searchpath(ryi_req *q, char **slot, const char *value)
         if (piece && *piece) {
             size_t pl = strlen(piece);
             if (n + pl + 2 > cap) {
-                char *no = realloc(out, n + pl + 2);
+                size_t ncap = 2 * (n + pl + 2);
+                char *no = realloc(out, ncap);
                 if (!no) {
                     free(out);
                     return oom(q);
                 }
                 out = no;
-                cap = n + pl + 2;
+                cap = ncap;
             }
             if (n)
                 out[n++] = ':';
