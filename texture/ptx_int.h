@@ -197,6 +197,10 @@ int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen);
 uint8_t *ptxi_deflate(const void *in, size_t inlen, int level, size_t *outlen);
 int ptxi_err(ptx_err *e, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 void ptxi_close_fd(ptx_cache *c, ptx_texture *t); /* cache mutex held */
+/* Registers a descriptor t has just opened, first closing the least
+ * recently used others if the open-file limit is reached (takes the cache
+ * mutex). */
+void ptxi_add_fd(ptx_cache *c, ptx_texture *t, int fd);
 
 /* --- decoding (ptx_read.c) -----------------------------------------------------------*/
 

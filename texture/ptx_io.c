@@ -85,6 +85,16 @@ static void make_room(ptx_cache *c, ptx_texture *self)
     }
 }
 
+void ptxi_add_fd(ptx_cache *c, ptx_texture *t, int fd)
+{
+    pthread_mutex_lock(&c->mu);
+    make_room(c, t);
+    t->fd = fd;
+    c->nopen++;
+    lru_front(c, t);
+    pthread_mutex_unlock(&c->mu);
+}
+
 static int ensure_open(ptx_texture *t, ptx_err *err)
 {
     ptx_cache *c = t->cache;

@@ -300,14 +300,7 @@ int ptxi_open(ptx_cache *c, ptx_texture *t, ptx_err *err)
         return ptxi_err(err, PTX_EIO, "%s: not a regular file", t->path);
     }
     t->filesize = (uint64_t)st.st_size;
-    pthread_mutex_lock(&c->mu);
-    t->fd = fd;
-    c->nopen++;
-    t->fd_next = c->fd_lru;
-    if (c->fd_lru)
-        c->fd_lru->fd_prev = t;
-    c->fd_lru = t;
-    pthread_mutex_unlock(&c->mu);
+    ptxi_add_fd(c, t, fd); /* within the open-file limit */
     atomic_fetch_add(&c->files_opened, 1);
     pthread_mutex_lock(&t->io_mu);
     int rc = read_header(t, err);
