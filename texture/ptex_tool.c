@@ -448,7 +448,12 @@ int main(int argc, char **argv)
         return cmd_levels(argc - 2, argv + 2);
     if (!strcmp(cmd, "dump"))
         return cmd_dump(argc - 2, argv + 2);
-    /*FILTER_COMMANDS*/
+    if (!strcmp(cmd, "eval"))
+        return ptool_eval(argc - 2, argv + 2);
+    if (!strcmp(cmd, "compare"))
+        return ptool_compare(argc - 2, argv + 2);
+    if (!strcmp(cmd, "bench"))
+        return ptool_bench(argc - 2, argv + 2);
     ptool_usage("unknown command \"%s\"", cmd);
     return 2;
 }

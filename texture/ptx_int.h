@@ -260,6 +260,6 @@ void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int
 /* The fast implementation (ptx_filter_fast.c). */
 void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                     float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
-int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, float *out);
+int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out);
 
 #endif

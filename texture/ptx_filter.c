@@ -1,0 +1,177 @@
+/* ptx_filter.c: the filter front end: creation, dispatch by mesh type,
+ * filter type and implementation, and the point filters (19.1, 19.9).
+ *
+ * Every lookup starts with a quiescent point of the filter's cache reader
+ * (see ptx_int.h): data pointers from earlier lookups are no longer held,
+ * so memory the cache evicted meanwhile can be freed. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ptx_filter_int.h"
+#include "ptx_fast.h"
+
+static const char *const names[] = {"point", "bilinear", "box", "gaussian", "bicubic",
+                                    "bspline", "catmullrom", "mitchell"};
+
+int ptx_filter_type_parse(const char *name)
+{
+    for (int k = 0; k < 8; k++)
+        if (!strcmp(names[k], name))
+            return k;
+    if (!strcmp(name, "catmull-rom"))
+        return PTX_F_CATMULLROM;
+    return -1;
+}
+
+const char *ptx_filter_type_name(ptx_filter_type t)
+{
+    return (unsigned)t < 8 ? names[t] : "unknown";
+}
+
+typedef struct filter_box {
+    ptx_filter f;
+    ptxk_filter k;
+    ptxf_state fast;
+} filter_box;
+
+int ptx_filter_new(ptx_texture *t, const ptx_filter_opts *opts, ptx_filter_impl impl,
+                   ptx_filter **out, ptx_err *err)
+{
+    *out = NULL;
+    if (!t || !opts)
+        return ptxi_err(err, PTX_EINVAL, "a filter needs a texture and options");
+    if ((unsigned)opts->type > PTX_F_MITCHELL)
+        return ptxi_err(err, PTX_EINVAL, "unknown filter type %d", (int)opts->type);
+    filter_box *b = calloc(1, sizeof *b);
+    if (!b)
+        return ptxi_err(err, PTX_ENOMEM, "out of memory for a filter");
+    b->f.tex = t;
+    size_t n = opts->size && opts->size < sizeof b->f.opts ? opts->size : sizeof b->f.opts;
+    memcpy(&b->f.opts, opts, n);
+    b->f.impl = impl;
+    b->f.reader = ptxi_reader_join(t->cache);
+    if (!b->f.reader) {
+        free(b);
+        return ptxi_err(err, PTX_ENOMEM, "out of memory for a filter");
+    }
+    ptxk_filter_init(&b->k, &b->f.opts);
+    b->f.scratch = &b->k;
+    ptxf_init(&b->fast, &b->k, t);
+    *out = &b->f;
+    return 0;
+}
+
+void ptx_filter_free(ptx_filter *f)
+{
+    if (!f)
+        return;
+    filter_box *b = (filter_box *)f;
+    ptxf_release(&b->fast);
+    ptxi_reader_leave(f->tex->cache, f->reader);
+    free(b);
+}
+
+ptxf_state *ptxi_fast_state(ptx_filter *f) { return &((filter_box *)f)->fast; }
+
+/* int(x) clamped to [0, n-1], without undefined behaviour for huge x. */
+static int texel_index(float x, int n)
+{
+    if (!(x > -1.0f))
+        return 0;
+    if (!(x < (float)n))
+        return n - 1;
+    int i = (int)x;
+    return i < 0 ? 0 : i > n - 1 ? n - 1 : i;
+}
+
+/* The reference's getPixel: zeros for every requested channel first, then
+ * the texel's channels that exist. */
+static void get_pixel(ptx_filter *f, int faceid, int ui, int vi, float *result, int firstchan,
+                      int nchan)
+{
+    ptx_texture *t = f->tex;
+    memset(result, 0, (size_t)nchan * sizeof(float));
+    if (nchan > t->info.nchannels - firstchan)
+        nchan = t->info.nchannels - firstchan;
+    if (nchan <= 0)
+        return;
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    const ptxi_fdata *fd = ptxi_get(t, f->reader, faceid, fi->ulog2, fi->vlog2);
+    int ps = t->pixelsize, es = ptx_dtype_size(t->info.datatype);
+    const uint8_t *p;
+    if (fd->kind == PTXI_FD_CONST) {
+        p = fd->data;
+    } else if (fd->kind == PTXI_FD_PACKED) {
+        p = fd->data + ((size_t)vi * ((size_t)1 << fd->ulog2) + (size_t)ui) * ps;
+    } else {
+        int tw = 1 << fd->tulog2, th = 1 << fd->tvlog2, ti = (vi / th) * fd->ntu + ui / tw;
+        p = fd->tile_const[ti] ? fd->tile[ti]
+                               : fd->tile[ti] + ((size_t)(vi % th) * tw + (size_t)(ui % tw)) * ps;
+    }
+    ptx_to_float(result, p + (size_t)firstchan * es, t->info.datatype, nchan);
+}
+
+void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                     float v)
+{
+    ptx_texture *t = f->tex;
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    if (t->info.meshtype == PTX_MESH_QUAD) {
+        int ru = 1 << fi->ulog2, rv = 1 << fi->vlog2;
+        get_pixel(f, faceid, texel_index(u * (float)ru, ru), texel_index(v * (float)rv, rv), result,
+                  firstchan, nchan);
+        return;
+    }
+    /* 19.9: the micro-triangle under (u, v) */
+    int res = 1 << fi->ulog2, m1 = res - 1;
+    float ut = u * (float)res, vt = v * (float)res;
+    int ui = texel_index(ut, res), vi = texel_index(vt, res);
+    float uf = ut - (float)ui, vf = vt - (float)vi;
+    if (uf + vf <= 1.0f)
+        get_pixel(f, faceid, ui, vi, result, firstchan, nchan);
+    else
+        get_pixel(f, faceid, m1 - vi, m1 - ui, result, firstchan, nchan);
+}
+
+void ptx_filter_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                     float v, float uw1, float vw1, float uw2, float vw2, float width, float blur)
+{
+    ptx_texture *t = f->tex;
+    if (nchan <= 0 || faceid < 0 || faceid >= t->info.nfaces || firstchan < 0)
+        return;
+    ptxi_reader_quiesce(t->cache, f->reader);
+    if (f->opts.type == PTX_F_POINT) {
+        ptxi_point_eval(f, result, firstchan, nchan, faceid, u, v);
+    } else if (t->info.meshtype == PTX_MESH_TRIANGLE) {
+        ptxi_tri_eval(f, result, firstchan, nchan, faceid, u, v, uw1, vw1, uw2, vw2, width, blur);
+    } else if (f->impl == PTX_IMPL_FAST) {
+        ptxi_fast_eval(f, result, firstchan, nchan, faceid, u, v, uw1, vw1, uw2, vw2, width, blur);
+    } else {
+        ptxi_ref_eval(f, result, firstchan, nchan, faceid, u, v, uw1, vw1, uw2, vw2, width, blur);
+    }
+}
+
+int ptx_filter_grid(ptx_filter *f, const ptx_grid_query *q, float *out)
+{
+    ptx_texture *t = f->tex;
+    if (!q || q->nchan <= 0 || q->faceid < 0 || q->faceid >= t->info.nfaces || q->firstchan < 0 ||
+        q->firstchan >= t->info.nchannels || q->nu < 0 || q->nv < 0)
+        return 0;
+    int nch = q->nchan < t->info.nchannels - q->firstchan ? q->nchan
+                                                          : t->info.nchannels - q->firstchan;
+    ptxi_reader_quiesce(t->cache, f->reader);
+    if (f->impl == PTX_IMPL_FAST && t->info.meshtype == PTX_MESH_QUAD &&
+        f->opts.type != PTX_F_POINT)
+        return ptxi_fast_grid(f, q, nch, out);
+    /* everything else: one lookup per point, with the grid's footprint */
+    int w = q->nu + 1;
+    for (int j = 0; j <= q->nv; j++)
+        for (int i = 0; i < w; i++) {
+            float u = q->u0 + (float)i * q->du, v = q->v0 + (float)j * q->dv;
+            float *o = out + ((size_t)j * w + i) * (size_t)nch;
+            ptx_filter_eval(f, o, q->firstchan, nch, q->faceid, u, v, q->du, 0, 0, q->dv,
+                            q->width, q->blur);
+        }
+    return nch;
+}

@@ -1,0 +1,440 @@
+/* ptx_filter_fast.c: the fast quad filter and the grid entry point.
+ *
+ * Same rules as the reference (ptx_filter_ref.c), same results: kernels
+ * are built by the same code, edge crossings go through the same
+ * splitting rules, and every weighted sum is formed in the reference's
+ * order, so results agree to the bit.  What is fast:
+ *   - texel loops specialised by data type and channel count, instead of
+ *     a conversion switch per element;
+ *   - a lookup that stays inside one face skips the splitting machinery;
+ *   - the grid entry point: a shading grid has one face and one du x dv,
+ *     so every grid column shares one u kernel and every grid row one v
+ *     kernel.  Those are built once per column and row, the horizontal
+ *     (u) sums of each texel row are formed once per column and reused by
+ *     every grid row that needs them, and each point is a short dot
+ *     product along v.  Points whose kernel leaves the face fall back to
+ *     the single-lookup path. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ptx_fast.h"
+
+/* --- element conversion ----------------------------------------------------- */
+
+static inline float h2f(uint16_t h)
+{
+    uint32_t e = h & 0x7c00u;
+    if (e == 0 || e == 0x7c00u)
+        return ptx_half_to_float(h);
+    uint32_t bits = ((uint32_t)(h & 0x8000u) << 16) | (((uint32_t)(h & 0x7fffu) << 13) + 0x38000000u);
+    float f;
+    memcpy(&f, &bits, 4);
+    return f;
+}
+
+#define CONV_U8(x) ((float)(x))
+#define CONV_U16(x) ((float)(x))
+#define CONV_H(x) h2f(x)
+#define CONV_F(x) (x)
+
+/* Rows [v0, v0+vw) x columns [u0, u0+uw) of a W-wide texel array, row sums
+ * restarted per row, added into res: the reference's order exactly. */
+#define DEF_APPLY(NAME, T, CONV, N)                                                        \
+    static void NAME(const void *data, int W, int ntx, int nch, int u0, int v0, int uw,   \
+                     int vw, const float *ku, const float *kv, float *res)                 \
+    {                                                                                      \
+        const T *base = data;                                                              \
+        float r[N > 0 ? N : PTXI_MAX_CHANNELS];                                            \
+        const int n = N > 0 ? N : nch;                                                     \
+        for (int j = 0; j < vw; j++) {                                                     \
+            const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
+            for (int c = 0; c < n; c++)                                                    \
+                r[c] = CONV(p[c]) * ku[0];                                                 \
+            for (int i = 1; i < uw; i++) {                                                 \
+                p += ntx;                                                                  \
+                for (int c = 0; c < n; c++)                                                \
+                    r[c] += CONV(p[c]) * ku[i];                                            \
+            }                                                                              \
+            for (int c = 0; c < n; c++)                                                    \
+                res[c] += r[c] * kv[j];                                                    \
+        }                                                                                  \
+    }
+
+#define DEF_TYPE(SUF, T, CONV)                                                             \
+    DEF_APPLY(apply_##SUF##_1, T, CONV, 1)                                                 \
+    DEF_APPLY(apply_##SUF##_2, T, CONV, 2)                                                 \
+    DEF_APPLY(apply_##SUF##_3, T, CONV, 3)                                                 \
+    DEF_APPLY(apply_##SUF##_4, T, CONV, 4)                                                 \
+    DEF_APPLY(apply_##SUF##_n, T, CONV, 0)
+
+DEF_TYPE(u8, uint8_t, CONV_U8)
+DEF_TYPE(u16, uint16_t, CONV_U16)
+DEF_TYPE(h, uint16_t, CONV_H)
+DEF_TYPE(f, float, CONV_F)
+
+typedef void (*apply_fn)(const void *, int, int, int, int, int, int, int, const float *,
+                         const float *, float *);
+
+static const apply_fn apply_table[4][5] = {
+    {apply_u8_n, apply_u8_1, apply_u8_2, apply_u8_3, apply_u8_4},
+    {apply_u16_n, apply_u16_1, apply_u16_2, apply_u16_3, apply_u16_4},
+    {apply_h_n, apply_h_1, apply_h_2, apply_h_3, apply_h_4},
+    {apply_f_n, apply_f_1, apply_f_2, apply_f_3, apply_f_4},
+};
+
+static apply_fn pick(ptx_dtype dt, int nch) { return apply_table[dt][nch >= 1 && nch <= 4 ? nch : 0]; }
+
+static float elem_at(const uint8_t *p, ptx_dtype dt, int i)
+{
+    switch (dt) {
+    case PTX_DT_UINT8: return (float)p[i];
+    case PTX_DT_UINT16: return (float)((const uint16_t *)(const void *)p)[i];
+    case PTX_DT_HALF: return h2f(((const uint16_t *)(const void *)p)[i]);
+    default: return ((const float *)(const void *)p)[i];
+    }
+}
+
+static float sum(const float *p, int n)
+{
+    float r = 0;
+    for (int i = 0; i < n; i++)
+        r += p[i];
+    return r;
+}
+
+static void add_const(const ptxk_ctx *c, const uint8_t *pixel, float w, float *res)
+{
+    const uint8_t *p = pixel + (size_t)c->firstchan * ptx_dtype_size(c->dt);
+    for (int ch = 0; ch < c->nchan; ch++)
+        res[ch] += w * elem_at(p, c->dt, ch);
+}
+
+/* 19.7 for one face, with the specialised loops. */
+static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
+{
+    if (k->uw <= 0 || k->vw <= 0)
+        return;
+    const ptx_faceinfo *fi = &c->tex->faces[faceid];
+    while (k->ulog2 > fi->ulog2)
+        ptxk_downres_u(k);
+    while (k->vlog2 > fi->vlog2)
+        ptxk_downres_v(k);
+    const ptxi_fdata *fd = ptxi_get(c->tex, c->reader, faceid, k->ulog2, k->vlog2);
+    if (fd->kind == PTXI_FD_CONST) {
+        add_const(c, fd->data, ptxk_weight(k), c->result);
+        return;
+    }
+    int tanvec = c->tanvec && c->nchan >= 2 && k->rot > 0;
+    float tmp[PTXI_MAX_CHANNELS];
+    float *res = c->result;
+    if (tanvec) {
+        memset(tmp, 0, (size_t)c->nchan * sizeof(float));
+        res = tmp;
+    }
+    apply_fn fn = pick(c->dt, c->nchan);
+    size_t off = (size_t)c->firstchan * ptx_dtype_size(c->dt);
+    if (fd->kind == PTXI_FD_PACKED) {
+        fn(fd->data + off, 1 << k->ulog2, c->ntxchan, c->nchan, k->u, k->v, k->uw, k->vw, k->ku,
+           k->kv, res);
+    } else {
+        int TU = 1 << fd->tulog2, TV = 1 << fd->tvlog2;
+        for (int v = k->v, vw = k->vw; vw > 0;) {
+            int tv = v / TV, kvv = v % TV, kvw = vw < TV - kvv ? vw : TV - kvv;
+            const float *kv = k->kv + (v - k->v);
+            for (int u = k->u, uw = k->uw; uw > 0;) {
+                int tu = u / TU, kuu = u % TU, kuw = uw < TU - kuu ? uw : TU - kuu;
+                const float *ku = k->ku + (u - k->u);
+                int ti = tv * fd->ntu + tu;
+                if (fd->tile_const[ti])
+                    add_const(c, fd->tile[ti], sum(ku, kuw) * sum(kv, kvw), res);
+                else
+                    fn(fd->tile[ti] + off, TU, c->ntxchan, c->nchan, kuu, kvv, kuw, kvw, ku, kv,
+                       res);
+                uw -= kuw;
+                u += kuw;
+            }
+            vw -= kvw;
+            v += kvw;
+        }
+    }
+    if (tanvec) {
+        float *r = c->result;
+        switch (k->rot) {
+        case 1: r[0] -= tmp[1]; r[1] += tmp[0]; break;
+        case 2: r[0] -= tmp[0]; r[1] -= tmp[1]; break;
+        case 3: r[0] += tmp[1]; r[1] -= tmp[0]; break;
+        }
+        for (int ch = 2; ch < c->nchan; ch++)
+            r[ch] += tmp[ch];
+    }
+}
+
+/* --- single lookups ------------------------------------------------------------ */
+
+static void ctx_init(ptxk_ctx *c, ptx_filter *f, int firstchan, int nchan)
+{
+    ptx_texture *t = f->tex;
+    const ptxk_filter *kf = f->scratch;
+    c->apply = fast_apply;
+    c->tex = t;
+    c->reader = f->reader;
+    c->dt = t->info.datatype;
+    c->ntxchan = t->info.nchannels;
+    c->firstchan = firstchan;
+    c->nchan = nchan;
+    c->umode = t->info.uborder;
+    c->vmode = t->info.vborder;
+    c->tanvec = t->info.edgemode == PTX_EDGE_TANVEC;
+    c->noedgeblend = kf->noedgeblend;
+    c->depth = 0;
+    c->weight = 0;
+    c->result = c->acc;
+    memset(c->acc, 0, (size_t)nchan * sizeof(float));
+}
+
+void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                    float v, float uw1, float vw1, float uw2, float vw2, float width, float blur)
+{
+    ptx_texture *t = f->tex;
+    const ptxk_filter *kf = f->scratch;
+    if (nchan > t->info.nchannels - firstchan)
+        nchan = t->info.nchannels - firstchan;
+    if (nchan <= 0)
+        return;
+    if (nchan > PTXI_MAX_CHANNELS)
+        nchan = PTXI_MAX_CHANNELS;
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    if (fi->flags & PTX_FACE_NBCONSTANT) {
+        ptx_to_float(result, t->constdata + (size_t)faceid * t->pixelsize +
+                                 (size_t)firstchan * ptx_dtype_size(t->info.datatype),
+                     t->info.datatype, nchan);
+        return;
+    }
+    ptxk_ctx c;
+    ctx_init(&c, f, firstchan, nchan);
+    float uw = fabsf(uw1) + fabsf(uw2), vw = fabsf(vw1) + fabsf(vw2);
+    if (ptxk_border_centre(&c, &u, &v)) {
+        memset(result, 0, (size_t)nchan * sizeof(float));
+        return;
+    }
+    ptxk_kernel k;
+    if (fi->flags & PTX_FACE_SUBFACE) {
+        uw = uw * width + blur * 2.0f;
+        vw = vw * width + blur * 2.0f;
+        ptxk_build(kf, &k, u * 0.5f, v * 0.5f, uw * 0.5f, vw * 0.5f, fi->ulog2 + 1, fi->vlog2 + 1);
+        if (k.ulog2 == 0)
+            ptxk_upres_u(&k);
+        if (k.vlog2 == 0)
+            ptxk_upres_v(&k);
+        k.ulog2--;
+        k.vlog2--;
+    } else {
+        uw = uw * width + blur;
+        vw = vw * width + blur;
+        ptxk_build(kf, &k, u, v, uw, vw, fi->ulog2, fi->vlog2);
+    }
+    ptxk_strip_zeros(&k);
+    if (k.uw <= 0 || k.vw <= 0)
+        return;
+    c.weight = ptxk_weight(&k);
+    if (k.u >= 0 && k.v >= 0 && k.u + k.uw <= (1 << k.ulog2) && k.v + k.vw <= (1 << k.vlog2))
+        fast_apply(&c, &k, faceid); /* inside the face: nothing to split */
+    else
+        ptxk_split_and_apply(&c, &k, faceid);
+    float scale = 1.0f / (c.weight * ptxi_one_value(c.dt));
+    for (int ch = 0; ch < nchan; ch++)
+        result[ch] = c.acc[ch] * scale;
+}
+
+/* --- the grid --------------------------------------------------------------------- */
+
+void ptxf_init(ptxf_state *s, const ptxk_filter *kf, ptx_texture *t)
+{
+    memset(s, 0, sizeof *s);
+    s->kf = kf;
+    s->tex = t;
+}
+
+void ptxf_release(ptxf_state *s)
+{
+    free(s->cols);
+    free(s->rows);
+    free(s->hsum);
+    memset(s, 0, sizeof *s);
+}
+
+static int grow(void **p, size_t *cap, size_t n, size_t esize)
+{
+    if (n <= *cap)
+        return 0;
+    void *q = realloc(*p, n * esize);
+    if (!q)
+        return -1;
+    *p = q;
+    *cap = n;
+    return 0;
+}
+
+/* The centre rule of 19.2 on one axis; returns 0 for a black-border miss. */
+static int border_axis(ptx_border mode, float *x)
+{
+    switch (mode) {
+    case PTX_BORDER_CLAMP: *x = *x < 0.0f ? 0.0f : *x > 1.0f ? 1.0f : *x; return 1;
+    case PTX_BORDER_PERIODIC: *x = *x - floorf(*x); return 1;
+    default: return !(*x <= -1.0f || *x >= 2.0f);
+    }
+}
+
+/* One axis of the kernel a lookup at x with footprint w would build. */
+static void build_axis(const ptxk_filter *kf, float x, float w, int facelog2, int sub,
+                       ptxf_axis *a)
+{
+    ptxk_kernel k;
+    memset(&k, 0, sizeof k);
+    /* build both axes identically and keep u: the builders are per axis */
+    if (sub)
+        ptxk_build(kf, &k, x * 0.5f, x * 0.5f, w * 0.5f, w * 0.5f, facelog2 + 1, facelog2 + 1);
+    else
+        ptxk_build(kf, &k, x, x, w, w, facelog2, facelog2);
+    if (sub) {
+        if (k.ulog2 == 0)
+            ptxk_upres_u(&k);
+        k.ulog2--;
+    }
+    int s = 0;
+    while (s < k.uw && k.ku[s] == 0)
+        s++;
+    int e = k.uw;
+    while (e > s && k.ku[e - 1] == 0)
+        e--;
+    a->reslog2 = k.ulog2;
+    a->k0 = k.u + s;
+    a->kw = e - s;
+    memcpy(a->w, k.ku + s, (size_t)a->kw * sizeof(float));
+    a->sum = sum(a->w, a->kw);
+}
+
+int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out)
+{
+    ptxf_state *s = ptxi_fast_state(f);
+    ptx_texture *t = f->tex;
+    const ptxk_filter *kf = f->scratch;
+    const ptx_faceinfo *fi = &t->faces[q->faceid];
+    int nu = q->nu + 1, nv = q->nv + 1;
+    if (nch > PTXI_MAX_CHANNELS)
+        nch = PTXI_MAX_CHANNELS;
+    size_t np = (size_t)nu * nv;
+    if (fi->flags & PTX_FACE_NBCONSTANT) {
+        float val[PTXI_MAX_CHANNELS];
+        ptx_to_float(val, t->constdata + (size_t)q->faceid * t->pixelsize +
+                              (size_t)q->firstchan * ptx_dtype_size(t->info.datatype),
+                     t->info.datatype, nch);
+        for (size_t p = 0; p < np; p++)
+            memcpy(out + p * nch, val, (size_t)nch * sizeof(float));
+        return nch;
+    }
+    size_t cc = (size_t)s->ncols, rc = (size_t)s->nrows;
+    if (grow((void **)&s->cols, &cc, (size_t)nu, sizeof *s->cols) ||
+        grow((void **)&s->rows, &rc, (size_t)nv, sizeof *s->rows))
+        goto per_point;
+    s->ncols = (int)cc;
+    s->nrows = (int)rc;
+    int sub = (fi->flags & PTX_FACE_SUBFACE) != 0;
+    float bl = sub ? q->blur * 2.0f : q->blur;
+    float uw = fabsf(q->du) * q->width + bl, vw = fabsf(q->dv) * q->width + bl;
+    for (int i = 0; i < nu; i++) {
+        float u = q->u0 + (float)i * q->du;
+        s->cols[i].centre_ok = border_axis(t->info.uborder, &u);
+        build_axis(kf, u, uw, fi->ulog2, sub, &s->cols[i]);
+    }
+    for (int j = 0; j < nv; j++) {
+        float v = q->v0 + (float)j * q->dv;
+        s->rows[j].centre_ok = border_axis(t->info.vborder, &v);
+        build_axis(kf, v, vw, fi->vlog2, sub, &s->rows[j]);
+    }
+    int ru = s->cols[0].reslog2, rv = s->rows[0].reslog2;
+    if (ru > fi->ulog2 || rv > fi->vlog2)
+        goto per_point; /* a kernel coarser than the face: the general path down-reses it */
+    int U = 1 << ru, V = 1 << rv;
+    const ptxi_fdata *fd = ptxi_get(t, f->reader, q->faceid, ru, rv);
+    if (fd->kind == PTXI_FD_TILED)
+        goto per_point;
+    /* the texel rows interior grid rows need */
+    int tr0 = V, tr1 = -1;
+    for (int j = 0; j < nv; j++) {
+        const ptxf_axis *r = &s->rows[j];
+        if (r->centre_ok && r->k0 >= 0 && r->k0 + r->kw <= V) {
+            if (r->k0 < tr0) tr0 = r->k0;
+            if (r->k0 + r->kw - 1 > tr1) tr1 = r->k0 + r->kw - 1;
+        }
+    }
+    int ntr = tr1 >= tr0 ? tr1 - tr0 + 1 : 0;
+    size_t hn = (size_t)ntr * nu * nch;
+    if (grow((void **)&s->hsum, &s->nhsum, hn ? hn : 1, sizeof *s->hsum))
+        goto per_point;
+    ptx_dtype dt = t->info.datatype;
+    int ntx = t->info.nchannels, es = ptx_dtype_size(dt);
+    float one = ptxi_one_value(dt);
+    float cval[PTXI_MAX_CHANNELS];
+    if (fd->kind == PTXI_FD_CONST) {
+        for (int c = 0; c < nch; c++)
+            cval[c] = elem_at(fd->data + (size_t)q->firstchan * es, dt, c);
+    } else if (ntr > 0) {
+        apply_fn fn = pick(dt, nch);
+        const uint8_t *base = fd->data + (size_t)q->firstchan * es;
+        float kv1 = 1.0f;
+        for (int i = 0; i < nu; i++) {
+            const ptxf_axis *cl = &s->cols[i];
+            if (!(cl->centre_ok && cl->k0 >= 0 && cl->k0 + cl->kw <= U))
+                continue;
+            for (int r = 0; r < ntr; r++) {
+                float *h = s->hsum + ((size_t)r * nu + i) * nch;
+                memset(h, 0, (size_t)nch * sizeof(float));
+                /* one texel row with kv = 1: h = row sum exactly */
+                fn(base, U, ntx, nch, cl->k0, tr0 + r, cl->kw, 1, cl->w, &kv1, h);
+            }
+        }
+    }
+    for (int j = 0; j < nv; j++) {
+        const ptxf_axis *r = &s->rows[j];
+        int rin = r->centre_ok && r->k0 >= 0 && r->k0 + r->kw <= V;
+        for (int i = 0; i < nu; i++) {
+            const ptxf_axis *cl = &s->cols[i];
+            float *o = out + ((size_t)j * nu + i) * nch;
+            int in = rin && cl->centre_ok && cl->k0 >= 0 && cl->k0 + cl->kw <= U;
+            if (!in) {
+                float u = q->u0 + (float)i * q->du, v = q->v0 + (float)j * q->dv;
+                ptxi_fast_eval(f, o, q->firstchan, nch, q->faceid, u, v, q->du, 0, 0, q->dv,
+                               q->width, q->blur);
+                continue;
+            }
+            float w = cl->sum * r->sum;
+            float scale = 1.0f / (w * one);
+            if (fd->kind == PTXI_FD_CONST) {
+                for (int c = 0; c < nch; c++)
+                    o[c] = (0.0f + w * cval[c]) * scale;
+                continue;
+            }
+            float acc[PTXI_MAX_CHANNELS];
+            for (int c = 0; c < nch; c++)
+                acc[c] = 0;
+            for (int l = 0; l < r->kw; l++) {
+                const float *h = s->hsum + ((size_t)(r->k0 + l - tr0) * nu + i) * nch;
+                for (int c = 0; c < nch; c++)
+                    acc[c] += h[c] * r->w[l];
+            }
+            for (int c = 0; c < nch; c++)
+                o[c] = acc[c] * scale;
+        }
+    }
+    return nch;
+per_point:
+    for (int j = 0; j < nv; j++)
+        for (int i = 0; i < nu; i++) {
+            float u = q->u0 + (float)i * q->du, v = q->v0 + (float)j * q->dv;
+            ptxi_fast_eval(f, out + ((size_t)j * nu + i) * nch, q->firstchan, nch, q->faceid, u,
+                           v, q->du, 0, 0, q->dv, q->width, q->blur);
+        }
+    return nch;
+}
