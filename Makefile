@@ -52,7 +52,7 @@ SYS_LIBS    := -lz -ldl -lm
 # ---------------------------------------------------------------------------
 # Sources
 
-PTEX_MAIN  := texture/ptex_tool.c
+PTEX_MAIN  := $(wildcard texture/ptex_tool*.c)
 PTEX_SRC   := $(filter-out $(PTEX_MAIN),$(wildcard texture/*.c))
 REYES_MAIN := reyes/main.c
 REYES_C    := $(filter-out $(REYES_MAIN),$(wildcard reyes/*.c)) $(wildcard shaders/*.c)
