@@ -1,0 +1,938 @@
+/* ptx_write.c: writing Ptex files (format section 21).
+ *
+ * With the same zlib (1.2.13, level 6) the bytes are the public library's,
+ * with one intended difference: the 8-byte metadata barrier is written
+ * even when there is no metadata.  Readers always skip 8 bytes there
+ * (section 5), so without it edits appended later would be misread
+ * (section 14); with it a metadata-less file is 8 bytes longer than the
+ * public library's.
+ *
+ * What happens when:
+ *   - ptx_writer_face encodes level 0 at once (so only the compressed block
+ *     is kept), and keeps the first reduction, made from a premultiplied
+ *     copy when there is alpha (16), or, when the face gets no reductions,
+ *     stores its average as the face's constant value (11.4).  A face whose
+ *     texels are all byte-identical becomes a constant face (8.1).
+ *   - close fills in unwritten faces (constant zero, res 0, no
+ *     neighbours), makes every reduction level in reduction order (11.1),
+ *     each face's next reduction from its current one and, after its last,
+ *     its constant value from it; then the neighbourhood-constant flags
+ *     (8.2); then writes the blocks in file order.  Every size is known
+ *     before the first byte goes out, so the file is written front to back
+ *     with no placeholders.
+ * Argument errors leave the writer as it was; running out of memory while
+ * encoding leaves it failed, and close reports the failure, since a face
+ * silently missing from the file would be worse than no file. */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "ptx_int.h"
+#include "ptx_wint.h"
+
+#define TILE_BYTES 65536u             /* target tile size (section 10) */
+#define META_SMALL_MAX 1024           /* larger values go to large metadata (13.1) */
+#define MAX_FACE_BYTES ((size_t)1 << 30)
+#define MAX_BLOCK ((1u << 30) - 1)    /* a FaceDataHeader has 30 bits of size */
+#define MAX_META_BYTES ((uint32_t)1 << 30)
+#define MIN_REDUCTION_LOG2 2          /* reductions stop at a short side of 4 texels */
+
+static const int meta_esize[] = {1, 1, 2, 4, 4, 8};
+
+/* --- buffers and little-endian encoding ---------------------------------------------- */
+
+int ptxw_put(ptxw_buf *b, const void *p, size_t n)
+{
+    if (n > b->cap - b->n) {
+        size_t cap = b->cap ? b->cap : 256;
+        while (cap - b->n < n) {
+            if (cap > SIZE_MAX / 2)
+                return -1;
+            cap *= 2;
+        }
+        uint8_t *np = realloc(b->p, cap);
+        if (!np)
+            return -1;
+        b->p = np;
+        b->cap = cap;
+    }
+    if (n)
+        memcpy(b->p + b->n, p, n);
+    b->n += n;
+    return 0;
+}
+
+void ptxw_le32(uint8_t *p, uint32_t v)
+{
+    for (int i = 0; i < 4; i++)
+        p[i] = (uint8_t)(v >> 8 * i);
+}
+
+void ptxw_le64(uint8_t *p, uint64_t v)
+{
+    ptxw_le32(p, (uint32_t)v);
+    ptxw_le32(p + 4, (uint32_t)(v >> 32));
+}
+
+static int put8(ptxw_buf *b, uint8_t v) { return ptxw_put(b, &v, 1); }
+
+static int put32(ptxw_buf *b, uint32_t v)
+{
+    uint8_t p[4];
+    ptxw_le32(p, v);
+    return ptxw_put(b, p, 4);
+}
+
+int ptxw_zip(ptxw_buf *b, const void *p, size_t n, int level, uint32_t *zipsize)
+{
+    size_t zn;
+    uint8_t *z = ptxi_deflate(p, n, level, &zn);
+    if (!z)
+        return -1;
+    int rc = zn > UINT32_MAX ? -1 : ptxw_put(b, z, zn);
+    free(z);
+    *zipsize = (uint32_t)zn;
+    return rc;
+}
+
+void ptxw_encode_faceinfo(uint8_t *out, const ptx_faceinfo *f)
+{
+    out[0] = (uint8_t)f->ulog2;
+    out[1] = (uint8_t)f->vlog2;
+    out[2] = f->adjedges;
+    out[3] = f->flags;
+    for (int k = 0; k < 4; k++)
+        ptxw_le32(out + 4 + 4 * k, (uint32_t)f->adjfaces[k]);
+}
+
+static int nomem(ptx_writer *w, ptx_err *err)
+{
+    return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", w->path);
+}
+
+/* Running out of memory part way through a face: close must fail too. */
+static int fail_nomem(ptx_writer *w, int faceid, ptx_err *err)
+{
+    if (!w->failed.code)
+        ptxi_err(&w->failed, PTX_ENOMEM, "%s: out of memory while writing face %d", w->path,
+                 faceid);
+    return ptxi_err(err, PTX_ENOMEM, "%s", w->failed.msg);
+}
+
+/* --- checks ------------------------------------------------------------------------- */
+
+int ptxw_check_face(ptx_writer *w, int faceid, const ptx_faceinfo *info, int flags,
+                    ptx_faceinfo *out, ptx_err *err)
+{
+    if (faceid < 0 || faceid >= w->nfaces)
+        return ptxi_err(err, PTX_ERANGE, "%s: face id %d is out of range (the file has %d faces)",
+                        w->path, faceid, w->nfaces);
+    if (!info)
+        return ptxi_err(err, PTX_EINVAL, "%s: face %d: no face info given", w->path, faceid);
+    int u = info->ulog2, v = info->vlog2, tri = w->meshtype == PTX_MESH_TRIANGLE;
+    if (u < 0 || v < 0 || u > PTXI_MAX_LOG2 || v > PTXI_MAX_LOG2 || u + v > 28)
+        return ptxi_err(err, PTX_ERANGE, "%s: face %d: resolution 2^%d x 2^%d is out of range "
+                        "(sides up to 2^%d, at most 2^28 texels)", w->path, faceid, u, v,
+                        PTXI_MAX_LOG2);
+    if (((size_t)1 << (u + v)) * (size_t)w->pixelsize > MAX_FACE_BYTES)
+        return ptxi_err(err, PTX_ERANGE, "%s: face %d: 2^%d x 2^%d texels of %d bytes are more "
+                        "than the 1 GiB a face may hold", w->path, faceid, u, v, w->pixelsize);
+    if (tri && u != v)
+        return ptxi_err(err, PTX_EINVAL, "%s: face %d: triangle faces must be square, not "
+                        "2^%d x 2^%d", w->path, faceid, u, v);
+    for (int k = 0; k < (tri ? 3 : 4); k++) {
+        int a = info->adjfaces[k];
+        if (a < -1 || a >= w->nfaces)
+            return ptxi_err(err, PTX_ERANGE, "%s: face %d: neighbour %d across edge %d does not "
+                            "exist (the file has %d faces)", w->path, faceid, a, k, w->nfaces);
+        if (tri && a >= 0 && ptx_adjedge(info, k) > 2)
+            return ptxi_err(err, PTX_EINVAL, "%s: face %d: a triangle has no edge %d (the "
+                            "neighbour's edge across edge %d)", w->path, faceid,
+                            ptx_adjedge(info, k), k);
+    }
+    *out = *info;
+    if (tri) {
+        /* section 7: no caller flags on triangles, and no fourth edge */
+        out->flags = 0;
+        out->adjfaces[3] = -1;
+        out->adjedges &= 0x3f;
+    } else {
+        out->flags &= PTX_FACE_SUBFACE;
+    }
+    out->flags |= (uint8_t)flags;
+    return 0;
+}
+
+int ptxw_is_constant(const uint8_t *data, int stride, int uw, int vw, int ps)
+{
+    size_t row = (size_t)uw * ps;
+    for (int x = 1; x < uw; x++)
+        if (memcmp(data + (size_t)x * ps, data, (size_t)ps))
+            return 0;
+    for (int y = 1; y < vw; y++)
+        if (memcmp(data + (size_t)y * stride, data, row))
+            return 0;
+    return 1;
+}
+
+/* --- face data blocks (section 10) ----------------------------------------------------- */
+
+/* One zipped (half, float) or diff-zipped (integers) block of planar texels. */
+static int encode_block(ptx_writer *w, const uint8_t *data, int stride, int uw, int vw,
+                        ptxw_buf *out, uint32_t *fdh, ptx_err *err)
+{
+    int ps = w->pixelsize;
+    size_t row = (size_t)uw * ps, n = row * vw;
+    uint8_t *planar = malloc(n), *packed = NULL;
+    const uint8_t *src = data;
+    if (planar && (size_t)stride != row) {
+        packed = malloc(n);
+        if (packed)
+            for (int y = 0; y < vw; y++)
+                memcpy(packed + y * row, data + (size_t)y * stride, row);
+        src = packed;
+    }
+    if (!planar || !src) {
+        free(planar);
+        return nomem(w, err);
+    }
+    ptxi_deinterleave(src, planar, uw * vw, w->dt, w->nchannels);
+    free(packed);
+    int diff = w->dt == PTX_DT_UINT8 || w->dt == PTX_DT_UINT16;
+    if (diff)
+        ptxi_encode_diff(planar, n, w->dt);
+    uint32_t zn;
+    size_t before = out->n;
+    int rc = ptxw_zip(out, planar, n, w->zlevel, &zn);
+    free(planar);
+    if (rc)
+        return nomem(w, err);
+    if (zn > MAX_BLOCK) {
+        out->n = before;
+        return ptxi_err(err, PTX_ERANGE, "%s: a face block compresses to %u bytes, more than "
+                        "the format's 2^30 - 1", w->path, zn);
+    }
+    *fdh = zn | (uint32_t)(diff ? PTXI_ENC_DIFFZIPPED : PTXI_ENC_ZIPPED) << 30;
+    return 0;
+}
+
+static int floor_log2(uint64_t x)
+{
+    int n = 0;
+    while (x >>= 1)
+        n++;
+    return n;
+}
+
+int ptxw_encode_face(ptx_writer *w, const uint8_t *data, int stride, int ulog2, int vlog2,
+                     ptxw_buf *out, uint32_t *fdh, ptx_err *err)
+{
+    int ps = w->pixelsize;
+    uint64_t bytes = ((uint64_t)1 << (ulog2 + vlog2)) * (uint64_t)ps;
+    int k = floor_log2(bytes / TILE_BYTES);
+    if (k == 0)
+        return encode_block(w, data, stride, 1 << ulog2, 1 << vlog2, out, fdh, err);
+
+    /* The tile shape rule: 2^k tiles wanted, split as evenly as the face allows. */
+    int n = ulog2 + vlog2 - k;
+    int tu = (n + 1) / 2 < ulog2 ? (n + 1) / 2 : ulog2;
+    int tv = n - tu < vlog2 ? n - tu : vlog2;
+    if (ulog2 - tu + vlog2 - tv > 16)
+        return ptxi_err(err, PTX_ERANGE, "%s: a 2^%d x 2^%d face would need 2^%d tiles, more "
+                        "than readers accept", w->path, ulog2, vlog2, ulog2 - tu + vlog2 - tv);
+    int ntu = 1 << (ulog2 - tu), ntv = 1 << (vlog2 - tv), nt = ntu * ntv;
+    int tw = 1 << tu, th = 1 << tv;
+    uint8_t *hdr = malloc((size_t)nt * 4);
+    ptxw_buf tiles = {0}, zhdr = {0};
+    int rc = hdr ? 0 : nomem(w, err);
+    for (int t = 0; !rc && t < nt; t++) {
+        const uint8_t *p = data + (size_t)(t / ntu) * th * stride + (size_t)(t % ntu) * tw * ps;
+        uint32_t h = 0;
+        if (ptxw_is_constant(p, stride, tw, th, ps)) {
+            h = (uint32_t)ps | (uint32_t)PTXI_ENC_CONSTANT << 30;
+            rc = ptxw_put(&tiles, p, (size_t)ps) ? nomem(w, err) : 0;
+        } else {
+            rc = encode_block(w, p, stride, tw, th, &tiles, &h, err);
+        }
+        ptxw_le32(hdr + 4 * t, h);
+    }
+    uint32_t zn = 0;
+    if (!rc && ptxw_zip(&zhdr, hdr, (size_t)nt * 4, w->zlevel, &zn))
+        rc = nomem(w, err);
+    uint64_t total = 6 + (uint64_t)zn + tiles.n;
+    if (!rc && total > MAX_BLOCK)
+        rc = ptxi_err(err, PTX_ERANGE, "%s: a tiled face compresses to %llu bytes, more than the "
+                      "format's 2^30 - 1", w->path, (unsigned long long)total);
+    if (!rc && (put8(out, (uint8_t)tu) || put8(out, (uint8_t)tv) || put32(out, zn) ||
+                ptxw_put(out, zhdr.p, zhdr.n) || ptxw_put(out, tiles.p, tiles.n)))
+        rc = nomem(w, err);
+    if (!rc)
+        *fdh = (uint32_t)total | (uint32_t)PTXI_ENC_TILED << 30;
+    free(hdr);
+    free(tiles.p);
+    free(zhdr.p);
+    return rc;
+}
+
+/* --- opening ---------------------------------------------------------------------------- */
+
+int ptxw_create_tmp(ptx_writer *w, ptx_err *err)
+{
+    size_t n = strlen(w->path) + 64;
+    char *tmp = malloc(n);
+    if (!tmp)
+        return nomem(w, err);
+    /* O_EXCL with a name no one else picks: our pid, this writer, a retry count */
+    for (int attempt = 0; attempt < 100; attempt++) {
+        snprintf(tmp, n, "%s.tmp%ld.%lx.%d", w->path, (long)getpid(),
+                 (unsigned long)(uintptr_t)w & 0xffffffu, attempt);
+        w->fd = open(tmp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (w->fd >= 0) {
+            w->tmppath = tmp;
+            return 0;
+        }
+        if (errno != EEXIST)
+            break;
+    }
+    int e = errno;
+    ptxi_err(err, PTX_EIO, "%s: cannot create the temporary file %s: %s", w->path, tmp,
+             strerror(e));
+    free(tmp);
+    return PTX_EIO;
+}
+
+static int check_opts(const ptx_writer_opts *o, const char *path, ptx_err *err)
+{
+    if ((unsigned)o->meshtype > 1)
+        return ptxi_err(err, PTX_EINVAL, "%s: bad mesh type %d", path, (int)o->meshtype);
+    if ((unsigned)o->datatype > 3)
+        return ptxi_err(err, PTX_EINVAL, "%s: bad data type %d", path, (int)o->datatype);
+    if (o->nchannels < 1 || o->nchannels > PTXI_MAX_CHANNELS)
+        return ptxi_err(err, PTX_EINVAL, "%s: %d channels (1 to %d are supported)", path,
+                        o->nchannels, PTXI_MAX_CHANNELS);
+    if (o->alphachan < -1 || o->alphachan >= o->nchannels)
+        return ptxi_err(err, PTX_EINVAL, "%s: alpha channel %d does not exist (%d channels; -1 "
+                        "for none)", path, o->alphachan, o->nchannels);
+    if (o->nfaces < 1 || o->nfaces > (1 << 28))
+        return ptxi_err(err, PTX_EINVAL, "%s: %d faces (1 to 2^28 are supported)", path,
+                        o->nfaces);
+    if ((unsigned)o->uborder > 2 || (unsigned)o->vborder > 2)
+        return ptxi_err(err, PTX_EINVAL, "%s: bad border mode %d/%d", path, (int)o->uborder,
+                        (int)o->vborder);
+    if ((unsigned)o->edgemode > 1)
+        return ptxi_err(err, PTX_EINVAL, "%s: bad edge filter mode %d", path, (int)o->edgemode);
+    return 0;
+}
+
+int ptx_writer_open(const char *path, const ptx_writer_opts *opts, ptx_writer **out,
+                    ptx_err *err)
+{
+    if (out)
+        *out = NULL;
+    if (!path || !*path || !opts || !out)
+        return ptxi_err(err, PTX_EINVAL, "ptx_writer_open: a path, options and a result are needed");
+    /* the size field lets the options grow: missing fields read as 0 */
+    ptx_writer_opts o;
+    memset(&o, 0, sizeof o);
+    memcpy(&o, opts, opts->size && opts->size < sizeof o ? opts->size : sizeof o);
+    int rc = check_opts(&o, path, err);
+    if (rc)
+        return rc;
+    ptx_writer *w = calloc(1, sizeof *w);
+    if (!w)
+        return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", path);
+    w->fd = w->srcfd = -1;
+    w->meshtype = o.meshtype;
+    w->dt = o.datatype;
+    w->nchannels = o.nchannels;
+    w->alphachan = o.alphachan;
+    w->nfaces = o.nfaces;
+    w->mipmaps = o.mipmaps != 0;
+    w->uborder = o.uborder;
+    w->vborder = o.vborder;
+    w->edgemode = o.edgemode;
+    w->pixelsize = ptx_dtype_size(o.datatype) * o.nchannels;
+    w->zlevel = 6;
+    size_t nf = (size_t)o.nfaces;
+    w->path = strdup(path);
+    w->faces = calloc(nf, sizeof *w->faces);
+    w->written = calloc(nf, 1);
+    w->constdata = calloc(nf, (size_t)w->pixelsize);
+    w->level0 = calloc(nf, sizeof *w->level0);
+    w->fdh0 = calloc(nf, sizeof *w->fdh0);
+    w->red = calloc(nf, sizeof *w->red);
+    if (!w->path || !w->faces || !w->written || !w->constdata || !w->level0 || !w->fdh0 ||
+        !w->red) {
+        ptxw_free(w);
+        return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", path);
+    }
+    rc = ptxw_create_tmp(w, err);
+    if (rc) {
+        ptxw_free(w);
+        return rc;
+    }
+    *out = w;
+    return 0;
+}
+
+/* --- faces ------------------------------------------------------------------------------ */
+
+static int has_alpha(const ptx_writer *w) { return w->alphachan >= 0 && w->alphachan < w->nchannels; }
+
+/* Section 11.4: the average, of premultiplied data, divided by alpha again. */
+static void store_const(ptx_writer *w, uint8_t *dst, const uint8_t *data, int stride, int uw,
+                        int vw)
+{
+    ptxi_average(data, stride, uw, vw, dst, w->dt, w->nchannels);
+    if (has_alpha(w))
+        ptxi_divalpha(dst, 1, w->dt, w->nchannels, w->alphachan);
+}
+
+static void reduce(const ptx_writer *w, const uint8_t *src, int sstride, int uw, int vw,
+                   uint8_t *dst)
+{
+    int dstride = uw / 2 * w->pixelsize;
+    if (w->meshtype == PTX_MESH_TRIANGLE)
+        ptxi_reduce_tri(src, sstride, uw, vw, dst, dstride, w->dt, w->nchannels);
+    else
+        ptxi_reduce(src, sstride, uw, vw, dst, dstride, w->dt, w->nchannels);
+}
+
+static void drop_face(ptx_writer *w, int f)
+{
+    free(w->level0[f].p);
+    memset(&w->level0[f], 0, sizeof w->level0[f]);
+    w->fdh0[f] = 0;
+    free(w->red[f]);
+    w->red[f] = NULL;
+}
+
+int ptx_writer_const_face(ptx_writer *w, int faceid, const ptx_faceinfo *info, const void *pixel,
+                          ptx_err *err)
+{
+    if (!w)
+        return ptxi_err(err, PTX_EINVAL, "ptx_writer_const_face: no writer");
+    if (w->failed.code)
+        return ptxi_err(err, w->failed.code, "%s", w->failed.msg);
+    if (!pixel)
+        return ptxi_err(err, PTX_EINVAL, "%s: face %d: no value given", w->path, faceid);
+    ptx_faceinfo fi;
+    int rc = ptxw_check_face(w, faceid, info, PTX_FACE_CONSTANT, &fi, err);
+    if (rc)
+        return rc;
+    if (w->edit)
+        return ptxw_edit_const(w, faceid, &fi, pixel, err);
+    /* written again: the last one counts, as in the public library */
+    drop_face(w, faceid);
+    memcpy(w->constdata + (size_t)faceid * w->pixelsize, pixel, (size_t)w->pixelsize);
+    w->faces[faceid] = fi;
+    w->written[faceid] = 1;
+    return 0;
+}
+
+int ptx_writer_face(ptx_writer *w, int faceid, const ptx_faceinfo *info, const void *data,
+                    int stride, ptx_err *err)
+{
+    if (!w)
+        return ptxi_err(err, PTX_EINVAL, "ptx_writer_face: no writer");
+    if (w->failed.code)
+        return ptxi_err(err, w->failed.code, "%s", w->failed.msg);
+    if (!data)
+        return ptxi_err(err, PTX_EINVAL, "%s: face %d: no data given", w->path, faceid);
+    ptx_faceinfo fi;
+    int rc = ptxw_check_face(w, faceid, info, 0, &fi, err);
+    if (rc)
+        return rc;
+    int ps = w->pixelsize, uw = 1 << fi.ulog2, vw = 1 << fi.vlog2;
+    size_t row = (size_t)uw * ps;
+    if (stride == 0)
+        stride = (int)row;
+    else if (stride < 0 || (size_t)stride < row)
+        return ptxi_err(err, PTX_EINVAL, "%s: face %d: row stride %d is less than a row (%zu "
+                        "bytes)", w->path, faceid, stride, row);
+    if (ptxw_is_constant(data, stride, uw, vw, ps))
+        return ptx_writer_const_face(w, faceid, info, data, err);
+    if (w->edit) {
+        rc = ptxw_edit_face(w, faceid, &fi, data, stride, err);
+        return rc == PTX_ENOMEM ? fail_nomem(w, faceid, err) : rc;
+    }
+
+    ptxw_buf blk = {0};
+    uint32_t fdh;
+    rc = ptxw_encode_face(w, data, stride, fi.ulog2, fi.vlog2, &blk, &fdh, err);
+    if (rc) {
+        free(blk.p);
+        return rc == PTX_ENOMEM ? fail_nomem(w, faceid, err) : rc;
+    }
+    /* reductions and averages are made from premultiplied data (16) */
+    const uint8_t *src = data;
+    int sstride = stride;
+    uint8_t *pm = NULL, *red = NULL;
+    if (has_alpha(w)) {
+        pm = malloc(row * vw);
+        if (!pm)
+            goto oom;
+        for (int y = 0; y < vw; y++)
+            memcpy(pm + y * row, (const uint8_t *)data + (size_t)y * stride, row);
+        ptxi_multalpha(pm, uw * vw, w->dt, w->nchannels, w->alphachan);
+        src = pm;
+        sstride = (int)row;
+    }
+    int reduces = w->mipmaps && fi.ulog2 > MIN_REDUCTION_LOG2 && fi.vlog2 > MIN_REDUCTION_LOG2;
+    if (reduces) {
+        red = malloc(row * vw / 4);
+        if (!red)
+            goto oom;
+        reduce(w, src, sstride, uw, vw, red);
+    }
+    drop_face(w, faceid);
+    if (!reduces)
+        store_const(w, w->constdata + (size_t)faceid * ps, src, sstride, uw, vw);
+    free(pm);
+    w->level0[faceid] = blk;
+    w->fdh0[faceid] = fdh;
+    w->red[faceid] = red;
+    w->faces[faceid] = fi;
+    w->written[faceid] = 1;
+    return 0;
+oom:
+    free(pm);
+    free(blk.p);
+    return fail_nomem(w, faceid, err);
+}
+
+/* --- metadata ------------------------------------------------------------------------------ */
+
+int ptx_writer_meta(ptx_writer *w, const char *key, ptx_metatype type, const void *data, int count,
+                    ptx_err *err)
+{
+    if (!w)
+        return ptxi_err(err, PTX_EINVAL, "ptx_writer_meta: no writer");
+    if (w->failed.code)
+        return ptxi_err(err, w->failed.code, "%s", w->failed.msg);
+    if (!key || !*key)
+        return ptxi_err(err, PTX_EINVAL, "%s: metadata needs a non-empty key", w->path);
+    size_t klen = strlen(key);
+    /* keysize is a u8 holding length + 1 (13.1) */
+    if (klen > 254)
+        return ptxi_err(err, PTX_EINVAL, "%s: metadata key \"%.32s...\" has %zu characters; at "
+                        "most 254 fit the format", w->path, key, klen);
+    if ((unsigned)type > 5)
+        return ptxi_err(err, PTX_EINVAL, "%s: metadata \"%s\": bad type %d", w->path, key,
+                        (int)type);
+    if (count <= 0 || !data)
+        return ptxi_err(err, PTX_EINVAL, "%s: metadata \"%s\": no values (count %d)", w->path,
+                        key, count);
+    if ((uint64_t)count * meta_esize[type] > MAX_META_BYTES)
+        return ptxi_err(err, PTX_ERANGE, "%s: metadata \"%s\": %d values are more than 1 GiB",
+                        w->path, key, count);
+    if (type == PTX_MT_STRING && ((const char *)data)[count - 1] != 0)
+        return ptxi_err(err, PTX_EINVAL, "%s: metadata \"%s\": a string's count must include "
+                        "its terminating NUL", w->path, key);
+    uint32_t size = (uint32_t)count * (uint32_t)meta_esize[type];
+    uint8_t *copy = malloc(size);
+    if (!copy)
+        return nomem(w, err);
+    memcpy(copy, data, size);
+    /* a key written again keeps its place (13.1) */
+    for (int i = 0; i < w->nmeta; i++)
+        if (!strcmp(w->meta[i].key, key)) {
+            free(w->meta[i].data);
+            w->meta[i].data = copy;
+            w->meta[i].type = type;
+            w->meta[i].size = size;
+            return 0;
+        }
+    ptxw_meta *nm = realloc(w->meta, (size_t)(w->nmeta + 1) * sizeof *nm);
+    char *kcopy = strdup(key);
+    if (!nm || !kcopy) {
+        if (nm)
+            w->meta = nm;
+        free(kcopy);
+        free(copy);
+        return nomem(w, err);
+    }
+    w->meta = nm;
+    nm[w->nmeta++] = (ptxw_meta){kcopy, type, copy, size};
+    return 0;
+}
+
+int ptxw_meta_records(const ptx_writer *w, ptxw_buf *out, long limit, int large)
+{
+    for (int i = 0; i < w->nmeta; i++) {
+        const ptxw_meta *m = &w->meta[i];
+        if (limit >= 0 && (m->size > (unsigned long)limit) != large)
+            continue;
+        size_t ks = strlen(m->key) + 1;
+        if (put8(out, (uint8_t)ks) || ptxw_put(out, m->key, ks) || put8(out, (uint8_t)m->type) ||
+            put32(out, m->size) || ptxw_put(out, m->data, m->size))
+            return -1;
+    }
+    return 0;
+}
+
+/* Sections 13.2 and 13.3: small records, the barrier, large records. */
+static int encode_meta(ptx_writer *w, ptxw_buf *out, uint32_t *zip, uint32_t *mem,
+                       uint32_t *lzip, uint32_t *lmem, uint64_t *ldata)
+{
+    ptxw_buf small = {0}, lhdr = {0}, ldat = {0};
+    uint8_t zero[8] = {0};
+    int rc = ptxw_meta_records(w, &small, META_SMALL_MAX, 0);
+    *zip = *mem = *lzip = *lmem = 0;
+    *ldata = 0;
+    if (!rc && small.n > UINT32_MAX)
+        rc = -1;
+    if (!rc && small.n) {
+        *mem = (uint32_t)small.n;
+        rc = ptxw_zip(out, small.p, small.n, w->zlevel, zip);
+    }
+    /* always the barrier, even with no metadata (the file header comment says why) */
+    if (!rc)
+        rc = ptxw_put(out, zero, 8);
+    for (int i = 0; !rc && i < w->nmeta; i++) {
+        const ptxw_meta *m = &w->meta[i];
+        if (m->size <= META_SMALL_MAX)
+            continue;
+        uint32_t zn;
+        size_t ks = strlen(m->key) + 1;
+        rc = ptxw_zip(&ldat, m->data, m->size, w->zlevel, &zn);
+        if (!rc && (put8(&lhdr, (uint8_t)ks) || ptxw_put(&lhdr, m->key, ks) ||
+                    put8(&lhdr, (uint8_t)m->type) || put32(&lhdr, m->size) || put32(&lhdr, zn)))
+            rc = -1;
+    }
+    if (!rc && lhdr.n) {
+        *lmem = (uint32_t)lhdr.n;
+        *ldata = ldat.n;
+        rc = ptxw_zip(out, lhdr.p, lhdr.n, w->zlevel, lzip) || ptxw_put(out, ldat.p, ldat.n);
+    }
+    free(small.p);
+    free(lhdr.p);
+    free(ldat.p);
+    return rc;
+}
+
+/* --- close --------------------------------------------------------------------------------- */
+
+static int matches(const ptx_writer *w, int f, int a)
+{
+    int ps = w->pixelsize;
+    return (w->faces[a].flags & PTX_FACE_CONSTANT) &&
+           !memcmp(w->constdata + (size_t)f * ps, w->constdata + (size_t)a * ps, (size_t)ps);
+}
+
+/* Section 8.2, step for step: the public library's walk around each
+ * corner, with its two oddities (the counter-clockwise walk starts from
+ * the edge the boundary's stored adjedge names, and its subface step
+ * looks up the face just left). */
+static int nb_constant(const ptx_writer *w, int f)
+{
+    const ptx_faceinfo *fs = w->faces, *F = &fs[f];
+    int tri = w->meshtype == PTX_MESH_TRIANGLE, n = tri ? 3 : 4;
+    for (int eid = 0; eid < n; eid++) {
+        int prevsub = (F->flags & PTX_FACE_SUBFACE) != 0, prev = f;
+        int a = F->adjfaces[eid], ae = ptx_adjedge(F, eid), count = 0;
+        while (a != f && a >= 0 && ++count < 10) {
+            const ptx_faceinfo *A = &fs[a];
+            if (!matches(w, f, a))
+                return 0;
+            int sub = (A->flags & PTX_FACE_SUBFACE) != 0;
+            if (!tri && prevsub && !sub && A->adjfaces[ae] == prev)
+                break; /* a T vertex between a subface pair and a whole face */
+            prevsub = sub;
+            prev = a;
+            ae = (ae + 1) % n;
+            a = A->adjfaces[ae];
+            ae = ptx_adjedge(A, ae);
+        }
+        if (a >= 0)
+            continue;
+        if (w->uborder != PTX_BORDER_CLAMP || w->vborder != PTX_BORDER_CLAMP)
+            return 0;
+        ae = (ae - 1 + n) % n;
+        a = F->adjfaces[ae];
+        ae = ptx_adjedge(F, ae);
+        count = 0;
+        while (a != f && a >= 0 && ++count < 10) {
+            const ptx_faceinfo *A = &fs[a];
+            if (!matches(w, f, a))
+                return 0;
+            ae = (ae - 1 + n) % n;
+            a = A->adjfaces[ae];
+            ae = ptx_adjedge(A, ae);
+            int sub = (A->flags & PTX_FACE_SUBFACE) != 0;
+            if (sub && !prevsub) {
+                ae = (ae + 3) % 4;
+                a = A->adjfaces[ae];
+                ae = (ptx_adjedge(A, ae) + 3) % 4;
+            }
+            prevsub = sub;
+        }
+    }
+    return 1;
+}
+
+typedef struct level {
+    int nfaces;
+    uint32_t *fdh;
+    ptxw_buf data;
+} level;
+
+/* Sections 11.1 and 21.3: every reduction level, and the constant value of
+ * each face after its smallest reduction. */
+static int make_levels(ptx_writer *w, level *lv, int nlevels, const uint32_t *order, ptx_err *err)
+{
+    int ps = w->pixelsize;
+    for (int i = 1; i < nlevels; i++) {
+        int next = i + 1 < nlevels ? lv[i + 1].nfaces : 0;
+        lv[i].fdh = malloc((size_t)lv[i].nfaces * 4);
+        if (!lv[i].fdh)
+            return nomem(w, err);
+        for (int r = 0; r < lv[i].nfaces; r++) {
+            int f = (int)order[r];
+            int u = w->faces[f].ulog2 - i, v = w->faces[f].vlog2 - i;
+            int uw = 1 << u, vw = 1 << v, stride = uw * ps;
+            int rc = ptxw_encode_face(w, w->red[f], stride, u, v, &lv[i].data, &lv[i].fdh[r], err);
+            if (rc)
+                return rc;
+            if (r < next) {
+                uint8_t *nr = malloc((size_t)stride * vw / 4);
+                if (!nr)
+                    return nomem(w, err);
+                reduce(w, w->red[f], stride, uw, vw, nr);
+                free(w->red[f]);
+                w->red[f] = nr;
+            } else {
+                store_const(w, w->constdata + (size_t)f * ps, w->red[f], stride, uw, vw);
+                free(w->red[f]);
+                w->red[f] = NULL;
+            }
+        }
+    }
+    return 0;
+}
+
+static int short_side(const ptx_faceinfo *f)
+{
+    if (f->flags & PTX_FACE_CONSTANT)
+        return 1;
+    return f->ulog2 < f->vlog2 ? f->ulog2 : f->vlog2;
+}
+
+static int close_main(ptx_writer *w, ptx_err *err)
+{
+    int nf = w->nfaces, ps = w->pixelsize, rc = 0;
+    for (int f = 0; f < nf; f++)
+        if (!w->written[f]) /* constant zero (constdata is zeroed), res 0, no neighbours */
+            w->faces[f] = (ptx_faceinfo){0, 0, 0, PTX_FACE_CONSTANT, {-1, -1, -1, -1}};
+
+    uint32_t *rfaceid = malloc((size_t)nf * 4), *order = malloc((size_t)nf * 4);
+    level lv[PTXI_MAX_LOG2 + 1];
+    memset(lv, 0, sizeof lv);
+    if (!rfaceid || !order) {
+        free(rfaceid);
+        free(order);
+        return nomem(w, err);
+    }
+    ptxi_rfaceids(w->faces, nf, rfaceid, order);
+    /* level i holds the faces of short side >= i + 2: a prefix of the order */
+    int nlevels = 1;
+    lv[0].nfaces = nf;
+    if (w->mipmaps && short_side(&w->faces[order[0]]) > MIN_REDUCTION_LOG2)
+        nlevels = short_side(&w->faces[order[0]]) - MIN_REDUCTION_LOG2 + 1;
+    for (int i = 1; i < nlevels; i++)
+        for (int r = 0; r < nf && short_side(&w->faces[order[r]]) >= i + 2; r++)
+            lv[i].nfaces = r + 1;
+    rc = make_levels(w, lv, nlevels, order, err);
+
+    for (int f = 0; !rc && f < nf; f++)
+        if ((w->faces[f].flags & PTX_FACE_CONSTANT) && nb_constant(w, f))
+            w->faces[f].flags |= PTX_FACE_NBCONSTANT;
+
+    /* every block but the level data, in file order after the headers */
+    ptxw_buf head = {0}, meta = {0};
+    uint8_t *buf = malloc((size_t)nf * 20);
+    uint32_t fizip = 0, cdzip = 0, lhzip[PTXI_MAX_LOG2 + 1] = {0};
+    uint32_t mzip, mmem, lzip, lmem;
+    uint64_t ldata, leveldatasize = 0;
+    if (!rc && !buf)
+        rc = nomem(w, err);
+    if (!rc) {
+        for (int f = 0; f < nf; f++)
+            ptxw_encode_faceinfo(buf + (size_t)f * 20, &w->faces[f]);
+        if (ptxw_zip(&head, buf, (size_t)nf * 20, w->zlevel, &fizip) ||
+            ptxw_zip(&head, w->constdata, (size_t)nf * ps, w->zlevel, &cdzip))
+            rc = nomem(w, err);
+    }
+    if (!rc && encode_meta(w, &meta, &mzip, &mmem, &lzip, &lmem, &ldata))
+        rc = nomem(w, err);
+    ptxw_buf lhdr[PTXI_MAX_LOG2 + 1];
+    memset(lhdr, 0, sizeof lhdr);
+    for (int i = 0; !rc && i < nlevels; i++) {
+        const uint32_t *fdh = i == 0 ? w->fdh0 : lv[i].fdh;
+        for (int r = 0; r < lv[i].nfaces; r++)
+            ptxw_le32(buf + 4 * r, fdh[r]);
+        if (ptxw_zip(&lhdr[i], buf, (size_t)lv[i].nfaces * 4, w->zlevel, &lhzip[i]))
+            rc = nomem(w, err);
+        uint64_t size = lhzip[i];
+        if (i == 0)
+            for (int f = 0; f < nf; f++)
+                size += w->level0[f].n;
+        else
+            size += lv[i].data.n;
+        uint8_t li[16];
+        ptxw_le64(li, size);
+        ptxw_le32(li + 8, lhzip[i]);
+        ptxw_le32(li + 12, (uint32_t)lv[i].nfaces);
+        if (!rc && ptxw_put(&head, li, 16))
+            rc = nomem(w, err);
+        leveldatasize += size;
+    }
+
+    if (!rc) {
+        uint8_t h[104];
+        uint64_t total = sizeof h + head.n + leveldatasize + meta.n;
+        ptxw_le32(h, 0x78657450);
+        ptxw_le32(h + 4, 1);
+        ptxw_le32(h + 8, (uint32_t)w->meshtype);
+        ptxw_le32(h + 12, (uint32_t)w->dt);
+        ptxw_le32(h + 16, (uint32_t)w->alphachan);
+        h[20] = (uint8_t)w->nchannels;
+        h[21] = (uint8_t)(w->nchannels >> 8);
+        h[22] = (uint8_t)nlevels;
+        h[23] = 0;
+        ptxw_le32(h + 24, (uint32_t)nf);
+        ptxw_le32(h + 28, 40);
+        ptxw_le32(h + 32, fizip);
+        ptxw_le32(h + 36, cdzip);
+        ptxw_le32(h + 40, 16u * (uint32_t)nlevels);
+        ptxw_le32(h + 44, 4); /* minor version */
+        ptxw_le64(h + 48, leveldatasize);
+        ptxw_le32(h + 56, mzip);
+        ptxw_le32(h + 60, mmem);
+        memset(h + 64, 0, 40);
+        h[64] = (uint8_t)w->uborder;
+        h[68] = (uint8_t)w->vborder;
+        h[70] = (uint8_t)w->edgemode;
+        ptxw_le32(h + 72, lzip);
+        ptxw_le32(h + 76, lmem);
+        ptxw_le64(h + 80, ldata);
+        ptxw_le64(h + 88, 0);      /* editdatasize */
+        ptxw_le64(h + 96, total);  /* editdatapos: the end of the file */
+        rc = ptxw_write(w, h, sizeof h, err);
+    }
+    if (!rc)
+        rc = ptxw_write(w, head.p, head.n, err);
+    for (int i = 0; !rc && i < nlevels; i++) {
+        rc = ptxw_write(w, lhdr[i].p, lhdr[i].n, err);
+        if (i == 0)
+            for (int f = 0; !rc && f < nf; f++)
+                rc = ptxw_write(w, w->level0[f].p, w->level0[f].n, err);
+        else if (!rc)
+            rc = ptxw_write(w, lv[i].data.p, lv[i].data.n, err);
+    }
+    if (!rc)
+        rc = ptxw_write(w, meta.p, meta.n, err);
+    if (!rc)
+        rc = ptxw_commit(w, err);
+    for (int i = 0; i <= PTXI_MAX_LOG2; i++) {
+        free(lv[i].fdh);
+        free(lv[i].data.p);
+        free(lhdr[i].p);
+    }
+    free(head.p);
+    free(meta.p);
+    free(buf);
+    free(rfaceid);
+    free(order);
+    return rc;
+}
+
+/* --- file handling and teardown -------------------------------------------------------------- */
+
+int ptxw_write(ptx_writer *w, const void *p, size_t n, ptx_err *err)
+{
+    const uint8_t *b = p;
+    while (n) {
+        ssize_t k = write(w->fd, b, n);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            return ptxi_err(err, PTX_EIO, "%s: cannot write %s: %s", w->path, w->tmppath,
+                            k < 0 ? strerror(errno) : "no space written");
+        b += k;
+        n -= (size_t)k;
+    }
+    return 0;
+}
+
+int ptxw_commit(ptx_writer *w, ptx_err *err)
+{
+    int rc = 0;
+    /* the data must be on disk before the name points at it */
+    if (fsync(w->fd) != 0)
+        rc = ptxi_err(err, PTX_EIO, "%s: cannot sync %s: %s", w->path, w->tmppath, strerror(errno));
+    if (close(w->fd) != 0 && !rc)
+        rc = ptxi_err(err, PTX_EIO, "%s: cannot close %s: %s", w->path, w->tmppath,
+                      strerror(errno));
+    w->fd = -1;
+    if (!rc && rename(w->tmppath, w->path) != 0)
+        rc = ptxi_err(err, PTX_EIO, "%s: cannot rename %s into place: %s", w->path, w->tmppath,
+                      strerror(errno));
+    if (!rc) {
+        free(w->tmppath);
+        w->tmppath = NULL;
+    }
+    return rc;
+}
+
+void ptxw_free(ptx_writer *w)
+{
+    if (!w)
+        return;
+    if (w->fd >= 0)
+        close(w->fd);
+    if (w->srcfd >= 0)
+        close(w->srcfd);
+    if (w->tmppath)
+        unlink(w->tmppath);
+    free(w->tmppath);
+    if (w->level0)
+        for (int f = 0; f < w->nfaces; f++)
+            free(w->level0[f].p);
+    if (w->red)
+        for (int f = 0; f < w->nfaces; f++)
+            free(w->red[f]);
+    for (int i = 0; i < w->nmeta; i++) {
+        free(w->meta[i].key);
+        free(w->meta[i].data);
+    }
+    free(w->meta);
+    free(w->records.p);
+    free(w->level0);
+    free(w->red);
+    free(w->fdh0);
+    free(w->constdata);
+    free(w->written);
+    free(w->faces);
+    free(w->path);
+    free(w);
+}
+
+int ptx_writer_close(ptx_writer *w, ptx_err *err)
+{
+    if (!w)
+        return ptxi_err(err, PTX_EINVAL, "ptx_writer_close: no writer");
+    int rc;
+    if (w->failed.code)
+        rc = ptxi_err(err, w->failed.code, "%s", w->failed.msg);
+    else
+        rc = w->edit ? ptxw_edit_close(w, err) : close_main(w, err);
+    ptxw_free(w);
+    return rc;
+}
+
+void ptx_writer_abort(ptx_writer *w) { ptxw_free(w); }
