@@ -14,6 +14,7 @@
 
 #include "log.h"
 #include "obj.h"
+#include "ptex.h"
 #include "render.h"
 #include "rib.h"
 #include "scene.h"
@@ -58,6 +59,8 @@ static const char help_text[] =
     "    --bucket WxH          bucket size in pixels (default 16x16)\n"
     "    --shader-path P       directories searched first for NAME.so shaders\n"
     "    --texture-path P      directories searched first for texture files\n"
+    "    --texture-memory MB   texture cache size (default: Option \"limits\"\n"
+    "                          \"texturememory\", else 256 MB)\n"
     "    --progress            show progress (a bar on a terminal, 'R90000 NN%'\n"
     "                          lines otherwise)\n"
     "    --stats               print render statistics after each frame\n"
@@ -139,11 +142,58 @@ static void frame_name(const char *pattern, int frame, char *out, size_t n)
     snprintf(out, n, "%.*s%0*d%s", (int)(h - pattern), pattern, w, frame, h + w);
 }
 
+static void texture_warning(void *ud, const char *msg)
+{
+    ry_log_warn((ry_log *)ud, NULL, 0, 0, "%s", msg);
+}
+
+/* The texture cache is made at the first frame, sized by the command line
+ * or by that frame's Option "limits" "texturememory", and shared by every
+ * later frame so textures stay loaded across a sequence. */
+static int ensure_textures(run *r, const ry_scene *scene)
+{
+    if (r->env.textures)
+        return 0;
+    ptx_cache_opts o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.max_bytes = r->c->ro.texture_memory ? r->c->ro.texture_memory : scene->opt.texture_memory;
+    o.max_open_files = 100;
+    o.premultiply = 1;
+    o.warn = texture_warning;
+    o.warn_ud = r->env.log;
+    ptx_err e;
+    if (ptx_cache_new(&o, &r->env.textures, &e) != 0) {
+        ry_log_error(r->env.log, NULL, 0, 0, "%s", e.msg);
+        return -1;
+    }
+    return 0;
+}
+
+static void texture_json(ptx_cache *c, char *buf, size_t n)
+{
+    ptx_cache_stats s;
+    ptx_cache_stats_get(c, &s);
+    snprintf(buf, n, "{\"files_opened\": %llu, \"files_reopened\": %llu, \"read_calls\": %llu, "
+             "\"bytes_read\": %llu, \"blocks_inflated\": %llu, \"hits\": %llu, \"misses\": %llu, "
+             "\"evictions\": %llu, \"resident_bytes\": %llu, \"peak_bytes\": %llu}",
+             (unsigned long long)s.files_opened, (unsigned long long)s.files_reopened,
+             (unsigned long long)s.read_calls, (unsigned long long)s.bytes_read,
+             (unsigned long long)s.blocks_inflated, (unsigned long long)s.hits,
+             (unsigned long long)s.misses, (unsigned long long)s.evictions,
+             (unsigned long long)s.resident_bytes, (unsigned long long)s.peak_bytes);
+}
+
 static int on_frame(void *ud, ry_scene *scene)
 {
     run *r = ud;
     cli *c = r->c;
     r->frames++;
+    if (ensure_textures(r, scene) != 0) {
+        r->failed = 1;
+        ry_scene_free(scene);
+        return 1;
+    }
     char outname[4096], statsname[4096];
     ry_render_opts ro = c->ro;
     if (ro.output) {
@@ -175,7 +225,9 @@ static int on_frame(void *ud, ry_scene *scene)
             ry_stats_print(&st, stderr);
         if (c->stats_json) {
             frame_name(c->stats_json, scene->opt.frame, statsname, sizeof statsname);
-            if (ry_stats_write_json(&st, NULL, statsname) != 0) {
+            char tj[1024];
+            texture_json(r->env.textures, tj, sizeof tj);
+            if (ry_stats_write_json(&st, tj, statsname) != 0) {
                 ry_log_error(r->env.log, statsname, 0, 0, "cannot write statistics");
                 r->failed = 1;
             }
@@ -338,6 +390,12 @@ static int cmd_render(int argc, char **argv)
         } else if (!strcmp(a, "--texture-path")) {
             NEED(1);
             c.ro.texture_path = argv[++i];
+        } else if (!strcmp(a, "--texture-memory")) {
+            NEED(1);
+            int mb;
+            if (parse_int(argv[++i], 1, 1 << 20, &mb))
+                BAD();
+            c.ro.texture_memory = (size_t)mb << 20;
         } else if (!strcmp(a, "--progress")) {
             c.ro.progress = 1;
         } else if (!strcmp(a, "--stats")) {
@@ -394,6 +452,7 @@ static int cmd_render(int argc, char **argv)
         }
     }
     int failed = r.failed || ry_log_errors(r.env.log) > 0;
+    ptx_cache_free(r.env.textures);
     ry_shader_lib_free(r.env.shaders);
     ry_log_free(r.env.log);
     free(files);

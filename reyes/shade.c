@@ -37,6 +37,7 @@ void ry_shade_ctx_release(ry_shade_ctx *ctx)
         free(c);
     }
     free(ctx->light_cache);
+    ry_shade_tex_release(ctx);
     ctx->chunks = NULL;
     ctx->light_cache = NULL;
     ctx->nlight_cache = 0;

@@ -46,6 +46,10 @@ struct ry_shade_ctx {
     /* per-grid light cache */
     int nlight_cache;
     struct ry_light_eval *light_cache;
+    /* textures this thread has looked up: a filter per (file, options) */
+    struct ry_texslot *tex;
+    int ntex;
+    long texture_lookups;
     /* where a light shader writes */
     ry_vec3 *out_L, *out_Cl;
     int out_ambient;
@@ -53,6 +57,8 @@ struct ry_shade_ctx {
 
 void ry_shade_ctx_init(ry_shade_ctx *ctx, const ry_shade_frame *frame);
 void ry_shade_ctx_release(ry_shade_ctx *ctx);
+/* Releases the context's texture filters (shade_tex.c). */
+void ry_shade_tex_release(ry_shade_ctx *ctx);
 
 /* The shader classes of a run: the built-ins plus user shaders (NAME.so on
  * the search path), loaded on first use and kept until ry_shader_lib_free.

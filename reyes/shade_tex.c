@@ -1,0 +1,163 @@
+/* shade_tex.c: Ptex lookups for shaders, over whole grids.
+ *
+ * Each shading context (one per thread) keeps a small table of the
+ * textures it has used, with one filter per distinct set of filter
+ * options, so a grid's lookup is one table scan and one grid filter call:
+ * the fast filter's grid entry point, with the grid's own du x dv as the
+ * footprint.  File names are resolved against the frame's texture search
+ * path once per context and name.  A file that cannot be used fills the
+ * missing colour and warns once per file for the whole run. */
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "ptex.h"
+#include "shade.h"
+
+typedef struct ry_texslot {
+    char *name;            /* as the shader gave it */
+    ptx_filter_opts opts;
+    ptx_texture *tex;      /* NULL: the file could not be used */
+    ptx_filter *filter;
+} ry_texslot;
+
+void ry_shade_tex_release(ry_shade_ctx *ctx)
+{
+    for (int k = 0; k < ctx->ntex; k++) {
+        ptx_filter_free(ctx->tex[k].filter);
+        ptx_texture_release(ctx->tex[k].tex);
+        free(ctx->tex[k].name);
+    }
+    free(ctx->tex);
+    ctx->tex = NULL;
+    ctx->ntex = 0;
+}
+
+static int is_file(const char *p)
+{
+    struct stat st;
+    return stat(p, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+/* The first of: the name itself, then each search-path directory. */
+static char *resolve(const char *name, const char *path)
+{
+    if (name[0] == '/' || is_file(name) || !path)
+        return strdup(name);
+    for (const char *d = path; *d;) {
+        const char *e = strchr(d, ':');
+        size_t n = e ? (size_t)(e - d) : strlen(d);
+        if (n) {
+            char *p = malloc(n + strlen(name) + 2);
+            if (!p)
+                return NULL;
+            memcpy(p, d, n);
+            p[n] = '/';
+            strcpy(p + n + 1, name);
+            if (is_file(p))
+                return p;
+            free(p);
+        }
+        if (!e)
+            break;
+        d = e + 1;
+    }
+    return strdup(name);
+}
+
+static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filter_opts *o)
+{
+    for (int k = 0; k < ctx->ntex; k++) {
+        ry_texslot *s = &ctx->tex[k];
+        if (!strcmp(s->name, file) && s->opts.type == o->type && s->opts.lerp == o->lerp &&
+            s->opts.sharpness == o->sharpness && s->opts.noedgeblend == o->noedgeblend)
+            return s;
+    }
+    ry_texslot *nt = realloc(ctx->tex, (size_t)(ctx->ntex + 1) * sizeof *nt);
+    if (!nt)
+        return NULL;
+    ctx->tex = nt;
+    ry_texslot *s = &nt[ctx->ntex];
+    memset(s, 0, sizeof *s);
+    s->name = strdup(file);
+    if (!s->name)
+        return NULL;
+    s->opts = *o;
+    ctx->ntex++;
+    const ry_shade_frame *f = ctx->frame;
+    char key[1200];
+    snprintf(key, sizeof key, "texture:%s", file);
+    if (!f->textures) {
+        ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": no texture cache; using the "
+                         "missing colour", file);
+        return s;
+    }
+    char *path = resolve(file, f->texture_path);
+    ptx_err err;
+    if (!path || ptx_cache_get(f->textures, path, &s->tex, &err) != 0) {
+        ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": %s; using the missing colour",
+                         file, path ? err.msg : "out of memory");
+        s->tex = NULL;
+    } else if (ptx_filter_new(s->tex, o, PTX_IMPL_FAST, &s->filter, &err) != 0) {
+        ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": %s", file, err.msg);
+        ptx_texture_release(s->tex);
+        s->tex = NULL;
+    }
+    free(path);
+    return s;
+}
+
+static void fill_missing(const ry_grid *g, const ry_ptex_lookup *lk, int from, float *out)
+{
+    int n = lk->nchan > 0 ? lk->nchan : 1;
+    for (int i = 0; i < g->npts; i++)
+        for (int c = from; c < n; c++)
+            out[(size_t)i * n + c] = lk->missing ? lk->missing[c] : 0.0f;
+}
+
+int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const ry_ptex_lookup *lk,
+                  float *out)
+{
+    int nchan = lk->nchan > 0 ? lk->nchan : 1;
+    ptx_filter_opts o = {sizeof o, PTX_F_BSPLINE, lk->lerp, lk->sharpness, 0};
+    if (lk->filter) {
+        int t = ptx_filter_type_parse(lk->filter);
+        if (t < 0) {
+            char key[256];
+            snprintf(key, sizeof key, "ptexfilter:%s", lk->filter);
+            ry_shade_warn_once(ctx, key, "unknown Ptex filter \"%s\"; using bspline", lk->filter);
+        } else {
+            o.type = (ptx_filter_type)t;
+        }
+    }
+    ry_texslot *s = file && *file ? slot_for(ctx, file, &o) : NULL;
+    if (!s || !s->filter) {
+        fill_missing(g, lk, 0, out);
+        return 0;
+    }
+    const ptx_info *in = ptx_texture_info(s->tex);
+    int face = g->faceid + lk->faceoffset;
+    if (face < 0 || face >= in->nfaces || lk->firstchan >= in->nchannels || lk->firstchan < 0) {
+        char key[1200];
+        snprintf(key, sizeof key, "ptexrange:%s", file);
+        ry_shade_warn_once(ctx, key, "texture \"%s\" has %d faces and %d channels; face %d "
+                           "channel %d is out of range (missing colour used)", file, in->nfaces,
+                           in->nchannels, face, lk->firstchan);
+        fill_missing(g, lk, 0, out);
+        return 0;
+    }
+    ptx_grid_query q = {face, g->nu, g->nv, g->u0, g->v0, g->du, g->dv,
+                        lk->width > 0 ? lk->width : 1, lk->blur, lk->firstchan, nchan};
+    int got = ptx_filter_grid(s->filter, &q, out);
+    ctx->texture_lookups += g->npts;
+    if (got < nchan) {
+        /* channels past the file's: the missing colour, laid out per point */
+        float *tmp = ry_shade_scratch(ctx, (size_t)g->npts * got * sizeof(float));
+        memcpy(tmp, out, (size_t)g->npts * got * sizeof(float));
+        for (int i = 0; i < g->npts; i++)
+            for (int c = 0; c < nchan; c++)
+                out[(size_t)i * nchan + c] =
+                    c < got ? tmp[(size_t)i * got + c] : lk->missing ? lk->missing[c] : 0.0f;
+    }
+    return got;
+}
