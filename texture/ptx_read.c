@@ -41,6 +41,11 @@ static int check_face(ptx_texture *t, int id, ptx_faceinfo *f, ptx_err *err)
         f->ulog2 + f->vlog2 > 28)
         return ptxi_err(err, PTX_EFORMAT, "%s: face %d has an impossible resolution 2^%d x 2^%d",
                         t->path, id, f->ulog2, f->vlog2);
+    /* Triangle texels are a square array (section 12); the triangle
+     * reduction reads it as one and would run past a shorter face. */
+    if (t->info.meshtype == PTX_MESH_TRIANGLE && f->ulog2 != f->vlog2)
+        return ptxi_err(err, PTX_EFORMAT, "%s: triangle face %d is not square (2^%d x 2^%d)",
+                        t->path, id, f->ulog2, f->vlog2);
     for (int k = 0; k < 4; k++)
         if (f->adjfaces[k] < -1 || f->adjfaces[k] >= t->info.nfaces)
             f->adjfaces[k] = -1; /* a neighbour that does not exist: treat as a border */
