@@ -313,10 +313,23 @@ static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const r
         memcpy(before, g.P, (size_t)g.npts * sizeof *before);
         rc = ry_shade_run(&w->ctx, &o->shade, o->displacement, &g);
         float lim = o->dbound * 1.0001f + 1e-6f;
+        long over = 0;
         for (int i = 0; i < g.npts; i++)
             if (ry_len(ry_sub(g.P[i], before[i])) > lim)
-                w->st.displace_exceeded++;
+                over++;
         free(before);
+        if (over) {
+            /* parts of the grid may be missing from buckets its bound did not reach */
+            w->st.displace_exceeded += over;
+            char key[64];
+            snprintf(key, sizeof key, "dbound:%d", p->obj);
+            const ry_object *ob = o->obj;
+            ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
+                             "%s: displacement moves points past its displacement bound (%g); "
+                             "raise Attribute \"displacementbound\" \"sphere\"",
+                             ob->attrs.name ? ob->attrs.name : "object",
+                             ob->attrs.displacement_bound);
+        }
         ry_grid_normals_from_P(&g, o->flip_normals);
         memcpy(g.N, g.Ng, (size_t)g.npts * sizeof *g.N);
         if (g.I && f->cam.proj == RY_PROJ_PERSPECTIVE)
