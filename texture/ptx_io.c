@@ -174,6 +174,11 @@ int ptxi_read_zip(ptx_texture *t, uint64_t pos, uint32_t zipsize, void *out, siz
     if (zipsize == 0 || memsize > (size_t)zipsize * PTXI_ZLIB_RATIO + 64)
         return ptxi_err(err, PTX_EFORMAT, "%s: a %u-byte compressed block at offset %llu cannot "
                         "hold %zu bytes", t->path, zipsize, (unsigned long long)pos, memsize);
+    /* before allocating zipsize bytes: a size read from the file may be absurd */
+    if (pos > t->filesize || zipsize > t->filesize - pos)
+        return ptxi_err(err, PTX_EFORMAT, "%s: a %u-byte compressed block at offset %llu lies past "
+                        "the end of the file (%llu bytes)", t->path, zipsize,
+                        (unsigned long long)pos, (unsigned long long)t->filesize);
     void *zip = malloc(zipsize);
     if (!zip)
         return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", t->path);

@@ -476,6 +476,12 @@ static ptxi_fdata *decode_block(ptx_texture *t, uint64_t pos, uint32_t fdh, int 
     }
     /* zipped, diff-zipped: planar texels */
     size_t nbytes = npix * (size_t)ps;
+    if (pos > t->filesize || size > t->filesize - pos) {
+        /* edit records' sizes are not bounded by a level: check before allocating */
+        ptxi_err(err, PTX_EFORMAT, "%s: a %u-byte block at offset %llu lies past the end of the "
+                 "file", t->path, size, (unsigned long long)pos);
+        return NULL;
+    }
     if (nbytes > (size_t)size * PTXI_ZLIB_RATIO + 64) {
         ptxi_err(err, PTX_EFORMAT, "%s: a %u-byte block at offset %llu cannot hold a 2^%d x 2^%d "
                  "face", t->path, size, (unsigned long long)pos, ulog2, vlog2);
@@ -592,6 +598,29 @@ static int parse_small(ptx_texture *t, const uint8_t *p, size_t n, ptx_err *err)
     return 0;
 }
 
+/* Reads a zlib block into a new buffer of memsize bytes; the sizes come
+ * from the header, so a block that cannot lie in the file or cannot
+ * inflate that far is refused before memsize bytes are allocated. */
+static int read_zip_new(ptx_texture *t, uint64_t pos, uint32_t zipsize, size_t memsize,
+                        uint8_t **out, ptx_err *err)
+{
+    *out = NULL;
+    if (pos > t->filesize || zipsize > t->filesize - pos ||
+        memsize > (size_t)zipsize * PTXI_ZLIB_RATIO + 64)
+        return ptxi_err(err, PTX_EFORMAT, "%s: a %u-byte compressed block at offset %llu cannot "
+                        "hold %zu bytes within the file", t->path, zipsize,
+                        (unsigned long long)pos, memsize);
+    uint8_t *buf = malloc(memsize ? memsize : 1);
+    if (!buf)
+        return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", t->path);
+    int rc = ptxi_read_zip(t, pos, zipsize, buf, memsize, err);
+    if (rc)
+        free(buf);
+    else
+        *out = buf;
+    return rc;
+}
+
 int ptxi_load_meta(ptx_texture *t, ptx_err *err)
 {
     pthread_mutex_lock(&t->meta_mu);
@@ -602,17 +631,15 @@ int ptxi_load_meta(ptx_texture *t, ptx_err *err)
     int rc = 0;
     pthread_mutex_lock(&t->io_mu);
     if (t->metamem) {
-        uint8_t *buf = malloc(t->metamem);
-        rc = buf ? ptxi_read_zip(t, t->pos_meta, t->metazip, buf, t->metamem, err)
-                 : ptxi_err(err, PTX_ENOMEM, "%s: out of memory", t->path);
+        uint8_t *buf = NULL;
+        rc = read_zip_new(t, t->pos_meta, t->metazip, t->metamem, &buf, err);
         if (!rc)
             rc = parse_small(t, buf, t->metamem, err);
         free(buf);
     }
     if (!rc && t->lmdheadermem) {
-        uint8_t *buf = malloc(t->lmdheadermem);
-        rc = buf ? ptxi_read_zip(t, t->pos_lmdheader, t->lmdheaderzip, buf, t->lmdheadermem, err)
-                 : ptxi_err(err, PTX_ENOMEM, "%s: out of memory", t->path);
+        uint8_t *buf = NULL;
+        rc = read_zip_new(t, t->pos_lmdheader, t->lmdheaderzip, t->lmdheadermem, &buf, err);
         uint64_t pos = t->pos_lmddata, end = t->pos_lmddata + t->lmddatasize;
         size_t i = 0, n = t->lmdheadermem;
         while (!rc && i < n) {
