@@ -8,5 +8,6 @@ extern const ry_shader_class ry_sh_constant, ry_sh_matte, ry_sh_plastic, ry_sh_m
 extern const ry_shader_class ry_sh_defaultsurface;
 extern const ry_shader_class ry_sh_ambientlight, ry_sh_distantlight, ry_sh_pointlight,
     ry_sh_spotlight;
+extern const ry_shader_class ry_sh_sinedisp;
 
 #endif
