@@ -151,7 +151,7 @@ typedef struct ptx_meta {
     const char *key;
     ptx_metatype type;
     int count;        /* elements; strings count their terminating NUL */
-    const void *data; /* little-endian values already in host order */
+    const void *data; /* little-endian values already in host order, then a NUL byte */
 } ptx_meta;
 int ptx_meta_count(ptx_texture *t);
 /* Fills m with entry i (large values are read on first access).

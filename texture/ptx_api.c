@@ -36,15 +36,17 @@ int ptx_meta_get(ptx_texture *t, int i, ptx_meta *m, ptx_err *err)
     ptxi_meta_entry *e = &t->meta[i];
     pthread_mutex_lock(&t->meta_mu);
     if (!e->data) {
-        uint8_t *d = malloc(e->size ? e->size : 1);
+        uint8_t *d = malloc((size_t)e->size + 1); /* NUL after the value, as for small ones */
         pthread_mutex_lock(&t->io_mu);
         rc = d ? ptxi_read_zip(t, e->pos, e->zipsize, d, e->size, err)
                : ptxi_err(err, PTX_ENOMEM, "%s: out of memory", t->path);
         pthread_mutex_unlock(&t->io_mu);
-        if (rc)
+        if (rc) {
             free(d);
-        else
+        } else {
+            d[e->size] = 0;
             e->data = d;
+        }
     }
     pthread_mutex_unlock(&t->meta_mu);
     if (rc)

@@ -535,7 +535,7 @@ ptxi_fdata *ptxi_read_face(ptx_texture *t, int level, int faceid, int ulog2, int
 static int meta_add(ptx_texture *t, const char *key, int type, uint32_t size, const uint8_t *data,
                     uint64_t pos, uint32_t zipsize)
 {
-    if (type < 0 || type > 5)
+    if (type < 0 || type > 5 || size > INT32_MAX) /* counts are ints */
         return -1;
     for (int k = 0; k < t->nmeta; k++)
         if (!strcmp(t->meta[k].key, key)) {
@@ -547,10 +547,11 @@ static int meta_add(ptx_texture *t, const char *key, int type, uint32_t size, co
             e->pos = pos;
             e->zipsize = zipsize;
             if (data) {
-                e->data = malloc(size ? size : 1);
+                e->data = malloc((size_t)size + 1);
                 if (!e->data)
                     return -1;
                 memcpy(e->data, data, size);
+                e->data[size] = 0;
             }
             return 0;
         }
@@ -566,9 +567,11 @@ static int meta_add(ptx_texture *t, const char *key, int type, uint32_t size, co
     e->pos = pos;
     e->zipsize = zipsize;
     if (data) {
-        e->data = malloc(size ? size : 1);
-        if (e->data)
+        e->data = malloc((size_t)size + 1);
+        if (e->data) {
             memcpy(e->data, data, size);
+            e->data[size] = 0;
+        }
     }
     if (!e->key || (data && !e->data)) {
         free(e->key);
@@ -579,7 +582,9 @@ static int meta_add(ptx_texture *t, const char *key, int type, uint32_t size, co
     return 0;
 }
 
-/* Small-format records: u8 keysize, key with NUL, u8 type, u32 size, data. */
+/* Small-format records: u8 keysize, key with NUL, u8 type, u32 size, data.
+ * Values are kept with one NUL byte after them, so that a string whose
+ * stored NUL was lost still ends within its buffer. */
 static int parse_small(ptx_texture *t, const uint8_t *p, size_t n, ptx_err *err)
 {
     size_t i = 0;
