@@ -65,6 +65,13 @@ struct ptx_writer {
 int ptxw_put(ptxw_buf *b, const void *p, size_t n);
 void ptxw_le32(uint8_t *p, uint32_t v);
 void ptxw_le64(uint8_t *p, uint64_t v);
+static inline int ptxw_put8(ptxw_buf *b, uint8_t v) { return ptxw_put(b, &v, 1); }
+static inline int ptxw_put32(ptxw_buf *b, uint32_t v)
+{
+    uint8_t p[4];
+    ptxw_le32(p, v);
+    return ptxw_put(b, p, 4);
+}
 /* Appends zlib(p[0..n)) at level; *zipsize gets its size. */
 int ptxw_zip(ptxw_buf *b, const void *p, size_t n, int level, uint32_t *zipsize);
 void ptxw_encode_faceinfo(uint8_t *out, const ptx_faceinfo *f);
@@ -83,6 +90,11 @@ int ptxw_encode_face(ptx_writer *w, const uint8_t *data, int stride, int ulog2, 
  * entries of at most `limit` bytes (large = 0) / more (large = 1) when
  * limit >= 0. */
 int ptxw_meta_records(const ptx_writer *w, ptxw_buf *out, long limit, int large);
+/* The metadata section of a new file (13.2, 13.3): zlib(small records) if
+ * any, the barrier (always), zlib(large headers) and each large value's
+ * block; the sizes for the headers come back through the pointers. */
+int ptxw_encode_meta(ptx_writer *w, ptxw_buf *out, uint32_t *zip, uint32_t *mem, uint32_t *lzip,
+                     uint32_t *lmem, uint64_t *ldata);
 
 /* Writes all of p or fails with a message naming the temporary. */
 int ptxw_write(ptx_writer *w, const void *p, size_t n, ptx_err *err);

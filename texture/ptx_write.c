@@ -35,13 +35,9 @@
 #include "ptx_wint.h"
 
 #define TILE_BYTES 65536u             /* target tile size (section 10) */
-#define META_SMALL_MAX 1024           /* larger values go to large metadata (13.1) */
 #define MAX_FACE_BYTES ((size_t)1 << 30)
 #define MAX_BLOCK ((1u << 30) - 1)    /* a FaceDataHeader has 30 bits of size */
-#define MAX_META_BYTES ((uint32_t)1 << 30)
 #define MIN_REDUCTION_LOG2 2          /* reductions stop at a short side of 4 texels */
-
-static const int meta_esize[] = {1, 1, 2, 4, 4, 8};
 
 /* --- buffers and little-endian encoding ---------------------------------------------- */
 
@@ -76,15 +72,6 @@ void ptxw_le64(uint8_t *p, uint64_t v)
 {
     ptxw_le32(p, (uint32_t)v);
     ptxw_le32(p + 4, (uint32_t)(v >> 32));
-}
-
-static int put8(ptxw_buf *b, uint8_t v) { return ptxw_put(b, &v, 1); }
-
-static int put32(ptxw_buf *b, uint32_t v)
-{
-    uint8_t p[4];
-    ptxw_le32(p, v);
-    return ptxw_put(b, p, 4);
 }
 
 int ptxw_zip(ptxw_buf *b, const void *p, size_t n, int level, uint32_t *zipsize)
@@ -267,7 +254,7 @@ int ptxw_encode_face(ptx_writer *w, const uint8_t *data, int stride, int ulog2, 
     if (!rc && total > MAX_BLOCK)
         rc = ptxi_err(err, PTX_ERANGE, "%s: a tiled face compresses to %llu bytes, more than the "
                       "format's 2^30 - 1", w->path, (unsigned long long)total);
-    if (!rc && (put8(out, (uint8_t)tu) || put8(out, (uint8_t)tv) || put32(out, zn) ||
+    if (!rc && (ptxw_put8(out, (uint8_t)tu) || ptxw_put8(out, (uint8_t)tv) || ptxw_put32(out, zn) ||
                 ptxw_put(out, zhdr.p, zhdr.n) || ptxw_put(out, tiles.p, tiles.n)))
         rc = nomem(w, err);
     if (!rc)
@@ -334,7 +321,7 @@ int ptx_writer_open(const char *path, const ptx_writer_opts *opts, ptx_writer **
     if (out)
         *out = NULL;
     if (!path || !*path || !opts || !out)
-        return ptxi_err(err, PTX_EINVAL, "ptx_writer_open: a path, options and a result are needed");
+        return ptxi_err(err, PTX_EINVAL, "ptx_writer_open: needs a path, options and a result");
     /* the size field lets the options grow: missing fields read as 0 */
     ptx_writer_opts o;
     memset(&o, 0, sizeof o);
@@ -381,7 +368,10 @@ int ptx_writer_open(const char *path, const ptx_writer_opts *opts, ptx_writer **
 
 /* --- faces ------------------------------------------------------------------------------ */
 
-static int has_alpha(const ptx_writer *w) { return w->alphachan >= 0 && w->alphachan < w->nchannels; }
+static int has_alpha(const ptx_writer *w)
+{
+    return w->alphachan >= 0 && w->alphachan < w->nchannels;
+}
 
 /* Section 11.4: the average, of premultiplied data, divided by alpha again. */
 static void store_const(ptx_writer *w, uint8_t *dst, const uint8_t *data, int stride, int uw,
@@ -505,116 +495,6 @@ oom:
     return fail_nomem(w, faceid, err);
 }
 
-/* --- metadata ------------------------------------------------------------------------------ */
-
-int ptx_writer_meta(ptx_writer *w, const char *key, ptx_metatype type, const void *data, int count,
-                    ptx_err *err)
-{
-    if (!w)
-        return ptxi_err(err, PTX_EINVAL, "ptx_writer_meta: no writer");
-    if (w->failed.code)
-        return ptxi_err(err, w->failed.code, "%s", w->failed.msg);
-    if (!key || !*key)
-        return ptxi_err(err, PTX_EINVAL, "%s: metadata needs a non-empty key", w->path);
-    size_t klen = strlen(key);
-    /* keysize is a u8 holding length + 1 (13.1) */
-    if (klen > 254)
-        return ptxi_err(err, PTX_EINVAL, "%s: metadata key \"%.32s...\" has %zu characters; at "
-                        "most 254 fit the format", w->path, key, klen);
-    if ((unsigned)type > 5)
-        return ptxi_err(err, PTX_EINVAL, "%s: metadata \"%s\": bad type %d", w->path, key,
-                        (int)type);
-    if (count <= 0 || !data)
-        return ptxi_err(err, PTX_EINVAL, "%s: metadata \"%s\": no values (count %d)", w->path,
-                        key, count);
-    if ((uint64_t)count * meta_esize[type] > MAX_META_BYTES)
-        return ptxi_err(err, PTX_ERANGE, "%s: metadata \"%s\": %d values are more than 1 GiB",
-                        w->path, key, count);
-    if (type == PTX_MT_STRING && ((const char *)data)[count - 1] != 0)
-        return ptxi_err(err, PTX_EINVAL, "%s: metadata \"%s\": a string's count must include "
-                        "its terminating NUL", w->path, key);
-    uint32_t size = (uint32_t)count * (uint32_t)meta_esize[type];
-    uint8_t *copy = malloc(size);
-    if (!copy)
-        return nomem(w, err);
-    memcpy(copy, data, size);
-    /* a key written again keeps its place (13.1) */
-    for (int i = 0; i < w->nmeta; i++)
-        if (!strcmp(w->meta[i].key, key)) {
-            free(w->meta[i].data);
-            w->meta[i].data = copy;
-            w->meta[i].type = type;
-            w->meta[i].size = size;
-            return 0;
-        }
-    ptxw_meta *nm = realloc(w->meta, (size_t)(w->nmeta + 1) * sizeof *nm);
-    char *kcopy = strdup(key);
-    if (!nm || !kcopy) {
-        if (nm)
-            w->meta = nm;
-        free(kcopy);
-        free(copy);
-        return nomem(w, err);
-    }
-    w->meta = nm;
-    nm[w->nmeta++] = (ptxw_meta){kcopy, type, copy, size};
-    return 0;
-}
-
-int ptxw_meta_records(const ptx_writer *w, ptxw_buf *out, long limit, int large)
-{
-    for (int i = 0; i < w->nmeta; i++) {
-        const ptxw_meta *m = &w->meta[i];
-        if (limit >= 0 && (m->size > (unsigned long)limit) != large)
-            continue;
-        size_t ks = strlen(m->key) + 1;
-        if (put8(out, (uint8_t)ks) || ptxw_put(out, m->key, ks) || put8(out, (uint8_t)m->type) ||
-            put32(out, m->size) || ptxw_put(out, m->data, m->size))
-            return -1;
-    }
-    return 0;
-}
-
-/* Sections 13.2 and 13.3: small records, the barrier, large records. */
-static int encode_meta(ptx_writer *w, ptxw_buf *out, uint32_t *zip, uint32_t *mem,
-                       uint32_t *lzip, uint32_t *lmem, uint64_t *ldata)
-{
-    ptxw_buf small = {0}, lhdr = {0}, ldat = {0};
-    uint8_t zero[8] = {0};
-    int rc = ptxw_meta_records(w, &small, META_SMALL_MAX, 0);
-    *zip = *mem = *lzip = *lmem = 0;
-    *ldata = 0;
-    if (!rc && small.n > UINT32_MAX)
-        rc = -1;
-    if (!rc && small.n) {
-        *mem = (uint32_t)small.n;
-        rc = ptxw_zip(out, small.p, small.n, w->zlevel, zip);
-    }
-    /* always the barrier, even with no metadata (the file header comment says why) */
-    if (!rc)
-        rc = ptxw_put(out, zero, 8);
-    for (int i = 0; !rc && i < w->nmeta; i++) {
-        const ptxw_meta *m = &w->meta[i];
-        if (m->size <= META_SMALL_MAX)
-            continue;
-        uint32_t zn;
-        size_t ks = strlen(m->key) + 1;
-        rc = ptxw_zip(&ldat, m->data, m->size, w->zlevel, &zn);
-        if (!rc && (put8(&lhdr, (uint8_t)ks) || ptxw_put(&lhdr, m->key, ks) ||
-                    put8(&lhdr, (uint8_t)m->type) || put32(&lhdr, m->size) || put32(&lhdr, zn)))
-            rc = -1;
-    }
-    if (!rc && lhdr.n) {
-        *lmem = (uint32_t)lhdr.n;
-        *ldata = ldat.n;
-        rc = ptxw_zip(out, lhdr.p, lhdr.n, w->zlevel, lzip) || ptxw_put(out, ldat.p, ldat.n);
-    }
-    free(small.p);
-    free(lhdr.p);
-    free(ldat.p);
-    return rc;
-}
-
 /* --- close --------------------------------------------------------------------------------- */
 
 static int matches(const ptx_writer *w, int f, int a)
@@ -677,12 +557,35 @@ static int nb_constant(const ptx_writer *w, int f)
 
 typedef struct level {
     int nfaces;
-    uint32_t *fdh;
-    ptxw_buf data;
+    uint32_t *fdh;          /* levels >= 1; level 0 uses the writer's fdh0 */
+    ptxw_buf data;          /* levels >= 1: the face blocks, back to back */
+    ptxw_buf hdr;           /* zlib of the face headers */
+    uint32_t hzip;
+    uint64_t size;          /* header block plus face blocks */
 } level;
 
-/* Sections 11.1 and 21.3: every reduction level, and the constant value of
- * each face after its smallest reduction. */
+static int short_side(const ptx_faceinfo *f)
+{
+    if (f->flags & PTX_FACE_CONSTANT)
+        return 1;
+    return f->ulog2 < f->vlog2 ? f->ulog2 : f->vlog2;
+}
+
+/* Section 11.1: level i holds the faces of short side >= i + 2, which is
+ * a prefix of the reduction order.  Returns the number of levels. */
+static int plan_levels(const ptx_writer *w, level *lv, const uint32_t *order)
+{
+    int nf = w->nfaces, top = short_side(&w->faces[order[0]]);
+    int nlevels = w->mipmaps && top > MIN_REDUCTION_LOG2 ? top - MIN_REDUCTION_LOG2 + 1 : 1;
+    lv[0].nfaces = nf;
+    for (int i = 1; i < nlevels; i++)
+        for (int r = 0; r < nf && short_side(&w->faces[order[r]]) >= i + 2; r++)
+            lv[i].nfaces = r + 1;
+    return nlevels;
+}
+
+/* Section 21.3: every reduction level, each face's next reduction made
+ * from its current one, and after its last its constant value (11.4). */
 static int make_levels(ptx_writer *w, level *lv, int nlevels, const uint32_t *order, ptx_err *err)
 {
     int ps = w->pixelsize;
@@ -715,123 +618,115 @@ static int make_levels(ptx_writer *w, level *lv, int nlevels, const uint32_t *or
     return 0;
 }
 
-static int short_side(const ptx_faceinfo *f)
+/* Each level's zlib'd face headers, its size, and the level-info table. */
+static int encode_level_table(ptx_writer *w, level *lv, int nlevels, ptxw_buf *out)
 {
-    if (f->flags & PTX_FACE_CONSTANT)
-        return 1;
-    return f->ulog2 < f->vlog2 ? f->ulog2 : f->vlog2;
+    uint8_t *words = malloc((size_t)w->nfaces * 4);
+    int rc = words ? 0 : -1;
+    for (int i = 0; !rc && i < nlevels; i++) {
+        const uint32_t *fdh = i == 0 ? w->fdh0 : lv[i].fdh;
+        for (int r = 0; r < lv[i].nfaces; r++)
+            ptxw_le32(words + 4 * r, fdh[r]);
+        rc = ptxw_zip(&lv[i].hdr, words, (size_t)lv[i].nfaces * 4, w->zlevel, &lv[i].hzip);
+        lv[i].size = lv[i].hzip + lv[i].data.n;
+        for (int f = 0; i == 0 && f < w->nfaces; f++)
+            lv[i].size += w->level0[f].n;
+        uint8_t li[16];
+        ptxw_le64(li, lv[i].size);
+        ptxw_le32(li + 8, lv[i].hzip);
+        ptxw_le32(li + 12, (uint32_t)lv[i].nfaces);
+        rc = rc || ptxw_put(out, li, 16);
+    }
+    free(words);
+    return rc;
+}
+
+typedef struct sizes {
+    uint32_t fizip, cdzip, mzip, mmem, lzip, lmem;
+    uint64_t leveldata, ldata, total;
+} sizes;
+
+/* Sections 3 and 4: the header and the extended header. */
+static void encode_header(const ptx_writer *w, int nlevels, const sizes *s, uint8_t h[104])
+{
+    memset(h, 0, 104);
+    ptxw_le32(h, 0x78657450);
+    ptxw_le32(h + 4, 1);
+    ptxw_le32(h + 8, (uint32_t)w->meshtype);
+    ptxw_le32(h + 12, (uint32_t)w->dt);
+    ptxw_le32(h + 16, (uint32_t)w->alphachan);
+    h[20] = (uint8_t)w->nchannels;
+    h[21] = (uint8_t)(w->nchannels >> 8);
+    h[22] = (uint8_t)nlevels;
+    ptxw_le32(h + 24, (uint32_t)w->nfaces);
+    ptxw_le32(h + 28, 40);
+    ptxw_le32(h + 32, s->fizip);
+    ptxw_le32(h + 36, s->cdzip);
+    ptxw_le32(h + 40, 16u * (uint32_t)nlevels);
+    ptxw_le32(h + 44, 4); /* minor version */
+    ptxw_le64(h + 48, s->leveldata);
+    ptxw_le32(h + 56, s->mzip);
+    ptxw_le32(h + 60, s->mmem);
+    h[64] = (uint8_t)w->uborder;
+    h[68] = (uint8_t)w->vborder;
+    h[70] = (uint8_t)w->edgemode;
+    ptxw_le32(h + 72, s->lzip);
+    ptxw_le32(h + 76, s->lmem);
+    ptxw_le64(h + 80, s->ldata);
+    /* editdatasize 0; editdatapos: the end of the file */
+    ptxw_le64(h + 96, s->total);
 }
 
 static int close_main(ptx_writer *w, ptx_err *err)
 {
-    int nf = w->nfaces, ps = w->pixelsize, rc = 0;
+    int nf = w->nfaces, rc = 0;
     for (int f = 0; f < nf; f++)
         if (!w->written[f]) /* constant zero (constdata is zeroed), res 0, no neighbours */
             w->faces[f] = (ptx_faceinfo){0, 0, 0, PTX_FACE_CONSTANT, {-1, -1, -1, -1}};
 
-    uint32_t *rfaceid = malloc((size_t)nf * 4), *order = malloc((size_t)nf * 4);
     level lv[PTXI_MAX_LOG2 + 1];
     memset(lv, 0, sizeof lv);
-    if (!rfaceid || !order) {
-        free(rfaceid);
-        free(order);
-        return nomem(w, err);
-    }
-    ptxi_rfaceids(w->faces, nf, rfaceid, order);
-    /* level i holds the faces of short side >= i + 2: a prefix of the order */
+    uint32_t *rfaceid = malloc((size_t)nf * 4), *order = malloc((size_t)nf * 4);
+    uint8_t *fi = malloc((size_t)nf * 20);
+    if (!rfaceid || !order || !fi)
+        rc = nomem(w, err);
     int nlevels = 1;
-    lv[0].nfaces = nf;
-    if (w->mipmaps && short_side(&w->faces[order[0]]) > MIN_REDUCTION_LOG2)
-        nlevels = short_side(&w->faces[order[0]]) - MIN_REDUCTION_LOG2 + 1;
-    for (int i = 1; i < nlevels; i++)
-        for (int r = 0; r < nf && short_side(&w->faces[order[r]]) >= i + 2; r++)
-            lv[i].nfaces = r + 1;
-    rc = make_levels(w, lv, nlevels, order, err);
-
+    if (!rc) {
+        ptxi_rfaceids(w->faces, nf, rfaceid, order);
+        nlevels = plan_levels(w, lv, order);
+        rc = make_levels(w, lv, nlevels, order, err);
+    }
     for (int f = 0; !rc && f < nf; f++)
         if ((w->faces[f].flags & PTX_FACE_CONSTANT) && nb_constant(w, f))
             w->faces[f].flags |= PTX_FACE_NBCONSTANT;
 
-    /* every block but the level data, in file order after the headers */
+    /* face infos, constants and the level table (head), and the metadata
+     * section: then every size is known */
     ptxw_buf head = {0}, meta = {0};
-    uint8_t *buf = malloc((size_t)nf * 20);
-    uint32_t fizip = 0, cdzip = 0, lhzip[PTXI_MAX_LOG2 + 1] = {0};
-    uint32_t mzip, mmem, lzip, lmem;
-    uint64_t ldata, leveldatasize = 0;
-    if (!rc && !buf)
+    sizes s;
+    memset(&s, 0, sizeof s);
+    for (int f = 0; !rc && f < nf; f++)
+        ptxw_encode_faceinfo(fi + (size_t)f * 20, &w->faces[f]);
+    if (!rc && (ptxw_zip(&head, fi, (size_t)nf * 20, w->zlevel, &s.fizip) ||
+                ptxw_zip(&head, w->constdata, (size_t)nf * w->pixelsize, w->zlevel, &s.cdzip) ||
+                encode_level_table(w, lv, nlevels, &head) ||
+                ptxw_encode_meta(w, &meta, &s.mzip, &s.mmem, &s.lzip, &s.lmem, &s.ldata)))
         rc = nomem(w, err);
-    if (!rc) {
-        for (int f = 0; f < nf; f++)
-            ptxw_encode_faceinfo(buf + (size_t)f * 20, &w->faces[f]);
-        if (ptxw_zip(&head, buf, (size_t)nf * 20, w->zlevel, &fizip) ||
-            ptxw_zip(&head, w->constdata, (size_t)nf * ps, w->zlevel, &cdzip))
-            rc = nomem(w, err);
-    }
-    if (!rc && encode_meta(w, &meta, &mzip, &mmem, &lzip, &lmem, &ldata))
-        rc = nomem(w, err);
-    ptxw_buf lhdr[PTXI_MAX_LOG2 + 1];
-    memset(lhdr, 0, sizeof lhdr);
-    for (int i = 0; !rc && i < nlevels; i++) {
-        const uint32_t *fdh = i == 0 ? w->fdh0 : lv[i].fdh;
-        for (int r = 0; r < lv[i].nfaces; r++)
-            ptxw_le32(buf + 4 * r, fdh[r]);
-        if (ptxw_zip(&lhdr[i], buf, (size_t)lv[i].nfaces * 4, w->zlevel, &lhzip[i]))
-            rc = nomem(w, err);
-        uint64_t size = lhzip[i];
-        if (i == 0)
-            for (int f = 0; f < nf; f++)
-                size += w->level0[f].n;
-        else
-            size += lv[i].data.n;
-        uint8_t li[16];
-        ptxw_le64(li, size);
-        ptxw_le32(li + 8, lhzip[i]);
-        ptxw_le32(li + 12, (uint32_t)lv[i].nfaces);
-        if (!rc && ptxw_put(&head, li, 16))
-            rc = nomem(w, err);
-        leveldatasize += size;
-    }
+    for (int i = 0; i < nlevels; i++)
+        s.leveldata += lv[i].size;
+    s.total = 104 + head.n + s.leveldata + meta.n;
 
-    if (!rc) {
-        uint8_t h[104];
-        uint64_t total = sizeof h + head.n + leveldatasize + meta.n;
-        ptxw_le32(h, 0x78657450);
-        ptxw_le32(h + 4, 1);
-        ptxw_le32(h + 8, (uint32_t)w->meshtype);
-        ptxw_le32(h + 12, (uint32_t)w->dt);
-        ptxw_le32(h + 16, (uint32_t)w->alphachan);
-        h[20] = (uint8_t)w->nchannels;
-        h[21] = (uint8_t)(w->nchannels >> 8);
-        h[22] = (uint8_t)nlevels;
-        h[23] = 0;
-        ptxw_le32(h + 24, (uint32_t)nf);
-        ptxw_le32(h + 28, 40);
-        ptxw_le32(h + 32, fizip);
-        ptxw_le32(h + 36, cdzip);
-        ptxw_le32(h + 40, 16u * (uint32_t)nlevels);
-        ptxw_le32(h + 44, 4); /* minor version */
-        ptxw_le64(h + 48, leveldatasize);
-        ptxw_le32(h + 56, mzip);
-        ptxw_le32(h + 60, mmem);
-        memset(h + 64, 0, 40);
-        h[64] = (uint8_t)w->uborder;
-        h[68] = (uint8_t)w->vborder;
-        h[70] = (uint8_t)w->edgemode;
-        ptxw_le32(h + 72, lzip);
-        ptxw_le32(h + 76, lmem);
-        ptxw_le64(h + 80, ldata);
-        ptxw_le64(h + 88, 0);      /* editdatasize */
-        ptxw_le64(h + 96, total);  /* editdatapos: the end of the file */
+    uint8_t h[104];
+    encode_header(w, nlevels, &s, h);
+    if (!rc)
         rc = ptxw_write(w, h, sizeof h, err);
-    }
     if (!rc)
         rc = ptxw_write(w, head.p, head.n, err);
     for (int i = 0; !rc && i < nlevels; i++) {
-        rc = ptxw_write(w, lhdr[i].p, lhdr[i].n, err);
-        if (i == 0)
-            for (int f = 0; !rc && f < nf; f++)
-                rc = ptxw_write(w, w->level0[f].p, w->level0[f].n, err);
-        else if (!rc)
+        rc = ptxw_write(w, lv[i].hdr.p, lv[i].hdr.n, err);
+        for (int f = 0; !rc && i == 0 && f < nf; f++)
+            rc = ptxw_write(w, w->level0[f].p, w->level0[f].n, err);
+        if (!rc)
             rc = ptxw_write(w, lv[i].data.p, lv[i].data.n, err);
     }
     if (!rc)
@@ -841,11 +736,11 @@ static int close_main(ptx_writer *w, ptx_err *err)
     for (int i = 0; i <= PTXI_MAX_LOG2; i++) {
         free(lv[i].fdh);
         free(lv[i].data.p);
-        free(lhdr[i].p);
+        free(lv[i].hdr.p);
     }
     free(head.p);
     free(meta.p);
-    free(buf);
+    free(fi);
     free(rfaceid);
     free(order);
     return rc;
