@@ -5,9 +5,10 @@
  * A writer holds everything it will write in memory until close: faces
  * are encoded (compressed) as they arrive, so what is kept is roughly the
  * compressed file plus, with mipmaps, each face's first reduction.  The
- * only file it touches before close is its temporary, created at open so
- * that an unwritable directory fails at once rather than after all the
- * work; close fills it, syncs it and renames it over the target. */
+ * only file it creates is its temporary, made at open so that an
+ * unwritable directory fails at once rather than after all the work;
+ * close fills it, syncs it and renames it over the target.  A writer is
+ * used by one thread at a time. */
 #ifndef PTX_WINT_H
 #define PTX_WINT_H
 
