@@ -38,7 +38,8 @@ CXX ?= c++
 # rounded on its own: never let the compiler fuse multiply-adds.
 FPFLAGS  := -ffp-contract=off
 WARN     := -Wall -Wextra -Wshadow -Wpointer-arith -Wmissing-prototypes -Wstrict-prototypes -Wno-unused-parameter
-CPPFLAGS := -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 -Itexture -Ireyes -Ishaders -MMD -MP
+CPPFLAGS := -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 -Itexture -Ireyes -Ishaders -MMD -MP \
+            -DRY_PLUGIN_DIR='"$(CURDIR)/$(B)/lib"'
 CFLAGS   := -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) $(SANFLAGS) -pthread
 CXXFLAGS := -std=c++17 $(OPT) -g $(FPFLAGS) -Wall -Wextra $(SANFLAGS) -pthread
 LDFLAGS  := $(SANFLAGS) -pthread -rdynamic
@@ -56,7 +57,8 @@ PTEX_MAIN  := $(wildcard texture/ptex_tool*.c)
 PTEX_SRC   := $(filter-out $(PTEX_MAIN),$(wildcard texture/*.c))
 REYES_MAIN := reyes/main.c
 REYES_C    := $(filter-out $(REYES_MAIN),$(wildcard reyes/*.c)) $(wildcard shaders/*.c)
-REYES_CXX  := $(wildcard reyes/*.cpp)
+REYES_CXX  := reyes/osd_shim.cpp
+IMG_SHIM   := reyes/imgout_oiio.cpp
 TEST_SRC   := $(wildcard tests/t_*.c) tests/testutil.c tests/json.c
 BENCH_SRC  := $(wildcard tests/bench/*.c)
 FUZZ_SRC   := $(wildcard tests/fuzz/fuzz_*.c)
@@ -70,6 +72,7 @@ REYES_EXE := $(BIN)/reyes
 PTEX_EXE  := $(BIN)/ptex
 TEST_EXE  := $(B)/tests/run_tests
 SHADER_SO := $(patsubst shaders/examples/%.c,$(B)/shaders/%.so,$(EXAMPLE_SH))
+IMG_SO    := $(B)/lib/reyes_oiio.so
 BENCH_EXE := $(patsubst tests/bench/%.c,$(B)/bench/%,$(BENCH_SRC))
 
 ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_MAIN) $(TEST_SRC) $(BENCH_SRC))
@@ -80,7 +83,7 @@ ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_M
 
 .PHONY: all deps render test bench fuzz fuzz-replay clean echo
 
-all: deps $(PTEX_EXE) $(REYES_EXE) $(SHADER_SO)
+all: deps $(PTEX_EXE) $(REYES_EXE) $(IMG_SO) $(SHADER_SO)
 
 deps:
 	@sh mk/deps.sh
@@ -94,7 +97,7 @@ render: all
 TEST_ENV := REYES_BIN=$(REYES_EXE) PTEX_BIN=$(PTEX_EXE) REYES_SHADER_DIR=$(B)/shaders \
             REYES_BUILD=$(B) ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
             UBSAN_OPTIONS=print_stacktrace=1
-test: all $(TEST_EXE)
+test: all $(TEST_EXE) $(IMG_SO)
 	@$(TEST_ENV) $(TEST_EXE) $(TESTFLAGS)
 
 bench: all $(BENCH_EXE)
@@ -152,15 +155,20 @@ $(PTEX_EXE): $(call obj,$(PTEX_MAIN)) $(PTEX_LIB)
 
 $(REYES_EXE): $(call obj,$(REYES_MAIN)) $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
+
+# The OpenImageIO shim is loaded at run time (see reyes/imgout.h for why).
+$(IMG_SO): $(IMG_SHIM) reyes/imgout.h reyes/err.h | deps
+	@mkdir -p $(@D)
+	$(CXX) $(CXXFLAGS) -fPIC -shared -Ireyes $(OIIO_CFLAGS) $< -o $@ $(OIIO_LIBS)
 
 $(TEST_EXE): $(call obj,$(TEST_SRC)) $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ -o $@ -lcriterion $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+	$(CXX) $(LDFLAGS) $^ -o $@ -lcriterion $(OSD_LIBS) $(SYS_LIBS)
 
 $(B)/bench/%: $(B)/obj/tests/bench/%.o $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
 
 # User shaders are shared objects loaded by name; they see only shaders/.
 $(B)/shaders/%.so: shaders/examples/%.c shaders/shader.h | deps
@@ -174,4 +182,4 @@ $(FUZZ_DIR)/%: tests/fuzz/%.c $(PTEX_SRC) $(REYES_C) | deps
 
 $(B)/fuzz/%: $(B)/obj/tests/fuzz/%.o $(B)/obj/tests/fuzz/replay_main.o $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(OIIO_LIBS) $(SYS_LIBS)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)

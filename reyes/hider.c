@@ -18,6 +18,8 @@
 
 #include "err.h"
 
+#define LUT 1024 /* table entries per half-width of the filter */
+
 typedef struct frag {
     float z;
     float C[3], O[3];
@@ -37,6 +39,15 @@ struct ry_samples {
     int32_t *head;        /* transparent fragments in front, -1 = none */
     frag *pool;
     int npool, cappool;
+    /* pixel filter: a table of the 1-D filter over |x| in [0, w/2] per axis,
+     * per-sample weights toward the pixels around it, composited samples */
+    int mx, my;           /* pixels of margin the filter reaches */
+    float *lutx, *luty;   /* f(|x|) at |x| = k / scale, zero past the support */
+    float scx, scy;       /* entries per pixel */
+    int nlutx, nluty;
+    float *wx, *wy;       /* [(2m+1) * n]: weight of sample i toward the pixel at offset o */
+    float *res;           /* [4 * n] composited rgba */
+    int capf;
 };
 
 /* splitmix64-style finaliser: a well-mixed 64-bit hash of the sample id. */
@@ -52,11 +63,38 @@ static uint64_t mix64(uint64_t x)
 
 void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy)
 {
-    uint64_t key = ((uint64_t)(uint32_t)x << 32) ^ (uint32_t)y;
-    uint64_t h = mix64(key ^ mix64(((uint64_t)(uint32_t)k << 32 | (uint32_t)frame) + 0x9e3779b97f4a7c15ull));
+    uint64_t key = (uint64_t)(uint32_t)x * 0x9e3779b97f4a7c15ull ^
+                   (uint64_t)(uint32_t)y * 0xc2b2ae3d27d4eb4full ^
+                   (uint64_t)(uint32_t)k * 0x165667b19e3779f9ull ^
+                   (uint64_t)(uint32_t)frame * 0xd6e8feb86659fd93ull;
+    uint64_t h = mix64(key);
     /* 24 bits each: exactly representable floats in [0, 1). */
     *jx = (float)(h & 0xffffff) * (1.0f / 16777216.0f);
     *jy = (float)((h >> 24) & 0xffffff) * (1.0f / 16777216.0f);
+}
+
+/* The 1-D filter sampled at |x| = (k + 0.5) / scale for k = 0 .. n-1, with
+ * n large enough that every |x| a weight is asked for (up to m + 1 pixels)
+ * has an entry, zero past the filter's half-width: lookups need no test.
+ * LUT entries per half-width keep the table error far below a sample's
+ * worth of noise. */
+static float *make_lut(ry_pixfilter_kind kind, float w, int m, float *scale, int *n)
+{
+    *scale = (float)LUT / (0.5f * w);
+    *n = (int)ceilf((float)(m + 2) * *scale) + 1;
+    float *lut = malloc((size_t)*n * sizeof *lut);
+    if (!lut)
+        return NULL;
+    for (int k = 0; k < *n; k++) {
+        float x = ((float)k + 0.5f) / *scale;
+        lut[k] = x < 0.5f * w ? ry_pixfilter_1d(kind, x, w) : 0;
+    }
+    return lut;
+}
+
+static inline float lut_at(const float *lut, float x, float scale)
+{
+    return lut[(int)(fabsf(x) * scale)];
 }
 
 ry_samples *ry_samples_new(const ry_hider_cfg *cfg)
@@ -67,6 +105,16 @@ ry_samples *ry_samples_new(const ry_hider_cfg *cfg)
     s->cfg = *cfg;
     if (s->cfg.xs < 1) s->cfg.xs = 1;
     if (s->cfg.ys < 1) s->cfg.ys = 1;
+    if (!(s->cfg.xwidth > 0)) s->cfg.xwidth = 1;
+    if (!(s->cfg.ywidth > 0)) s->cfg.ywidth = 1;
+    s->mx = (int)ceilf(0.5f * s->cfg.xwidth);
+    s->my = (int)ceilf(0.5f * s->cfg.ywidth);
+    s->lutx = make_lut(s->cfg.filter, s->cfg.xwidth, s->mx, &s->scx, &s->nlutx);
+    s->luty = make_lut(s->cfg.filter, s->cfg.ywidth, s->my, &s->scy, &s->nluty);
+    if (!s->lutx || !s->luty) {
+        ry_samples_free(s);
+        return NULL;
+    }
     return s;
 }
 
@@ -76,6 +124,7 @@ void ry_samples_free(ry_samples *s)
         return;
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->O);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
+    free(s->wx); free(s->wy); free(s->res); free(s->lutx); free(s->luty);
     free(s);
 }
 
@@ -143,146 +192,184 @@ static int push_frag(ry_samples *s)
     return s->npool++;
 }
 
-/* One hit at sample i, with barycentric weights over vertex indices. */
-typedef struct hit {
-    float z;
-    float C[3], O[3];
-} hit;
+/* What a micropolygon's two triangles need per sample: edge functions
+ * e = A x + B y + C, positive inside (orientation normalised), with the
+ * top-left rule for samples exactly on an edge. */
+typedef struct tri_setup {
+    float A[3], B[3], C[3];
+    int tie[3];        /* a sample with e == 0 is inside */
+    float inv;         /* 1 / twice the area */
+    int v[3];          /* point indices; e[k] is the weight of v[k] */
+    int ok;
+} tri_setup;
 
-static void record(ry_samples *s, const ry_mpgrid *g, int i, const hit *h, const int *vi,
-                   const float *bw)
+static void setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
 {
-    int na = s->cfg.naov;
-    int opaque = h->O[0] >= s->cfg.othreshold && h->O[1] >= s->cfg.othreshold &&
-                 h->O[2] >= s->cfg.othreshold;
-    if (!(h->z < s->z[i])) {
-        if (s->cfg.depthfilter == RY_DEPTH_MIDPOINT && opaque && h->z < s->z2[i])
-            s->z2[i] = h->z;
+    ry_vec3 a = R[ia], b = R[ib], c = R[ic];
+    float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    t->ok = area != 0 && area == area;
+    if (!t->ok)
+        return;
+    if (area < 0) {
+        ry_vec3 tmp = b; b = c; c = tmp;
+        int ti = ib; ib = ic; ic = ti;
+        area = -area;
+    }
+    t->v[0] = ia; t->v[1] = ib; t->v[2] = ic;
+    t->inv = 1.0f / area;
+    /* edge opposite vertex k, running p -> q */
+    const ry_vec3 *P[3] = {&b, &c, &a}, *Q[3] = {&c, &a, &b};
+    for (int k = 0; k < 3; k++) {
+        float dx = Q[k]->x - P[k]->x, dy = Q[k]->y - P[k]->y;
+        /* e(x, y) = dx * (y - py) - dy * (x - px) */
+        t->A[k] = -dy;
+        t->B[k] = dx;
+        t->C[k] = dy * P[k]->x - dx * P[k]->y;
+        t->tie[k] = dy > 0 || (dy == 0 && dx < 0);
+    }
+}
+
+static inline int inside(const tri_setup *t, float x, float y, float e[3])
+{
+    for (int k = 0; k < 3; k++) {
+        e[k] = t->A[k] * x + t->B[k] * y + t->C[k];
+        if (e[k] < 0 || (e[k] == 0 && !t->tie[k]))
+            return 0;
+    }
+    return 1;
+}
+
+/* Records a hit at sample i with weights e[] (unnormalised) over t->v. */
+static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
+                int iconst, int opaque)
+{
+    float w0 = e[0] * t->inv, w1 = e[1] * t->inv, w2 = e[2] * t->inv;
+    const ry_vec3 *R = g->R;
+    int a = t->v[0], b = t->v[1], c = t->v[2];
+    float z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z;
+    int mid = s->cfg.depthfilter == RY_DEPTH_MIDPOINT;
+    if (opaque && !(z < s->z[i])) {
+        if (mid && z < s->z2[i])
+            s->z2[i] = z;
         return;
     }
+    float C[3], O[3];
+    if (g->smooth) {
+        C[0] = w0 * g->C[a].x + w1 * g->C[b].x + w2 * g->C[c].x;
+        C[1] = w0 * g->C[a].y + w1 * g->C[b].y + w2 * g->C[c].y;
+        C[2] = w0 * g->C[a].z + w1 * g->C[b].z + w2 * g->C[c].z;
+        O[0] = w0 * g->O[a].x + w1 * g->O[b].x + w2 * g->O[c].x;
+        O[1] = w0 * g->O[a].y + w1 * g->O[b].y + w2 * g->O[c].y;
+        O[2] = w0 * g->O[a].z + w1 * g->O[b].z + w2 * g->O[c].z;
+    } else {
+        C[0] = g->C[iconst].x; C[1] = g->C[iconst].y; C[2] = g->C[iconst].z;
+        O[0] = g->O[iconst].x; O[1] = g->O[iconst].y; O[2] = g->O[iconst].z;
+    }
+    float thr = s->cfg.othreshold;
+    if (!opaque)
+        opaque = O[0] >= thr && O[1] >= thr && O[2] >= thr;
     if (opaque) {
-        s->z2[i] = s->z[i];
-        s->z[i] = h->z;
-        memcpy(&s->C[3 * i], h->C, sizeof h->C);
-        memcpy(&s->O[3 * i], h->O, sizeof h->O);
+        if (!(z < s->z[i])) {
+            if (mid && z < s->z2[i])
+                s->z2[i] = z;
+            return;
+        }
+        if (mid)
+            s->z2[i] = s->z[i];
+        s->z[i] = z;
+        float *dc = &s->C[3 * i], *dO = &s->O[3 * i];
+        dc[0] = C[0]; dc[1] = C[1]; dc[2] = C[2];
+        dO[0] = O[0]; dO[1] = O[1]; dO[2] = O[2];
         s->matte[i] = (uint8_t)g->matte;
     } else {
+        if (!(z < s->z[i]))
+            return;
         int f = push_frag(s);
         if (f < 0)
             return; /* out of memory: the transparent hit is lost, nothing worse */
         frag *fr = &s->pool[f];
-        fr->z = h->z;
-        memcpy(fr->C, h->C, sizeof h->C);
-        memcpy(fr->O, h->O, sizeof h->O);
+        fr->z = z;
+        memcpy(fr->C, C, sizeof C);
+        memcpy(fr->O, O, sizeof O);
         fr->matte = g->matte;
         fr->next = s->head[i];
         s->head[i] = f;
     }
     /* AOVs are those of the nearest hit, opaque or not. */
-    if (na && g->aov && h->z < s->aovz[i]) {
-        s->aovz[i] = h->z;
+    int na = s->cfg.naov;
+    if (na && g->aov && z < s->aovz[i]) {
+        s->aovz[i] = z;
         float *dst = &s->aov[(size_t)i * na];
-        for (int c = 0; c < na; c++)
-            dst[c] = bw[0] * g->aov[(size_t)vi[0] * na + c] +
-                     bw[1] * g->aov[(size_t)vi[1] * na + c] +
-                     bw[2] * g->aov[(size_t)vi[2] * na + c];
+        for (int k = 0; k < na; k++)
+            dst[k] = w0 * g->aov[(size_t)a * na + k] + w1 * g->aov[(size_t)b * na + k] +
+                     w2 * g->aov[(size_t)c * na + k];
     }
-}
-
-/* Top-left rule on a counter-clockwise (in raster x-right, y-down terms:
- * positive edge function inside) triangle. */
-static inline int edge_in(float e, float dx, float dy)
-{
-    return e > 0 || (e == 0 && (dy > 0 || (dy == 0 && dx < 0)));
-}
-
-static long tri(ry_samples *s, const ry_mpgrid *g, int ia, int ib, int ic, int iconst)
-{
-    ry_vec3 a = g->R[ia], b = g->R[ib], c = g->R[ic];
-    float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-    if (!(area != 0))
-        return 0;
-    if (area < 0) { /* make the edge functions positive inside */
-        ry_vec3 t = b; b = c; c = t;
-        int ti = ib; ib = ic; ic = ti;
-        area = -area;
-    }
-    float xmin = fminf(a.x, fminf(b.x, c.x)), xmax = fmaxf(a.x, fmaxf(b.x, c.x));
-    float ymin = fminf(a.y, fminf(b.y, c.y)), ymax = fmaxf(a.y, fmaxf(b.y, c.y));
-    int xs = s->cfg.xs, ys = s->cfg.ys;
-    int gx0 = (int)floorf((xmin - (float)s->x0) * (float)xs);
-    int gx1 = (int)floorf((xmax - (float)s->x0) * (float)xs);
-    int gy0 = (int)floorf((ymin - (float)s->y0) * (float)ys);
-    int gy1 = (int)floorf((ymax - (float)s->y0) * (float)ys);
-    if (gx1 < 0 || gy1 < 0 || gx0 >= s->sw || gy0 >= s->sh)
-        return 0;
-    if (gx0 < 0) gx0 = 0;
-    if (gy0 < 0) gy0 = 0;
-    if (gx1 >= s->sw) gx1 = s->sw - 1;
-    if (gy1 >= s->sh) gy1 = s->sh - 1;
-    float inv = 1.0f / area;
-    int vi[3] = {ia, ib, ic};
-    long hits = 0;
-    for (int gy = gy0; gy <= gy1; gy++) {
-        for (int gx = gx0; gx <= gx1; gx++) {
-            int i = gy * s->sw + gx;
-            float px = s->sx[i], py = s->sy[i];
-            /* e_a: edge b->c (weight of a), e_b: c->a, e_c: a->b */
-            float ea = (c.x - b.x) * (py - b.y) - (c.y - b.y) * (px - b.x);
-            float eb = (a.x - c.x) * (py - c.y) - (a.y - c.y) * (px - c.x);
-            float ec = (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x);
-            if (!edge_in(ea, c.x - b.x, c.y - b.y) || !edge_in(eb, a.x - c.x, a.y - c.y) ||
-                !edge_in(ec, b.x - a.x, b.y - a.y))
-                continue;
-            float bw[3] = {ea * inv, eb * inv, ec * inv};
-            hit h;
-            h.z = bw[0] * a.z + bw[1] * b.z + bw[2] * c.z;
-            if (g->smooth) {
-                for (int k = 0; k < 3; k++) {
-                    h.C[k] = bw[0] * (&g->C[ia].x)[k] + bw[1] * (&g->C[ib].x)[k] +
-                             bw[2] * (&g->C[ic].x)[k];
-                    h.O[k] = bw[0] * (&g->O[ia].x)[k] + bw[1] * (&g->O[ib].x)[k] +
-                             bw[2] * (&g->O[ic].x)[k];
-                }
-            } else {
-                memcpy(h.C, &g->C[iconst], sizeof h.C);
-                memcpy(h.O, &g->O[iconst], sizeof h.O);
-            }
-            record(s, g, i, &h, vi, bw);
-            hits++;
-        }
-    }
-    return hits;
 }
 
 long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
 {
-    int w = g->nu + 1;
+    int w = g->nu + 1, xs = s->cfg.xs, ys = s->cfg.ys, sw = s->sw;
     long hits = 0;
     float rx0 = (float)s->x0, ry0 = (float)s->y0;
     float rx1 = (float)(s->x0 + s->w), ry1 = (float)(s->y0 + s->h);
+    float thr = s->cfg.othreshold;
+    const ry_vec3 *R = g->R;
     for (int j = 0; j < g->nv; j++) {
+        /* skip rows of micropolygons wholly above or below the region */
+        float ylo = INFINITY, yhi = -INFINITY;
+        for (int i = 0; i < w; i++) {
+            float y0 = R[j * w + i].y, y1 = R[(j + 1) * w + i].y;
+            ylo = ry_minf(ylo, ry_minf(y0, y1));
+            yhi = ry_maxf(yhi, ry_maxf(y0, y1));
+        }
+        if (yhi < ry0 || ylo >= ry1)
+            continue;
         for (int i = 0; i < g->nu; i++) {
             int ia = j * w + i, ib = ia + 1, ic = ia + w + 1, id = ia + w;
-            const ry_vec3 *R = g->R;
-            float zmin = fminf(fminf(R[ia].z, R[ib].z), fminf(R[ic].z, R[id].z));
-            float zmax = fmaxf(fmaxf(R[ia].z, R[ib].z), fmaxf(R[ic].z, R[id].z));
-            if (zmin < g->near_clip || zmin > g->far_clip || !(zmax == zmax))
+            ry_vec3 a = R[ia], b = R[ib], c = R[ic], d = R[id];
+            float xmin = ry_minf(ry_minf(a.x, b.x), ry_minf(c.x, d.x));
+            float xmax = ry_maxf(ry_maxf(a.x, b.x), ry_maxf(c.x, d.x));
+            float ymin = ry_minf(ry_minf(a.y, b.y), ry_minf(c.y, d.y));
+            float ymax = ry_maxf(ry_maxf(a.y, b.y), ry_maxf(c.y, d.y));
+            if (!(xmax >= rx0 && xmin < rx1 && ymax >= ry0 && ymin < ry1))
                 continue;
-            float xmin = fminf(fminf(R[ia].x, R[ib].x), fminf(R[ic].x, R[id].x));
-            float xmax = fmaxf(fmaxf(R[ia].x, R[ib].x), fmaxf(R[ic].x, R[id].x));
-            float ymin = fminf(fminf(R[ia].y, R[ib].y), fminf(R[ic].y, R[id].y));
-            float ymax = fmaxf(fmaxf(R[ia].y, R[ib].y), fmaxf(R[ic].y, R[id].y));
-            if (xmax < rx0 || xmin >= rx1 || ymax < ry0 || ymin >= ry1)
+            float zmin = ry_minf(ry_minf(a.z, b.z), ry_minf(c.z, d.z));
+            float zmax = ry_maxf(ry_maxf(a.z, b.z), ry_maxf(c.z, d.z));
+            if (!(zmin >= g->near_clip) || zmin > g->far_clip || !(zmax == zmax))
                 continue;
             if (g->cull_back) {
-                float area = (R[ic].x - R[ia].x) * (R[id].y - R[ib].y) -
-                             (R[ic].y - R[ia].y) * (R[id].x - R[ib].x);
+                float area = (c.x - a.x) * (d.y - b.y) - (c.y - a.y) * (d.x - b.x);
                 if ((area < 0 && g->back_sign < 0) || (area > 0 && g->back_sign > 0))
                     continue;
             }
-            hits += tri(s, g, ia, ib, ic, ia);
-            hits += tri(s, g, ia, ic, id, ia);
+            int gx0 = (int)floorf((xmin - rx0) * (float)xs), gx1 = (int)floorf((xmax - rx0) * (float)xs);
+            int gy0 = (int)floorf((ymin - ry0) * (float)ys), gy1 = (int)floorf((ymax - ry0) * (float)ys);
+            if (gx0 < 0) gx0 = 0;
+            if (gy0 < 0) gy0 = 0;
+            if (gx1 >= sw) gx1 = sw - 1;
+            if (gy1 >= s->sh) gy1 = s->sh - 1;
+            tri_setup t1, t2;
+            setup(&t1, R, ia, ib, ic);
+            setup(&t2, R, ia, ic, id);
+            if (!t1.ok && !t2.ok)
+                continue;
+            const ry_vec3 *O = g->O;
+            int opaque = !g->matte && O[ia].x >= thr && O[ia].y >= thr && O[ia].z >= thr &&
+                         O[ib].x >= thr && O[ib].y >= thr && O[ib].z >= thr &&
+                         O[ic].x >= thr && O[ic].y >= thr && O[ic].z >= thr &&
+                         O[id].x >= thr && O[id].y >= thr && O[id].z >= thr;
+            for (int gy = gy0; gy <= gy1; gy++)
+                for (int gx = gx0; gx <= gx1; gx++) {
+                    int k = gy * sw + gx;
+                    float px = s->sx[k], py = s->sy[k], e[3];
+                    if (t1.ok && inside(&t1, px, py, e)) {
+                        hit(s, g, k, &t1, e, ia, opaque);
+                        hits++;
+                    } else if (t2.ok && inside(&t2, px, py, e)) {
+                        hit(s, g, k, &t2, e, ia, opaque);
+                        hits++;
+                    }
+                }
         }
     }
     return hits;
@@ -293,20 +380,38 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
 /* Composites sample i: transparent fragments nearer than the opaque hit,
  * front to back, then the opaque hit.  Writes premultiplied colour and
  * alpha.  Matte hits block what is behind them but add nothing. */
-static void composite(ry_samples *s, int i, float out[4])
+static void composite(const ry_samples *s, int i, float out[4])
 {
+    if (s->head[i] < 0) {
+        /* the common case: at most one opaque hit */
+        if (s->z[i] < INFINITY && !s->matte[i]) {
+            const float *c = &s->C[3 * i], *o = &s->O[3 * i];
+            out[0] = c[0];
+            out[1] = c[1];
+            out[2] = c[2];
+            out[3] = (o[0] + o[1] + o[2]) * (1.0f / 3);
+        } else {
+            out[0] = out[1] = out[2] = out[3] = 0;
+        }
+        return;
+    }
     float C[3] = {0, 0, 0}, T[3] = {1, 1, 1}, A = 0;
     int nf = 0;
-    frag *list[64];
+    const frag *list[64];
     for (int f = s->head[i]; f >= 0 && nf < 64; f = s->pool[f].next)
         if (s->pool[f].z < s->z[i])
             list[nf++] = &s->pool[f];
-    /* insertion sort by depth; equal depths keep arrival order (the list
-     * is newest first, so compare strictly and walk from the back) */
+    /* The list is newest first; sort by depth, equal depths in arrival
+     * order (oldest first), so the result does not depend on threads. */
+    for (int a = 0, b = nf - 1; a < b; a++, b--) {
+        const frag *t = list[a];
+        list[a] = list[b];
+        list[b] = t;
+    }
     for (int a = 1; a < nf; a++) {
-        frag *x = list[a];
+        const frag *x = list[a];
         int b = a - 1;
-        while (b >= 0 && list[b]->z >= x->z) {
+        while (b >= 0 && list[b]->z > x->z) {
             list[b + 1] = list[b];
             b--;
         }
@@ -348,47 +453,92 @@ static float sample_depth(const ry_samples *s, int i)
     return s->z[i];
 }
 
-void ry_samples_filter(ry_samples *s, ry_pixfilter_kind kind, float xwidth, float ywidth,
-                       const uint8_t *aov_nearest, ry_pixels *out)
+typedef float v4 __attribute__((vector_size(16)));
+
+int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
 {
     int xs = s->cfg.xs, ys = s->cfg.ys, na = s->cfg.naov;
-    /* Resolve every sample once; the filter reads each many times. */
-    float *res = malloc((size_t)s->n * 4 * sizeof *res);
-    if (!res) {
-        memset(out->rgba, 0, (size_t)4 * out->w * out->h * sizeof(float));
-        return;
+    int mx = s->mx, my = s->my, nwx = 2 * mx + 1, nwy = 2 * my + 1;
+    if (s->n > s->capf) {
+        float *r = realloc(s->res, (size_t)s->n * 4 * sizeof *r);
+        if (r)
+            s->res = r;
+        float *a = realloc(s->wx, (size_t)s->n * nwx * sizeof *a);
+        if (a)
+            s->wx = a;
+        float *b = realloc(s->wy, (size_t)s->n * nwy * sizeof *b);
+        if (b)
+            s->wy = b;
+        if (!r || !a || !b)
+            return RY_ENOMEM;
+        s->capf = s->n;
     }
-    for (int i = 0; i < s->n; i++)
-        composite(s, i, &res[4 * i]);
-    float hx = 0.5f * xwidth, hy = 0.5f * ywidth;
+    /* Each sample once: its composite, and its filter weight toward the
+     * pixel columns and rows around its own (offsets -m .. m). */
+    size_t n = (size_t)s->n;
+    for (int gy = 0; gy < s->sh; gy++) {
+        float cy = (float)(s->y0 + gy / ys) + 0.5f;
+        for (int gx = 0; gx < s->sw; gx++) {
+            int i = gy * s->sw + gx;
+            composite(s, i, &s->res[4 * i]);
+            float cx = (float)(s->x0 + gx / xs) + 0.5f;
+            float dx = s->sx[i] - cx, dy = s->sy[i] - cy;
+            for (int k = 0; k < nwx; k++)
+                s->wx[(size_t)k * n + i] = lut_at(s->lutx, dx - (float)(k - mx), s->scx);
+            for (int k = 0; k < nwy; k++)
+                s->wy[(size_t)k * n + i] = lut_at(s->luty, dy - (float)(k - my), s->scy);
+        }
+    }
+    const v4 *res4 = (const v4 *)(const void *)s->res;
     float acc_aov[64];
+    /* Strata of a pixel at offset o that can fall inside the support of the
+     * pixel at offset 0: sample x in [o + k/xs, o + (k+1)/xs) relative to
+     * the pixel's corner, support [0.5 - w/2, 0.5 + w/2]. */
+    int kxlo[64], kxhi[64], kylo[64], kyhi[64];
+    for (int o = -mx; o <= mx && o + mx < 64; o++) {
+        float lo = 0.5f - 0.5f * s->cfg.xwidth - (float)o, hi = 0.5f + 0.5f * s->cfg.xwidth - (float)o;
+        int a = (int)floorf(lo * (float)xs), b = (int)floorf(hi * (float)xs) + 1;
+        kxlo[o + mx] = a < 0 ? 0 : a > xs ? xs : a;
+        kxhi[o + mx] = b < 0 ? 0 : b > xs ? xs : b;
+    }
+    for (int o = -my; o <= my && o + my < 64; o++) {
+        float lo = 0.5f - 0.5f * s->cfg.ywidth - (float)o, hi = 0.5f + 0.5f * s->cfg.ywidth - (float)o;
+        int a = (int)floorf(lo * (float)ys), b = (int)floorf(hi * (float)ys) + 1;
+        kylo[o + my] = a < 0 ? 0 : a > ys ? ys : a;
+        kyhi[o + my] = b < 0 ? 0 : b > ys ? ys : b;
+    }
     for (int py = 0; py < out->h; py++) {
+        int Y = out->y0 + py, ry = Y - s->y0;
         for (int px = 0; px < out->w; px++) {
-            int X = out->x0 + px, Y = out->y0 + py;
-            float cx = (float)X + 0.5f, cy = (float)Y + 0.5f;
-            int gx0 = (int)floorf((cx - hx - (float)s->x0) * (float)xs);
-            int gx1 = (int)floorf((cx + hx - (float)s->x0) * (float)xs);
-            int gy0 = (int)floorf((cy - hy - (float)s->y0) * (float)ys);
-            int gy1 = (int)floorf((cy + hy - (float)s->y0) * (float)ys);
-            if (gx0 < 0) gx0 = 0;
-            if (gy0 < 0) gy0 = 0;
-            if (gx1 >= s->sw) gx1 = s->sw - 1;
-            if (gy1 >= s->sh) gy1 = s->sh - 1;
-            float acc[4] = {0, 0, 0, 0}, wsum = 0;
+            int X = out->x0 + px, rx = X - s->x0;
+            v4 acc = {0, 0, 0, 0};
+            float wsum = 0;
             for (int c = 0; c < na && c < 64; c++)
                 acc_aov[c] = 0;
-            for (int gy = gy0; gy <= gy1; gy++) {
-                for (int gx = gx0; gx <= gx1; gx++) {
-                    int i = gy * s->sw + gx;
-                    float wgt = ry_pixfilter_1d(kind, s->sx[i] - cx, xwidth) *
-                                ry_pixfilter_1d(kind, s->sy[i] - cy, ywidth);
-                    if (wgt == 0)
-                        continue;
-                    wsum += wgt;
-                    for (int c = 0; c < 4; c++)
-                        acc[c] += wgt * res[4 * i + c];
-                    for (int c = 0; c < na && c < 64; c++)
-                        acc_aov[c] += wgt * s->aov[(size_t)i * na + c];
+            /* the samples of the pixels within the filter's reach: pixel
+             * offset (ox, oy), strata [k0, k1) of that pixel that can be
+             * inside the support (the same for every pixel) */
+            for (int oy = -my; oy <= my; oy++) {
+                int ppy = ry + oy;
+                if (ppy < 0 || ppy >= s->h)
+                    continue;
+                for (int ky = kylo[oy + my]; ky < kyhi[oy + my]; ky++) {
+                    int row = (ppy * ys + ky) * s->sw;
+                    for (int ox = -mx; ox <= mx; ox++) {
+                        int ppx = rx + ox;
+                        if (ppx < 0 || ppx >= s->w)
+                            continue;
+                        const float *wxr = s->wx + (size_t)(mx - ox) * n;
+                        const float *wyr = s->wy + (size_t)(my - oy) * n;
+                        for (int kx = kxlo[ox + mx]; kx < kxhi[ox + mx]; kx++) {
+                            int i = row + ppx * xs + kx;
+                            float wgt = wxr[i] * wyr[i];
+                            wsum += wgt;
+                            acc += res4[i] * wgt;
+                            for (int c = 0; c < na && c < 64; c++)
+                                acc_aov[c] += wgt * s->aov[(size_t)i * na + c];
+                        }
+                    }
                 }
             }
             float inv = wsum != 0 ? 1.0f / wsum : 0;
@@ -396,18 +546,18 @@ void ry_samples_filter(ry_samples *s, ry_pixfilter_kind kind, float xwidth, floa
             for (int c = 0; c < 4; c++)
                 dst[c] = acc[c] * inv;
             /* Depth and nearest-sample AOVs from the pixel's own samples. */
-            int sx0 = (X - s->x0) * xs, sy0 = (Y - s->y0) * ys;
+            int own0 = ry * ys * s->sw + rx * xs;
             float zf = s->cfg.depthfilter == RY_DEPTH_MAX ? -INFINITY : INFINITY;
             double zsum = 0;
-            int nearest = sy0 * s->sw + sx0;
+            int nearest = own0;
             for (int ky = 0; ky < ys; ky++)
                 for (int kx = 0; kx < xs; kx++) {
-                    int i = (sy0 + ky) * s->sw + sx0 + kx;
+                    int i = own0 + ky * s->sw + kx;
                     float z = sample_depth(s, i);
                     if (s->cfg.depthfilter == RY_DEPTH_MAX)
-                        zf = fmaxf(zf, z);
+                        zf = ry_maxf(zf, z);
                     else
-                        zf = fminf(zf, z);
+                        zf = ry_minf(zf, z);
                     zsum += z;
                     if (s->aovz[i] < s->aovz[nearest])
                         nearest = i;
@@ -424,5 +574,5 @@ void ry_samples_filter(ry_samples *s, ry_pixfilter_kind kind, float xwidth, floa
             }
         }
     }
-    free(res);
+    return 0;
 }

@@ -28,6 +28,8 @@ typedef struct ry_hider_cfg {
     float othreshold;         /* opacity at which a hit is opaque */
     ry_depthfilter depthfilter;
     int naov;                 /* AOV floats per sample */
+    ry_pixfilter_kind filter; /* pixel filter and its full widths in pixels */
+    float xwidth, ywidth;
 } ry_hider_cfg;
 
 /* A shaded grid as the hider needs it: raster positions (x, y in pixels, z
@@ -67,9 +69,8 @@ typedef struct ry_pixels {
 /* Composites the samples and filters them into the pixels of out (which
  * must lie inside the sample region shrunk by the filter radius).
  * aov_nearest[k] != 0 makes AOV float k take the value of the pixel's
- * nearest sample instead of being filtered (ids). */
-void ry_samples_filter(ry_samples *s, ry_pixfilter_kind kind, float xwidth, float ywidth,
-                       const uint8_t *aov_nearest, ry_pixels *out);
+ * nearest sample instead of being filtered (ids).  Returns 0 or RY_ENOMEM. */
+int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out);
 
 /* The sample position hash, exposed for tests: offsets in [0, 1). */
 void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy);

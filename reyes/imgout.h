@@ -3,7 +3,13 @@
  * The one C view of OpenImageIO (the C++ lives in imgout_oiio.cpp).  The
  * caller owns every buffer.  Writes go to "<path>.tmp-<pid>" first and are
  * renamed over the final name only after OpenImageIO has closed the file,
- * so a failed or interrupted write never leaves a file that looks complete. */
+ * so a failed or interrupted write never leaves a file that looks complete.
+ *
+ * The shim is a shared object (reyes_oiio.so) loaded on first use:
+ * OpenImageIO pulls in some 250 libraries whose loading costs about half a
+ * second, which would otherwise be paid by every process, including the
+ * ones that only print --help or fail on a bad scene.  ry_img_preload
+ * starts that loading on a background thread so a render overlaps it. */
 #ifndef RY_IMGOUT_H
 #define RY_IMGOUT_H
 
@@ -43,6 +49,13 @@ int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, 
 /* Reads an image as float (normalised for integer files).  On success
  * *pixels is malloc'd [w*h*nch] and the caller frees it. */
 int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err);
+
+/* Starts loading the shim in the background (returns at once). */
+void ry_img_preload(void);
+
+/* The shim's entry points, as the shared object exports them. */
+typedef int (*ry_img_write_fn)(const char *, const ry_img_spec *, const void *, ry_err *);
+typedef int (*ry_img_read_fn)(const char *, int *, int *, int *, float **, ry_err *);
 
 #ifdef __cplusplus
 }

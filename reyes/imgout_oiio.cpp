@@ -1,7 +1,9 @@
 // imgout_oiio.cpp: the C shim over OpenImageIO (see imgout.h).
 //
-// The only file that includes OpenImageIO headers.  Every entry point is
-// extern "C" and catches everything, so no C++ exception crosses into C.
+// The only file that includes OpenImageIO headers.  Built as the shared
+// object reyes_oiio.so and loaded by imgout.c on first use.  Every entry
+// point is extern "C" and catches everything, so no C++ exception crosses
+// into C.
 #include "imgout.h"
 
 #include <OpenImageIO/imageio.h>
@@ -29,6 +31,11 @@ static TypeDesc buffer_type(ry_pixtype t)
 {
     return t == RY_PIX_HALF ? TypeDesc::FLOAT : oiio_type(t);
 }
+
+extern "C" int ry_img_write_oiio(const char *path, const ry_img_spec *spec, const void *pixels,
+                                 ry_err *err);
+extern "C" int ry_img_read_oiio(const char *path, int *w, int *h, int *nch, float **pixels,
+                                ry_err *err);
 
 static int write_image(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err)
 {
@@ -81,7 +88,7 @@ static int write_image(const char *path, const ry_img_spec *spec, const void *pi
     return 0;
 }
 
-extern "C" int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels,
+extern "C" int ry_img_write_oiio(const char *path, const ry_img_spec *spec, const void *pixels,
                             ry_err *err)
 {
     try {
@@ -116,7 +123,7 @@ static int read_image(const char *path, int *w, int *h, int *nch, float **pixels
     return 0;
 }
 
-extern "C" int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err)
+extern "C" int ry_img_read_oiio(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err)
 {
     try {
         return read_image(path, w, h, nch, pixels, err);

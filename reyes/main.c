@@ -12,6 +12,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bake.h"
+#include "imgout.h"
 #include "log.h"
 #include "obj.h"
 #include "ptex.h"
@@ -23,6 +25,7 @@
 
 static const char usage_text[] =
     "usage: reyes render [options] FILE.rib|FILE.obj ...\n"
+    "       reyes bake MESH.obj|SCENE.rib -o OUT.ptx [options]   (reyes bake --help)\n"
     "       reyes --help | --version\n";
 
 static const char help_text[] =
@@ -31,6 +34,7 @@ static const char help_text[] =
     "\n"
     "SYNOPSIS\n"
     "    reyes render [options] FILE.rib|FILE.obj ...\n"
+    "    reyes bake MESH.obj|SCENE.rib -o OUT.ptx [options]\n"
     "\n"
     "DESCRIPTION\n"
     "    Renders every frame (WorldBegin/WorldEnd block) of each RIB file, in\n"
@@ -80,6 +84,12 @@ static const char help_text[] =
     "    Requests and options it does not implement are reported once each\n"
     "    as warnings and rendering goes on; syntax errors stop with\n"
     "    file:line:column.\n"
+    "\n"
+    "BAKE\n"
+    "    reyes bake writes a procedural Ptex texture (checker, checker3d,\n"
+    "    noise, uv, faces, constant) whose faces and adjacency are the Ptex\n"
+    "    faces of a mesh as this renderer subdivides it; reyes bake --help\n"
+    "    lists its options.\n"
     "\n"
     "EXIT STATUS\n"
     "    0 success (warnings may have been printed), 1 an error, 2 bad usage.\n"
@@ -424,6 +434,7 @@ static int cmd_render(int argc, char **argv)
         fprintf(stderr, "reyes: no scene file given\n%s", usage_text);
         goto usage;
     }
+    ry_img_preload(); /* overlaps the image library's loading with the render */
     run r;
     memset(&r, 0, sizeof r);
     r.c = &c;
@@ -480,6 +491,8 @@ int main(int argc, char **argv)
     }
     if (!strcmp(argv[1], "render"))
         return cmd_render(argc - 2, argv + 2);
+    if (!strcmp(argv[1], "bake"))
+        return ry_bake_main(argc - 2, argv + 2);
     fprintf(stderr, "reyes: unknown command \"%s\"\n%s", argv[1], usage_text);
     return 2;
 }

@@ -9,6 +9,11 @@
 #include <math.h>
 
 typedef struct ry_vec3 { float x, y, z; } ry_vec3;
+
+/* min/max that compile to one instruction (fminf/fmaxf honour NaN rules
+ * and stay library calls on the hot paths). */
+static inline float ry_minf(float a, float b) { return a < b ? a : b; }
+static inline float ry_maxf(float a, float b) { return a > b ? a : b; }
 typedef struct ry_mat4 { float m[4][4]; } ry_mat4;
 typedef struct ry_box3 { ry_vec3 lo, hi; } ry_box3;
 

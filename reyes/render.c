@@ -484,7 +484,10 @@ static void render_bucket(worker *w, int b)
     w->px.y0 = y0;
     w->px.w = x1 - x0;
     w->px.h = y1 - y0;
-    ry_samples_filter(w->samples, f->pf, f->fw, f->fh, f->fb.nearest, &w->px);
+    if (ry_samples_filter(w->samples, f->fb.nearest, &w->px) != 0) {
+        fail(f, RY_ENOMEM, "out of memory filtering a bucket");
+        return;
+    }
     ry_framebuf_put(&f->fb, &w->px);
     w->st.t[RY_T_FILTER] += ry_now() - t0;
     w->st.buckets++;
@@ -797,6 +800,9 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     f->hcfg.othreshold = fminf(f->opt.othreshold[0], fminf(f->opt.othreshold[1], f->opt.othreshold[2]));
     f->hcfg.depthfilter = f->opt.depthfilter;
     f->hcfg.naov = f->fb.naov;
+    f->hcfg.filter = f->pf;
+    f->hcfg.xwidth = f->fw;
+    f->hcfg.ywidth = f->fh;
 
     f->sframe.scene = scene;
     f->sframe.world_to_camera = f->opt.world_to_camera;

@@ -1,0 +1,110 @@
+/* imgout.c: loads the OpenImageIO shim (reyes_oiio.so) on first use.
+ *
+ * The handle and the two entry points are process-wide, set exactly once
+ * under pthread_once and never changed afterwards: the one piece of global
+ * state in the renderer, because a loaded library is a property of the
+ * process.  The shim is looked for, in order, in $REYES_PLUGIN_DIR, in
+ * the build's library directory (compiled in), and beside the executable
+ * (../lib). */
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "imgout.h"
+
+#ifndef RY_PLUGIN_DIR
+#define RY_PLUGIN_DIR "lib"
+#endif
+
+static pthread_once_t once = PTHREAD_ONCE_INIT;
+static struct {
+    ry_img_write_fn write;
+    ry_img_read_fn read;
+    char why[1024];
+} shim;
+
+static void *try_dir(const char *dir, char *tried, size_t n)
+{
+    char path[PATH_MAX];
+    snprintf(path, sizeof path, "%s/reyes_oiio.so", dir);
+    size_t len = strlen(tried);
+    snprintf(tried + len, n - len, "%s%s", len ? ", " : "", path);
+    if (access(path, R_OK) != 0)
+        return NULL;
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!h) {
+        len = strlen(tried);
+        snprintf(tried + len, n - len, " (%s)", dlerror());
+    }
+    return h;
+}
+
+static void load(void)
+{
+    char tried[768] = "";
+    void *h = NULL;
+    const char *env = getenv("REYES_PLUGIN_DIR");
+    if (env && *env)
+        h = try_dir(env, tried, sizeof tried);
+    if (!h)
+        h = try_dir(RY_PLUGIN_DIR, tried, sizeof tried);
+    if (!h) {
+        char exe[PATH_MAX];
+        ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+        if (n > 0) {
+            exe[n] = 0;
+            char *slash = strrchr(exe, '/');
+            if (slash) {
+                strcpy(slash, "/../lib");
+                h = try_dir(exe, tried, sizeof tried);
+            }
+        }
+    }
+    if (!h) {
+        snprintf(shim.why, sizeof shim.why, "the image library shim is missing (looked for %s); "
+                 "run make", tried);
+        return;
+    }
+    shim.write = (ry_img_write_fn)dlsym(h, "ry_img_write_oiio");
+    shim.read = (ry_img_read_fn)dlsym(h, "ry_img_read_oiio");
+    if (!shim.write || !shim.read)
+        snprintf(shim.why, sizeof shim.why, "reyes_oiio.so lacks its entry points");
+}
+
+static void *preload_main(void *arg)
+{
+    (void)arg;
+    pthread_once(&once, load);
+    return NULL;
+}
+
+void ry_img_preload(void)
+{
+    pthread_t t;
+    pthread_attr_t a;
+    pthread_attr_init(&a);
+    pthread_attr_setdetachstate(&a, PTHREAD_CREATE_DETACHED);
+    if (pthread_create(&t, &a, preload_main, NULL) != 0)
+        pthread_once(&once, load); /* no thread: load now */
+    pthread_attr_destroy(&a);
+}
+
+int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err)
+{
+    pthread_once(&once, load);
+    if (!shim.write)
+        return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
+    return shim.write(path, spec, pixels, err);
+}
+
+int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err)
+{
+    pthread_once(&once, load);
+    if (!shim.read)
+        return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
+    return shim.read(path, w, h, nch, pixels, err);
+}
