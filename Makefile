@@ -104,20 +104,34 @@ bench: all $(BENCH_EXE)
 	@sh tests/bench/run.sh $(B) $(BIN)
 
 # Coverage-guided fuzzing with clang's libFuzzer (FUZZ_SECONDS each target).
+# Each target is built from the sources it needs, instrumented, so a fuzz
+# build never depends on the C++ shims.
 FUZZ_SECONDS ?= 60
 FUZZ_DIR := build/fuzz
 FUZZ_EXE := $(patsubst tests/fuzz/%.c,$(FUZZ_DIR)/%,$(FUZZ_SRC))
+FUZZ_SRC_fuzz_ptex := $(PTEX_SRC)
+FUZZ_SRC_fuzz_rib  := $(wildcard reyes/rib*.c) reyes/ri.c reyes/scene.c reyes/param.c \
+                      reyes/log.c reyes/err.c reyes/mathx.c reyes/obj.c
+FUZZ_SRC_fuzz_obj  := reyes/obj.c reyes/scene.c reyes/param.c reyes/err.c reyes/mathx.c
 fuzz: deps $(FUZZ_EXE)
 	@for f in $(FUZZ_EXE); do n=$$(basename $$f); mkdir -p $(FUZZ_DIR)/corpus/$$n; \
-	  echo "fuzz: $$n for $(FUZZ_SECONDS) s"; \
-	  $$f -max_total_time=$(FUZZ_SECONDS) $(FUZZ_DIR)/corpus/$$n tests/fuzz/corpus/$$n || exit 1; done
+	  echo "fuzz: $$n for $(FUZZ_SECONDS) s (new inputs go to $(FUZZ_DIR)/corpus/$$n)"; \
+	  $$f -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 $(FUZZ_DIR)/corpus/$$n \
+	    tests/fuzz/corpus/$$n || exit 1; done
+
+.SECONDEXPANSION:
+$(FUZZ_DIR)/%: tests/fuzz/%.c $$(FUZZ_SRC_$$*) | deps
+	@mkdir -p $(@D)
+	clang -std=c11 -O1 -g $(FPFLAGS) -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 -Itexture -Ireyes \
+	  -Ishaders -fsanitize=fuzzer,address,undefined $< $(FUZZ_SRC_$*) -o $@ -lz -lm -pthread
 
 # Replays the committed corpora through the fuzz targets with a plain driver,
 # so it works under any variant (CI runs it with SAN=1).
 REPLAY_EXE := $(patsubst tests/fuzz/%.c,$(B)/fuzz/%,$(FUZZ_SRC))
 fuzz-replay: deps $(REPLAY_EXE)
 	@for f in $(REPLAY_EXE); do n=$$(basename $$f); \
-	  $$f tests/fuzz/corpus/$$n/* || exit 1; done
+	  $(TEST_ENV) $$f tests/fuzz/corpus/$$n/* || exit 1; \
+	  echo "fuzz-replay: $$n: $$(ls tests/fuzz/corpus/$$n | wc -l) inputs replayed"; done
 
 clean:
 	rm -rf build bin
@@ -174,11 +188,6 @@ $(B)/bench/%: $(B)/obj/tests/bench/%.o $(REYES_LIB) $(PTEX_LIB)
 $(B)/shaders/%.so: shaders/examples/%.c shaders/shader.h | deps
 	@mkdir -p $(@D)
 	$(CC) -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) -fPIC -shared -Ishaders -Ireyes -Itexture $< -o $@
-
-$(FUZZ_DIR)/%: tests/fuzz/%.c $(PTEX_SRC) $(REYES_C) | deps
-	@mkdir -p $(@D)
-	clang -std=c11 -O1 -g $(FPFLAGS) -D_DEFAULT_SOURCE -Itexture -Ireyes -Ishaders \
-	  -fsanitize=fuzzer,address,undefined $< $(PTEX_SRC) $(filter-out %_shim.c,$(REYES_C)) -o $@ -lz -lm -pthread
 
 $(B)/fuzz/%: $(B)/obj/tests/fuzz/%.o $(B)/obj/tests/fuzz/replay_main.o $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
