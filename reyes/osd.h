@@ -90,6 +90,24 @@ void ry_osd_ptex_adjacency(const ry_osd *osd, int ptex, int adjfaces[4], int adj
 int ry_osd_eval(const ry_osd *osd, int ptex, int n, const float *u, const float *v, float *P,
                 float *dPdu, float *dPdv, float *d2);
 
+/* Evaluates a grid of one Ptex face: the (nu+1) x (nv+1) points (u[i],
+ * v[j]), i in 0..nu, j in 0..nv (u has nu+1 entries, v nv+1), point
+ * j*(nu+1)+i of each output (3 floats a point; NULL outputs skipped).
+ * Clamping, derivative conventions and results are ry_osd_eval's: the
+ * two agree to rounding in double before the conversion to float (about
+ * one float ulp).  When every point of the grid falls in one regular
+ * bicubic patch (the whole of a face away from extraordinary vertices,
+ * boundary masks included) the grid is evaluated separably, the u basis
+ * once per column and the v basis once per row, several times faster;
+ * otherwise (several patches, end caps, Loop or bilinear patches) point
+ * by point.  Thread-safe, no allocation.  Returns 0, or RY_EINVAL for a
+ * bad ptex id, a hole, nu or nv < 0, or a NULL u or v. */
+int ry_osd_eval_grid(const ry_osd *osd, int ptex, int nu, int nv, const float *u, const float *v, float *P,
+                     float *dPdu, float *dPdv);
+/* 1 if ry_osd_eval_grid with these arguments takes the separable path, 0
+ * if it goes point by point or would fail (for tests and statistics). */
+int ry_osd_grid_is_separable(const ry_osd *osd, int ptex, int nu, int nv, const float *u, const float *v);
+
 /* Conservative bound of the limit surface over [u0,u1] x [v0,v1] of a Ptex
  * face: points whose convex hull contains that part of the surface (the
  * control points of the patches covering it, restricted to the rectangle

@@ -10,7 +10,9 @@
  * (primary/secondary subfaces along a quad's edge), which is a texture-file
  * convention rather than something OpenSubdiv promises.  Per Ptex face we
  * keep the list of patches covering it, so hull queries can visit only the
- * patches overlapping a rectangle.
+ * patches overlapping a rectangle.  A grid that falls inside one regular
+ * patch is evaluated separably (see "grids" below), anything else point
+ * by point through the PatchMap.
  *
  * Everything is built in ry_osd_new and never changed afterwards: the
  * queries are const and need no locks.  Every entry point that allocates
@@ -26,6 +28,7 @@
 #include <opensubdiv/far/topologyDescriptor.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <memory>
 #include <new>
@@ -412,14 +415,184 @@ static bool ptex_ok(const ry_osd *o, int ptex)
     return o && ptex >= 0 && ptex < (int)o->face.size() && o->pstart[ptex + 1] > o->pstart[ptex];
 }
 
+static double clamp01(double x) { return x >= 0 ? (x <= 1 ? x : 1) : 0; /* also maps NaN to 0 */ }
+
 /* u, v clamped to the face's domain: PatchMap asserts on anything outside. */
 static void clamp_uv(const ry_osd *o, double &u, double &v)
 {
-    u = u >= 0 ? (u <= 1 ? u : 1) : 0; /* also maps NaN to 0 */
-    v = v >= 0 ? (v <= 1 ? v : 1) : 0;
+    u = clamp01(u);
+    v = clamp01(v);
     if (o->tri && u + v > 1) {
         double s = u + v;
         u /= s, v /= s;
+    }
+}
+
+/* One point of a Ptex face, as ry_osd_eval gives it, into entry k of the
+ * outputs (NULL ones skipped). */
+static int eval_point(const ry_osd *o, int ptex, double u, double v, int need, size_t k, float *P, float *dPdu,
+                      float *dPdv, float *d2)
+{
+    double r[6][3];
+    clamp_uv(o, u, v);
+    const Handle *h = o->map->FindPatch(ptex, u, v);
+    if (!h)
+        return RY_EINTERNAL;
+    eval_patch(o, *h, u, v, need, r);
+    for (int c = 0; c < 3; c++) {
+        if (P)
+            P[3 * k + c] = (float)r[0][c];
+        if (dPdu)
+            dPdu[3 * k + c] = (float)r[1][c];
+        if (dPdv)
+            dPdv[3 * k + c] = (float)r[2][c];
+        if (d2)
+            d2[9 * k + c] = (float)r[3][c], d2[9 * k + 3 + c] = (float)r[4][c], d2[9 * k + 6 + c] = (float)r[5][c];
+    }
+    return 0;
+}
+
+/* --- grids ----------------------------------------------------------------------------------- */
+
+/* A regular patch is a tensor product of uniform cubic B-splines: with
+ * (s, t) its local coordinates (PatchParam::Normalize of the face's u, v),
+ * control point 4i + j has weight ws[j] * wt[i].  A boundary mask (no
+ * control points beyond an edge: a mesh boundary, or an infinitely sharp
+ * crease with useInfSharpPatch) stands for the reflection 2 P1 - P2 of the
+ * missing row or column, which OpenSubdiv folds into the 16 weights
+ * (boundBasisBSpline); it acts on the 1D weights of one direction alone,
+ * bits 1 and 4 on rows (v low, v high), 2 and 8 on columns (u high, u low).
+ * So over a grid inside one such patch the u weights are needed once per
+ * column and the v weights once per row; each column reduces the 16
+ * control points to 4 row points (for P and dPdv) and 4 more (for dPdu),
+ * and each grid point is a 4-term sum.  It is the per-point arithmetic in
+ * another order, in double: the two agree to rounding, a few 1e-16 of the
+ * coordinates, before the conversion to float. */
+
+/* Uniform cubic B-spline weights and derivatives at t, as OpenSubdiv's
+ * evalBSplineCurve computes them; lo, hi: the first or last point is a
+ * boundary reflection (adjustBSplineBoundaryWeights). */
+static void bspline(double t, double w[4], double d[4], bool lo, bool hi)
+{
+    const double one6th = 1.0 / 6.0;
+    double t2 = t * t, t3 = t * t2;
+    w[0] = one6th * (1.0 - 3.0 * (t - t2) - t3);
+    w[1] = one6th * (4.0 - 6.0 * t2 + 3.0 * t3);
+    w[2] = one6th * (1.0 + 3.0 * (t + t2 - t3));
+    w[3] = one6th * t3;
+    d[0] = -0.5 * t2 + t - 0.5;
+    d[1] = 1.5 * t2 - 2.0 * t;
+    d[2] = -1.5 * t2 + t + 0.5;
+    d[3] = 0.5 * t2;
+    double *x[2] = {w, d};
+    for (int k = 0; k < 2; k++) {
+        if (lo)
+            x[k][2] -= x[k][0], x[k][1] += 2.0 * x[k][0], x[k][0] = 0;
+        if (hi)
+            x[k][1] -= x[k][3], x[k][2] += 2.0 * x[k][3], x[k][3] = 0;
+    }
+}
+
+/* The clamped range of n + 1 grid parameters. */
+static void grid_span(const float *x, int n, double &lo, double &hi)
+{
+    lo = 1, hi = 0;
+    for (int i = 0; i <= n; i++) {
+        double c = clamp01(x[i]);
+        lo = std::min(lo, c), hi = std::max(hi, c);
+    }
+}
+
+/* The regular patch that PatchMap would find for every point of the
+ * grid, or NULL when that is not one regular patch.  A patch's domain is
+ * a dyadic square, half-open as PatchMap descends (u >= median goes up)
+ * except that it is closed at 1; FindPatch at the low corner gives the
+ * one patch that can hold the whole rectangle. */
+static const Handle *grid_patch(const ry_osd *o, int ptex, int nu, int nv, const float *u, const float *v)
+{
+    if (o->tri)
+        return NULL;
+    double u0, u1, v0, v1;
+    grid_span(u, nu, u0, u1);
+    grid_span(v, nv, v0, v1);
+    const Handle *h = o->map->FindPatch(ptex, u0, v0);
+    if (!h)
+        return NULL;
+    Far::PatchDescriptor pd = o->table->GetPatchDescriptor(*h);
+    if (pd.GetType() != Far::PatchDescriptor::REGULAR || pd.GetNumControlVertices() != 16)
+        return NULL;
+    Far::PatchParam pp = o->table->GetPatchParam(*h);
+    double f = pp.GetParamFraction(), uhi = (pp.GetU() + 1) * f, vhi = (pp.GetV() + 1) * f;
+    if (!(u1 < uhi || uhi == 1) || !(v1 < vhi || vhi == 1))
+        return NULL;
+    return h;
+}
+
+enum { GRID_COLS = 64 }; /* columns reduced at a time: 2 x 4 x 64 x 3 doubles of stack */
+
+/* out[k] = w . rows[.][k] for k < n: one output row of a grid. */
+static void grid_row(const double w[4], const double (*rows)[3 * GRID_COLS], int n, float *out)
+{
+    const double *r0 = rows[0], *r1 = rows[1], *r2 = rows[2], *r3 = rows[3];
+    double w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
+    int k = 0;
+    for (; k + 4 <= n; k += 4) { /* unrolled so that -O2 vectorizes the block */
+        double a = w0 * r0[k] + w1 * r1[k] + w2 * r2[k] + w3 * r3[k];
+        double b = w0 * r0[k + 1] + w1 * r1[k + 1] + w2 * r2[k + 1] + w3 * r3[k + 1];
+        double c = w0 * r0[k + 2] + w1 * r1[k + 2] + w2 * r2[k + 2] + w3 * r3[k + 2];
+        double d = w0 * r0[k + 3] + w1 * r1[k + 3] + w2 * r2[k + 3] + w3 * r3[k + 3];
+        out[k] = (float)a, out[k + 1] = (float)b, out[k + 2] = (float)c, out[k + 3] = (float)d;
+    }
+    for (; k < n; k++)
+        out[k] = (float)(w0 * r0[k] + w1 * r1[k] + w2 * r2[k] + w3 * r3[k]);
+}
+
+/* The separable evaluation of a grid inside regular patch h.  A block of
+ * columns is reduced to row points q (for P, dPdv) and d (for dPdu), laid
+ * out as the outputs are (x y z per column), so each output row is one
+ * contiguous 4-term sum. */
+static void eval_grid_patch(const ry_osd *o, const Handle &h, int nu, int nv, const float *u, const float *v, float *P,
+                            float *dPdu, float *dPdv)
+{
+    Far::PatchParam pp = o->table->GetPatchParam(h);
+    Far::ConstIndexArray idx = o->table->GetPatchVertices(h);
+    double cp[16][3];
+    for (int k = 0; k < 16; k++)
+        for (int c = 0; c < 3; c++)
+            cp[k][c] = o->cv[idx[k]].p[c];
+    /* Normalize's arithmetic; derivatives scaled as eval_patch scales them. */
+    double inv = (double)(1.0f / pp.GetParamFraction()), su = pp.GetU(), sv = pp.GetV();
+    double scale = (double)(1 << pp.GetDepth()) * (pp.NonQuadRoot() ? 0.5 : 1);
+    int bnd = pp.GetBoundary();
+    size_t row = (size_t)nu + 1;
+    double q[4][3 * GRID_COLS], d[4][3 * GRID_COLS];
+    for (int i0 = 0; i0 <= nu; i0 += GRID_COLS) {
+        int nc = std::min((int)GRID_COLS, nu + 1 - i0);
+        for (int i = 0; i < nc; i++) {
+            double ws[4], ds[4];
+            bspline(clamp01(u[i0 + i]) * inv - su, ws, ds, bnd & 8, bnd & 2);
+            for (int k = 0; k < 4; k++)
+                ds[k] *= scale;
+            for (int r = 0; r < 4; r++)
+                for (int c = 0; c < 3; c++) {
+                    const double *p0 = cp[4 * r], *p1 = cp[4 * r + 1], *p2 = cp[4 * r + 2], *p3 = cp[4 * r + 3];
+                    q[r][3 * i + c] = ws[0] * p0[c] + ws[1] * p1[c] + ws[2] * p2[c] + ws[3] * p3[c];
+                    d[r][3 * i + c] = ds[0] * p0[c] + ds[1] * p1[c] + ds[2] * p2[c] + ds[3] * p3[c];
+                }
+        }
+        for (int j = 0; j <= nv; j++) {
+            double wt[4], dt[4];
+            bspline(clamp01(v[j]) * inv - sv, wt, dt, bnd & 1, bnd & 4);
+            for (int k = 0; k < 4; k++)
+                dt[k] *= scale;
+            size_t at = 3 * ((size_t)j * row + (size_t)i0);
+            if (P)
+                grid_row(wt, q, 3 * nc, P + at);
+            if (dPdu)
+                grid_row(wt, d, 3 * nc, dPdu + at);
+            if (dPdv)
+                grid_row(dt, q, 3 * nc, dPdv + at);
+        }
     }
 }
 
@@ -563,29 +736,52 @@ int ry_osd_eval(const ry_osd *osd, int ptex, int n, const float *u, const float 
         return RY_EINVAL;
     try {
         int need = d2 ? 2 : dPdu || dPdv ? 1 : 0;
-        double r[6][3];
         for (int i = 0; i < n; i++) {
-            double uu = u[i], vv = v[i];
-            clamp_uv(osd, uu, vv);
-            const Handle *h = osd->map->FindPatch(ptex, uu, vv);
-            if (!h)
-                return RY_EINTERNAL;
-            eval_patch(osd, *h, uu, vv, need, r);
-            for (int c = 0; c < 3; c++) {
-                if (P)
-                    P[3 * i + c] = (float)r[0][c];
-                if (dPdu)
-                    dPdu[3 * i + c] = (float)r[1][c];
-                if (dPdv)
-                    dPdv[3 * i + c] = (float)r[2][c];
-                if (d2)
-                    d2[9 * i + c] = (float)r[3][c], d2[9 * i + 3 + c] = (float)r[4][c],
-                    d2[9 * i + 6 + c] = (float)r[5][c];
-            }
+            int rc = eval_point(osd, ptex, u[i], v[i], need, (size_t)i, P, dPdu, dPdv, d2);
+            if (rc)
+                return rc;
         }
         return 0;
     } catch (...) {
         return RY_EINTERNAL;
+    }
+}
+
+int ry_osd_eval_grid(const ry_osd *osd, int ptex, int nu, int nv, const float *u, const float *v, float *P,
+                     float *dPdu, float *dPdv)
+{
+    if (!ptex_ok(osd, ptex) || nu < 0 || nv < 0 || nu == INT_MAX || nv == INT_MAX || !u || !v)
+        return RY_EINVAL;
+    try {
+        if (!P && !dPdu && !dPdv)
+            return 0;
+        const Handle *h = grid_patch(osd, ptex, nu, nv, u, v);
+        if (h) {
+            eval_grid_patch(osd, *h, nu, nv, u, v, P, dPdu, dPdv);
+            return 0;
+        }
+        int need = dPdu || dPdv ? 1 : 0;
+        size_t row = (size_t)nu + 1;
+        for (int j = 0; j <= nv; j++)
+            for (int i = 0; i <= nu; i++) {
+                int rc = eval_point(osd, ptex, u[i], v[j], need, (size_t)j * row + (size_t)i, P, dPdu, dPdv, NULL);
+                if (rc)
+                    return rc;
+            }
+        return 0;
+    } catch (...) {
+        return RY_EINTERNAL;
+    }
+}
+
+int ry_osd_grid_is_separable(const ry_osd *osd, int ptex, int nu, int nv, const float *u, const float *v)
+{
+    if (!ptex_ok(osd, ptex) || nu < 0 || nv < 0 || nu == INT_MAX || nv == INT_MAX || !u || !v)
+        return 0;
+    try {
+        return grid_patch(osd, ptex, nu, nv, u, v) != NULL;
+    } catch (...) {
+        return 0;
     }
 }
 

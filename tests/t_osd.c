@@ -963,3 +963,347 @@ Test(osd, outputs_do_not_depend_on_which_others_are_asked_for)
     }
     tm_free(t);
 }
+
+/* --- grids ------------------------------------------------------------------------------------- */
+
+typedef struct gstats {
+    long grids, fast, points;
+    long fast_sub; /* separable grids on subfaces of non-quads (derivatives halved) */
+    double worst; /* largest difference from ry_osd_eval, relative to the diagonal */
+} gstats;
+
+/* Evaluates the (nu+1) x (nv+1) grid u = u0 + i du, v = v0 + j dv (last
+ * ones exactly u1, v1) with ry_osd_eval_grid and point by point with
+ * ry_osd_eval, and compares all three outputs. */
+static void check_grid(const tmesh *t, int p, int nu, int nv, float u0, float u1, float v0, float v1, gstats *st)
+{
+    size_t n = (size_t)(nu + 1) * (size_t)(nv + 1);
+    float *u = malloc(sizeof(float) * (size_t)(nu + 1)), *v = malloc(sizeof(float) * (size_t)(nv + 1));
+    float *pu = malloc(sizeof(float) * n), *pv = malloc(sizeof(float) * n);
+    float *G = malloc(sizeof(float) * 9 * n), *R = malloc(sizeof(float) * 9 * n);
+    float du = nu ? (u1 - u0) / (float)nu : 0, dv = nv ? (v1 - v0) / (float)nv : 0;
+    for (int i = 0; i <= nu; i++)
+        u[i] = i == nu ? u1 : u0 + (float)i * du;
+    for (int j = 0; j <= nv; j++)
+        v[j] = j == nv ? v1 : v0 + (float)j * dv;
+    for (size_t k = 0; k < n; k++)
+        pu[k] = u[k % (size_t)(nu + 1)], pv[k] = v[k / (size_t)(nu + 1)];
+    cr_assert_eq(ry_osd_eval_grid(t->osd, p, nu, nv, u, v, G, G + 3 * n, G + 6 * n), 0, "%s: grid on ptex %d",
+                 t->name, p);
+    cr_assert_eq(ry_osd_eval(t->osd, p, (int)n, pu, pv, R, R + 3 * n, R + 6 * n, NULL), 0);
+    double tol = 1e-6 * t->diag;
+    for (size_t k = 0; k < 9 * n; k++) {
+        double e = fabs((double)G[k] - (double)R[k]);
+        st->worst = fmax(st->worst, e / t->diag);
+        if (e > tol) {
+            size_t q = k % (3 * n) / 3;
+            cr_assert_fail("%s: ptex %d %dx%d grid [%g,%g]x[%g,%g]%s: %s at (%g,%g) axis %d is %.9g, pointwise %.9g",
+                           t->name, p, nu + 1, nv + 1, u0, u1, v0, v1,
+                           ry_osd_grid_is_separable(t->osd, p, nu, nv, u, v) ? " (separable)" : "",
+                           k < 3 * n ? "P" : k < 6 * n ? "dPdu" : "dPdv", pu[q], pv[q], (int)(k % 3), G[k], R[k]);
+        }
+    }
+    st->grids++;
+    st->points += (long)n;
+    int fast = ry_osd_grid_is_separable(t->osd, p, nu, nv, u, v), sub;
+    ry_osd_ptex_face(t->osd, p, NULL, &sub);
+    st->fast += fast;
+    st->fast_sub += fast && sub >= 0;
+    free(u), free(v), free(pu), free(pv), free(G), free(R);
+}
+
+/* A random parameter interval of one of several kinds: the whole face, a
+ * random one, a tiny one (inside the small patches near extraordinary
+ * vertices), a dyadic one (ending exactly on a patch edge, which belongs
+ * to the next patch), one reaching outside [0,1] (clamped), reversed. */
+static void random_span(unsigned *s, float *a, float *b)
+{
+    int kind = (int)(frand(s) * 6);
+    float w = frand(s);
+    if (kind == 0) {
+        *a = 0, *b = 1;
+    } else if (kind == 1 || kind == 2) {
+        w = kind == 1 ? w : w * 0.02f;
+        *a = frand(s) * (1 - w), *b = *a + w;
+    } else if (kind == 3) {
+        int d = (int)(frand(s) * 7), k = (int)(frand(s) * (float)(1 << d));
+        *a = (float)k / (float)(1 << d), *b = (float)(k + 1) / (float)(1 << d);
+    } else if (kind == 4) {
+        *a = -0.3f + 0.5f * w, *b = 0.8f + 0.5f * frand(s);
+    } else {
+        *b = frand(s) * (1 - w), *a = *b + w;
+    }
+}
+
+static int random_size(unsigned *s)
+{
+    float r = frand(s);
+    return r < 0.05f ? 64 + (int)(frand(s) * 90) : (int)(r * 25); /* now and then past GRID_COLS */
+}
+
+static void random_grids(const tmesh *t, unsigned seed, int per_face, gstats *st)
+{
+    for (int p = 0; p < ry_osd_num_ptex(t->osd); p++) {
+        if (ry_osd_ptex_is_hole(t->osd, p))
+            continue;
+        for (int k = 0; k < per_face; k++) {
+            float u0, u1, v0, v1;
+            random_span(&seed, &u0, &u1);
+            random_span(&seed, &v0, &v1);
+            int nu = random_size(&seed), nv = random_size(&seed);
+            check_grid(t, p, nu, nv, u0, u1, v0, v1, st);
+        }
+    }
+}
+
+Test(osd, grids_match_pointwise_evaluation_on_every_shape)
+{
+    char names[64][64];
+    int ptex[64], n = mesh_names(names, ptex);
+    gstats st = {0};
+    for (int i = 0; i < n; i++) {
+        char rel[128];
+        snprintf(rel, sizeof rel, "meshes/%.63s.obj", names[i]);
+        tmesh *t = tm_load(rel, RY_OSD_CATMARK, 1);
+        random_grids(t, 31u + i, 3, &st);
+        tm_free(t);
+    }
+    const char *refs[] = {"cube_half_rgb_tanvec", "cube_u8_rgb_mip", "cube_u8_rgb_nomip", "fan5_f32_rgba_mip",
+                          "grid4x4_half_rgba_black_periodic", "grid4x4_u16_1ch_mip", "grid4x4_u8_rgb_edits",
+                          "icosa_tri_u16_rgba_nomip", "icosa_tri_u8_1ch_mip", "mixed_tri_pent_half_1ch_nomip",
+                          "mixed_tri_pent_u8_rgba_mip", "tetra_tri_f32_rgb_mip"};
+    for (size_t i = 0; i < sizeof refs / sizeof *refs; i++) {
+        char rel[128];
+        snprintf(rel, sizeof rel, "ptex-reference/%s.obj", refs[i]);
+        int loop = strncmp(refs[i], "icosa", 5) == 0 || strncmp(refs[i], "tetra", 5) == 0;
+        tmesh *t = tm_load(rel, loop ? RY_OSD_LOOP : RY_OSD_CATMARK, 0);
+        random_grids(t, 77u + (unsigned)i, 8, &st);
+        tm_free(t);
+    }
+    tmesh *t = tm_load("ptex-reference/mixed_tri_pent_u8_rgba_mip.obj", RY_OSD_BILINEAR, 0);
+    random_grids(t, 5, 8, &st);
+    tm_free(t);
+    cr_log_info("%ld grids (%ld points), %ld separable (%ld on subfaces); largest difference %.3g of the diagonal",
+                st.grids, st.points, st.fast, st.fast_sub, st.worst);
+    cr_assert_gt(st.fast, st.grids / 10, "the separable path is taken");
+    cr_assert_gt(st.fast_sub, 0, "on subfaces too");
+    cr_assert_lt(st.fast, st.grids, "and so is the pointwise one");
+}
+
+/* A 40x30 torus with bumps: every vertex has valence 4, so every face is
+ * one regular patch and every grid on it is separable. */
+static tmesh *bumpy_torus(int nu, int nv)
+{
+    tmesh *t = calloc(1, sizeof *t);
+    snprintf(t->name, sizeof t->name, "bumpy torus %dx%d", nu, nv);
+    ry_mesh *m = &t->m;
+    m->npoints = m->nfaces = nu * nv, m->nindices = 4 * nu * nv;
+    m->P = malloc(sizeof(float) * 3 * (size_t)m->npoints);
+    m->nverts = malloc(sizeof(int) * (size_t)m->nfaces);
+    m->verts = malloc(sizeof(int) * (size_t)m->nindices);
+    unsigned s = 9;
+    for (int j = 0; j < nv; j++)
+        for (int i = 0; i < nu; i++) {
+            double a = 6.283185307179586 * i / nu, b = 6.283185307179586 * j / nv, r = 1 + 0.2 * frand(&s);
+            double R = 3 + r * cos(b);
+            float *p = m->P + 3 * (j * nu + i);
+            p[0] = (float)(R * cos(a)) + 5, p[1] = (float)(R * sin(a)) - 2, p[2] = (float)(r * sin(b));
+            int f = j * nu + i, i1 = (i + 1) % nu, j1 = (j + 1) % nv;
+            int q[4] = {j * nu + i, j * nu + i1, j1 * nu + i1, j1 * nu + i};
+            m->nverts[f] = 4;
+            for (int k = 0; k < 4; k++)
+                m->verts[4 * f + k] = q[k];
+        }
+    t->bnd = RY_OSD_BOUNDARY_EDGE_AND_CORNER;
+    ry_osd_desc d = desc_of(t, RY_OSD_CATMARK);
+    ry_err e;
+    cr_assert_eq(ry_osd_new(&d, &t->osd, &e), 0, "%s", e.msg);
+    t->diag = 2 * sqrt(4.2 * 4.2 * 2 + 1.2 * 1.2);
+    return t;
+}
+
+Test(osd, grids_on_a_regular_torus_are_all_separable)
+{
+    tmesh *t = bumpy_torus(40, 30);
+    gstats st = {0};
+    for (int p = 0; p < ry_osd_num_ptex(t->osd); p++)
+        check_grid(t, p, 16, 16, 0, 1, 0, 1, &st);
+    cr_assert_eq(st.fast, st.grids, "every 17x17 grid over a whole regular face");
+    random_grids(t, 4, 4, &st);
+    cr_assert_eq(st.fast, st.grids, "and every grid inside one");
+    tm_free(t);
+    t = tm_load("meshes/catmark_torus.obj", RY_OSD_CATMARK, 0);
+    random_grids(t, 8, 50, &st);
+    cr_assert_eq(st.fast, st.grids);
+    cr_log_info("%ld grids on regular tori, all separable; largest difference %.3g of the diagonal", st.grids,
+                st.worst);
+    tm_free(t);
+}
+
+/* An open bumpy n x n grid of quads, with an infinitely sharp crease
+ * along row `crease` (none if < 0). */
+static tmesh *open_grid(int n, ry_osd_boundary bnd, int crease)
+{
+    tmesh *t = calloc(1, sizeof *t);
+    snprintf(t->name, sizeof t->name, "open grid %d bnd %d crease %d", n, (int)bnd, crease);
+    ry_mesh *m = &t->m;
+    int nv = n + 1;
+    m->npoints = nv * nv, m->nfaces = n * n, m->nindices = 4 * n * n;
+    m->P = malloc(sizeof(float) * 3 * (size_t)m->npoints);
+    m->nverts = malloc(sizeof(int) * (size_t)m->nfaces);
+    m->verts = malloc(sizeof(int) * (size_t)m->nindices);
+    unsigned s = 3;
+    for (int j = 0; j < nv; j++)
+        for (int i = 0; i < nv; i++) {
+            float *p = m->P + 3 * (j * nv + i);
+            p[0] = (float)i + 0.3f * frand(&s), p[1] = (float)j + 0.3f * frand(&s), p[2] = frand(&s);
+        }
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            int a = j * nv + i, q[4] = {a, a + 1, a + 1 + nv, a + nv}, f = j * n + i;
+            m->nverts[f] = 4;
+            for (int k = 0; k < 4; k++)
+                m->verts[4 * f + k] = q[k];
+        }
+    t->bnd = bnd;
+    t->cre_n = malloc(sizeof(int) * (size_t)n), t->cre_v = malloc(sizeof(int) * 2 * (size_t)n);
+    t->cre_s = malloc(sizeof(float) * (size_t)n);
+    if (crease >= 0)
+        for (int i = 0; i < n; i++, t->ncre++) {
+            t->cre_n[i] = 2, t->cre_v[2 * i] = crease * nv + i, t->cre_v[2 * i + 1] = crease * nv + i + 1;
+            t->cre_s[i] = 10;
+        }
+    ry_osd_desc d = desc_of(t, RY_OSD_CATMARK);
+    ry_err e;
+    cr_assert_eq(ry_osd_new(&d, &t->osd, &e), 0, "%s", e.msg);
+    t->diag = n * 1.5;
+    return t;
+}
+
+/* Faces on a boundary or along an infinitely sharp crease are regular
+ * patches with boundary masks (no control points beyond the edge): they
+ * are separable too, and agree with OpenSubdiv's own masked weights. */
+Test(osd, grids_on_boundary_and_crease_patches)
+{
+    const float u[2] = {0, 1}, v[2] = {0, 1};
+    gstats st = {0};
+    tmesh *t = open_grid(8, RY_OSD_BOUNDARY_EDGE_AND_CORNER, -1);
+    for (int p = 0; p < 64; p++)
+        cr_expect(ry_osd_grid_is_separable(t->osd, p, 1, 1, u, v), "sharp corners: face %d is one patch", p);
+    random_grids(t, 1, 30, &st);
+    tm_free(t);
+    t = open_grid(8, RY_OSD_BOUNDARY_EDGE_ONLY, -1);
+    for (int p = 0; p < 64; p++) { /* smooth valence-2 corners are extraordinary */
+        int corner = p == 0 || p == 7 || p == 56 || p == 63;
+        cr_expect_eq(ry_osd_grid_is_separable(t->osd, p, 1, 1, u, v), !corner, "smooth corners: face %d", p);
+    }
+    random_grids(t, 2, 30, &st);
+    tm_free(t);
+    t = open_grid(8, RY_OSD_BOUNDARY_EDGE_AND_CORNER, 4);
+    int along = 0;
+    for (int i = 1; i < 7; i++) /* the faces on both sides of the crease, away from its ends */
+        along += ry_osd_grid_is_separable(t->osd, 3 * 8 + i, 1, 1, u, v) +
+                 ry_osd_grid_is_separable(t->osd, 4 * 8 + i, 1, 1, u, v);
+    cr_expect_eq(along, 12, "faces along an inf-sharp crease are regular patches");
+    random_grids(t, 3, 30, &st);
+    tm_free(t);
+    cr_log_info("%ld grids on open grids, %ld separable; largest difference %.3g of the diagonal", st.grids, st.fast,
+                st.worst);
+}
+
+/* Each output alone comes out as it does with the others, on both paths. */
+Test(osd, grid_outputs_do_not_depend_on_which_others_are_asked_for)
+{
+    tmesh *ts[2] = {bumpy_torus(12, 10), tm_load("meshes/catmark_nonquads.obj", RY_OSD_CATMARK, 1)};
+    float u[10], v[7];
+    for (int i = 0; i < 10; i++)
+        u[i] = 0.05f + 0.1f * (float)i;
+    for (int j = 0; j < 7; j++)
+        v[j] = 1 - 0.15f * (float)j;
+    int paths[2] = {0, 0};
+    for (int k = 0; k < 2; k++) {
+        for (int p = 0; p < ry_osd_num_ptex(ts[k]->osd); p++) {
+            float all[3][3 * 70], one[3 * 70];
+            cr_assert_eq(ry_osd_eval_grid(ts[k]->osd, p, 9, 6, u, v, all[0], all[1], all[2]), 0);
+            for (int o = 0; o < 3; o++) {
+                memset(one, 0, sizeof one);
+                cr_assert_eq(ry_osd_eval_grid(ts[k]->osd, p, 9, 6, u, v, o == 0 ? one : NULL, o == 1 ? one : NULL,
+                                              o == 2 ? one : NULL),
+                             0);
+                cr_assert_eq(memcmp(one, all[o], sizeof one), 0, "%s ptex %d output %d", ts[k]->name, p, o);
+            }
+            paths[ry_osd_grid_is_separable(ts[k]->osd, p, 9, 6, u, v)]++;
+        }
+        tm_free(ts[k]);
+    }
+    cr_assert(paths[0] > 0 && paths[1] > 0);
+}
+
+Test(osd, bad_grids_are_einval)
+{
+    tmesh *t = tm_load("meshes/catmark_hole_test1.obj", RY_OSD_CATMARK, 1);
+    float u[3] = {0, 0.5f, 1}, v[3] = {0, 0.5f, 1}, P[27];
+    int hole = -1, good = -1;
+    for (int p = 0; p < ry_osd_num_ptex(t->osd); p++)
+        *(ry_osd_ptex_is_hole(t->osd, p) ? &hole : &good) = p;
+    cr_assert(hole >= 0 && good >= 0);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, good, 2, 2, u, v, P, NULL, NULL), 0);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, good, 2, 2, u, v, NULL, NULL, NULL), 0);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, hole, 2, 2, u, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, -1, 2, 2, u, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, ry_osd_num_ptex(t->osd), 2, 2, u, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, good, -1, 2, u, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, good, 2, -1, u, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_eval_grid(t->osd, good, 2, 2, NULL, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_eval_grid(NULL, 0, 2, 2, u, v, P, NULL, NULL), RY_EINVAL);
+    cr_assert_eq(ry_osd_grid_is_separable(t->osd, hole, 2, 2, u, v), 0);
+    cr_assert_eq(ry_osd_grid_is_separable(t->osd, -1, 2, 2, u, v), 0);
+    cr_assert_eq(ry_osd_grid_is_separable(NULL, 0, 2, 2, u, v), 0);
+    /* NaN parameters clamp to 0, as in ry_osd_eval. */
+    float nu[3] = {NAN, 0.5f, 1}, Q[27], R[3];
+    cr_assert_eq(ry_osd_eval_grid(t->osd, good, 2, 2, nu, v, Q, NULL, NULL), 0);
+    cr_assert_eq(ry_osd_eval(t->osd, good, 1, nu, v, R, NULL, NULL, NULL), 0);
+    cr_assert_eq(memcmp(Q, R, sizeof R), 0);
+    tm_free(t);
+}
+
+typedef struct gjob {
+    const tmesh *t;
+    float *out;
+} gjob;
+
+static void *grid_all(void *arg)
+{
+    gjob *j = arg;
+    float u[17], v[17];
+    for (int k = 0; k < 17; k++)
+        u[k] = (float)k / 16, v[k] = (float)k / 16;
+    for (int p = 0; p < ry_osd_num_ptex(j->t->osd); p++) {
+        float *o = j->out + (size_t)p * 17 * 17 * 9;
+        if (ry_osd_eval_grid(j->t->osd, p, 16, 16, u, v, o, o + 17 * 17 * 3, o + 17 * 17 * 6))
+            return arg;
+    }
+    return NULL;
+}
+
+Test(osd, concurrent_grids_give_the_same_bits)
+{
+    tmesh *t = bumpy_torus(40, 30);
+    size_t n = (size_t)ry_osd_num_ptex(t->osd) * 17 * 17 * 9;
+    gjob j[3];
+    pthread_t th[2];
+    for (int k = 0; k < 3; k++)
+        j[k].t = t, j[k].out = calloc(n, sizeof(float));
+    cr_assert_null(grid_all(&j[0]));
+    for (int k = 0; k < 2; k++)
+        pthread_create(&th[k], NULL, grid_all, &j[k + 1]);
+    for (int k = 0; k < 2; k++) {
+        void *r;
+        pthread_join(th[k], &r);
+        cr_assert_null(r);
+        cr_assert_eq(memcmp(j[0].out, j[k + 1].out, n * sizeof(float)), 0);
+    }
+    for (int k = 0; k < 3; k++)
+        free(j[k].out);
+    tm_free(t);
+}

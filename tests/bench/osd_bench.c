@@ -4,7 +4,9 @@
  * and a 100x100 open grid with bumps and one pentagon-rich strip (so end
  * caps and subfaces are in the mix), then evaluates P, dPdu and dPdv on a
  * 17x17 lattice (a 16x16 grid) of every Ptex face, as the dicer will.
- * Prints build time and evaluations per second, single-threaded.
+ * Prints build time and evaluations per second, single-threaded, both
+ * point by point (ry_osd_eval) and as whole grids (ry_osd_eval_grid, which
+ * is separable on faces that are one regular patch: the count is shown).
  * Usage: osd_bench [repeats [mesh.obj ...]] (default 3 repeats; the best
  * run is reported); OBJ files given are measured too. */
 #define _POSIX_C_SOURCE 200809L
@@ -89,11 +91,13 @@ static int run(const char *name, const mesh *m, int repeats)
     d.scheme = RY_OSD_CATMARK, d.boundary = RY_OSD_BOUNDARY_EDGE_AND_CORNER;
     d.npoints = m->npoints, d.P = m->P, d.nfaces = m->nfaces, d.nverts = m->nverts, d.verts = m->verts;
     enum { N = 17 * 17 };
-    float u[N], v[N], P[3 * N], du[3 * N], dv[3 * N];
+    float u[N], v[N], P[3 * N], du[3 * N], dv[3 * N], gu[17];
     for (int k = 0; k < N; k++)
         u[k] = (float)(k % 17) / 16, v[k] = (float)(k / 17) / 16;
-    double best_build = 1e30, best_eval = 1e30;
-    int nptex = 0;
+    for (int k = 0; k < 17; k++)
+        gu[k] = (float)k / 16;
+    double best_build = 1e30, best_eval = 1e30, best_grid = 1e30;
+    int nptex = 0, nsep = 0;
     double sink = 0;
     for (int r = 0; r < repeats; r++) {
         ry_osd *o;
@@ -113,15 +117,32 @@ static int run(const char *name, const mesh *m, int repeats)
             sink += P[3 * (N / 2)] + du[0] + dv[0];
         }
         double t2 = now();
+        for (int p = 0; p < nptex; p++) {
+            if (ry_osd_eval_grid(o, p, 16, 16, gu, gu, P, du, dv)) {
+                fprintf(stderr, "osd_bench: %s: grid of ptex %d failed\n", name, p);
+                return 1;
+            }
+            sink += P[3 * (N / 2)] + du[0] + dv[0];
+        }
+        double t3 = now();
+        nsep = 0;
+        for (int p = 0; p < nptex; p++)
+            nsep += ry_osd_grid_is_separable(o, p, 16, 16, gu, gu);
         ry_osd_free(o);
         if (t1 - t0 < best_build)
             best_build = t1 - t0;
         if (t2 - t1 < best_eval)
             best_eval = t2 - t1;
+        if (t3 - t2 < best_grid)
+            best_grid = t3 - t2;
     }
     double evals = (double)nptex * N;
-    printf("%-28s faces %6d  ptex %6d  build %8.1f ms  eval %8.1f ms  %6.2f M evals/s (P+dPdu+dPdv)%s\n", name,
-           m->nfaces, nptex, best_build * 1e3, best_eval * 1e3, evals / best_eval * 1e-6, sink == 12345 ? "!" : "");
+    printf("%-28s faces %6d  ptex %6d  build %8.1f ms\n", name, m->nfaces, nptex, best_build * 1e3);
+    printf("  per point  eval %8.1f ms  %6.2f M evals/s  %8.0f grids/s (P+dPdu+dPdv)\n", best_eval * 1e3,
+           evals / best_eval * 1e-6, nptex / best_eval);
+    printf("  grid       eval %8.1f ms  %6.2f M evals/s  %8.0f grids/s  %.1fx (%d of %d grids separable)%s\n",
+           best_grid * 1e3, evals / best_grid * 1e-6, nptex / best_grid, best_eval / best_grid, nsep, nptex,
+           sink == 12345 ? "!" : "");
     return 0;
 }
 
