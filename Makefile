@@ -96,6 +96,7 @@ render: all
 # Tests find the binaries and shaders of this variant through the environment.
 TEST_ENV := REYES_BIN=$(REYES_EXE) PTEX_BIN=$(PTEX_EXE) REYES_SHADER_DIR=$(B)/shaders \
             REYES_BUILD=$(B) ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+            LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
             UBSAN_OPTIONS=print_stacktrace=1
 test: all $(TEST_EXE) $(IMG_SO)
 	@$(TEST_ENV) $(TEST_EXE) $(TESTFLAGS)

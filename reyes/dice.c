@@ -184,7 +184,22 @@ int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, in
             g->u[j * w + i] = i == nu ? p->u1 : p->u0 + i * g->du;
             g->v[j * w + i] = j == nv ? p->v1 : p->v0 + j * g->dv;
         }
-    rc = o->ops->eval(o, p->face, g->npts, g->u, g->v, g->P, g->dPdu, g->dPdv);
+    if (o->ops->eval_grid) {
+        /* the lattice's columns are the first row of u, its rows the first
+         * column of v */
+        float rows_stack[513], *rows = nv < 512 ? rows_stack : malloc((size_t)(nv + 1) * sizeof *rows);
+        if (!rows) {
+            ry_grid_free(g);
+            return RY_ENOMEM;
+        }
+        for (int j = 0; j <= nv; j++)
+            rows[j] = g->v[j * w];
+        rc = o->ops->eval_grid(o, p->face, nu, nv, g->u, rows, g->P, g->dPdu, g->dPdv);
+        if (rows != rows_stack)
+            free(rows);
+    } else {
+        rc = o->ops->eval(o, p->face, g->npts, g->u, g->v, g->P, g->dPdu, g->dPdv);
+    }
     if (rc) {
         ry_grid_free(g);
         return rc;

@@ -22,7 +22,13 @@ static int mesh_eval(const ry_robj *o, int face, int n, const float *u, const fl
     return ry_osd_eval(o->osd, face, n, u, v, (float *)P, (float *)dPdu, (float *)dPdv, NULL);
 }
 
-const ry_geom_ops ry_geom_mesh = {"mesh", mesh_hull, mesh_eval};
+static int mesh_eval_grid(const ry_robj *o, int face, int nu, int nv, const float *u,
+                          const float *v, ry_vec3 *P, ry_vec3 *dPdu, ry_vec3 *dPdv)
+{
+    return ry_osd_eval_grid(o->osd, face, nu, nv, u, v, (float *)P, (float *)dPdu, (float *)dPdv);
+}
+
+const ry_geom_ops ry_geom_mesh = {"mesh", mesh_hull, mesh_eval, mesh_eval_grid};
 
 /* --- spheres ---------------------------------------------------------------- */
 
@@ -87,7 +93,7 @@ static int sphere_hull(const ry_robj *o, int face, float u0, float u1, float v0,
     return 8;
 }
 
-const ry_geom_ops ry_geom_sphere = {"sphere", sphere_hull, sphere_eval};
+const ry_geom_ops ry_geom_sphere = {"sphere", sphere_hull, sphere_eval, NULL};
 
 /* --- set-up ----------------------------------------------------------------- */
 

@@ -31,6 +31,10 @@ typedef struct ry_geom_ops {
      * dPdu / dPdv may be NULL.  Returns 0 or a negative error. */
     int (*eval)(const ry_robj *o, int face, int n, const float *u, const float *v, ry_vec3 *P,
                 ry_vec3 *dPdu, ry_vec3 *dPdv);
+    /* The same on a lattice: columns u[0..nu], rows v[0..nv], points row
+     * by row.  May be NULL (the dicer then evaluates point by point). */
+    int (*eval_grid)(const ry_robj *o, int face, int nu, int nv, const float *u, const float *v,
+                     ry_vec3 *P, ry_vec3 *dPdu, ry_vec3 *dPdv);
 } ry_geom_ops;
 
 /* An object as the renderer holds it for one frame. */
