@@ -598,12 +598,14 @@ Test(dice, neighbouring_grids_of_a_face_are_compatible)
      * coarser side of a shared edge is a point of the finer side, and
      * those points are computed to the same bits */
     char *def = default_scene_small();
+    char *fmt = strstr(def, "Format 320 240 1");
+    memcpy(fmt, "Format 160 120 1", 16); /* the point check is quadratic in leaves */
     const char *scenes[] = {square_rib, def, sphere_rib};
     for (int s = 0; s < 3; s++) {
         world w;
         world_load(&w, scenes[s], 0);
         edge_pairs e;
-        shared_edges(&w, &e, s != 1); /* the point check is slow on the big scene */
+        shared_edges(&w, &e, 1);
         cr_assert_gt(e.pairs, 0);
         cr_assert_eq(e.incompatible, 0, "scene %d: %ld of %ld pairs", s, e.incompatible, e.pairs);
         world_free(&w);
