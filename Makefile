@@ -117,7 +117,8 @@ FUZZ_SRC_fuzz_obj  := reyes/obj.c reyes/scene.c reyes/param.c reyes/err.c reyes/
 fuzz: deps $(FUZZ_EXE)
 	@for f in $(FUZZ_EXE); do n=$$(basename $$f); mkdir -p $(FUZZ_DIR)/corpus/$$n; \
 	  echo "fuzz: $$n for $(FUZZ_SECONDS) s (new inputs go to $(FUZZ_DIR)/corpus/$$n)"; \
-	  $$f -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 $(FUZZ_DIR)/corpus/$$n \
+	  $$f -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 -malloc_limit_mb=512 -timeout=10 \
+	    $(FUZZ_DIR)/corpus/$$n \
 	    tests/fuzz/corpus/$$n || exit 1; done
 
 .SECONDEXPANSION:

@@ -44,12 +44,13 @@ typedef struct gnode {
     struct gnode *next;
     uint64_t hash;
     ry_prim key;
-    int refs;
+    ry_rbound bound;
+    int refs;           /* buckets still to visit; the grid goes at 0 */
     ry_plan plan;
     ry_prim kid[2];     /* split nodes: the halves and their bounds */
     ry_rbound kidb[2];
-    ry_mpgrid mp;       /* diced nodes: what the hider needs */
-    void *mem;          /* one block holding mp's arrays */
+    ry_mpgrid mp;       /* diced nodes: what the hider needs, once made */
+    void *mem;          /* one block holding mp's arrays; NULL until made */
     size_t bytes;
 } gnode;
 
@@ -67,6 +68,7 @@ typedef struct frame {
     ry_prim *roots;
     ry_rbound *rootb;
     int nroots;
+    int **root_of;             /* [obj][face]: index into roots, -1 if culled */
     int bw, bh, nbx, nby, margin;
     int **broots;              /* per bucket: indices of roots touching it, in order */
     int *nbroots;
@@ -193,21 +195,26 @@ static void node_free(frame *f, gnode *n)
     free(n);
 }
 
-/* Drops one reference; the last one unlinks and frees the node. */
+/* Drops one bucket's reference; the last one frees the node's grid.  The
+ * node itself (bound, plan) stays for the frame: neighbouring grids ask
+ * for its dicing rates when they stitch their edges. */
 static void cache_release(frame *f, gnode *n)
 {
     pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS];
     pthread_mutex_lock(mu);
-    if (--n->refs > 0) {
-        pthread_mutex_unlock(mu);
-        return;
+    void *mem = NULL;
+    size_t bytes = 0;
+    if (--n->refs <= 0 && n->mem) {
+        mem = n->mem;
+        bytes = n->bytes;
+        n->mem = NULL;
+        n->bytes = 0;
     }
-    gnode **pp = &f->table[n->hash & f->tmask];
-    while (*pp != n)
-        pp = &(*pp)->next;
-    *pp = n->next;
     pthread_mutex_unlock(mu);
-    node_free(f, n);
+    if (mem) {
+        atomic_fetch_sub(&f->grid_bytes, bytes);
+        free(mem);
+    }
 }
 
 /* --- making nodes ---------------------------------------------------------------- */
@@ -217,9 +224,13 @@ static float shading_rate_of(const frame *f, const ry_robj *o)
     return f->shading_rate_override > 0 ? f->shading_rate_override : o->obj->attrs.shading_rate;
 }
 
+static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R);
+static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b);
+
 /* Copies what the hider needs out of a shaded grid into one block. */
-static int keep_grid(frame *f, const ry_robj *o, const ry_grid *g, gnode *n)
+static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_grid *g, gnode *n)
 {
+    frame *f = w->f;
     int np = g->npts, na = f->fb.naov;
     size_t bytes = (size_t)np * (3 * sizeof(ry_vec3) + (size_t)na * sizeof(float));
     char *mem = malloc(bytes);
@@ -232,6 +243,7 @@ static int keep_grid(frame *f, const ry_robj *o, const ry_grid *g, gnode *n)
         C[i] = g->Ci[i];
         O[i] = g->Oi[i];
     }
+    stitch(w, p, g, R);
     for (int s = 0; s < f->fb.nslots; s++) {
         const ry_aov_slot *sl = &f->fb.slot[s];
         for (int i = 0; i < np; i++) {
@@ -269,7 +281,7 @@ static int keep_grid(frame *f, const ry_robj *o, const ry_grid *g, gnode *n)
         }
     }
     const ry_attrs *a = &o->obj->attrs;
-    n->mem = mem;
+    n->mem = mem; /* the caller installs or drops it */
     n->bytes = bytes;
     n->mp.nu = g->nu;
     n->mp.nv = g->nv;
@@ -283,10 +295,6 @@ static int keep_grid(frame *f, const ry_robj *o, const ry_grid *g, gnode *n)
     n->mp.back_sign = o->flip_normals ? 1 : -1;
     n->mp.near_clip = f->cam.near_clip;
     n->mp.far_clip = f->cam.far_clip;
-    size_t now = atomic_fetch_add(&f->grid_bytes, bytes) + bytes;
-    size_t peak = atomic_load(&f->peak_bytes);
-    while (now > peak && !atomic_compare_exchange_weak(&f->peak_bytes, &peak, now))
-        ;
     return 0;
 }
 
@@ -342,13 +350,14 @@ static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const r
         rc = ry_shade_run(&w->ctx, &o->shade, o->surface, &g);
     w->st.t[RY_T_SHADE] += ry_now() - t1;
     if (!rc)
-        rc = keep_grid(f, o, &g, n);
+        rc = keep_grid(w, o, p, &g, n);
     ry_grid_free(&g);
     return rc;
 }
 
-/* Makes the node for p (whose bound is b): plan, and the children's
- * bounds or the shaded grid.  Returns NULL on failure (already reported). */
+/* Makes the node for p (whose bound is b): its plan and, for a split, the
+ * children's bounds.  The grid of a diced node is made when a bucket first
+ * needs it (make_grid).  Returns NULL on failure (already reported). */
 static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
 {
     frame *f = w->f;
@@ -359,6 +368,7 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
         return NULL;
     }
     n->key = *p;
+    n->bound = *b;
     n->refs = bucket_count(f, b);
     double t0 = ry_now();
     int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
@@ -399,17 +409,6 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                          f->opt.eyesplits);
     }
     w->st.t[RY_T_BOUND] += ry_now() - t0;
-    if (n->plan.kind == RY_PLAN_DICE) {
-        rc = dice_and_shade(w, o, p, &n->plan, n);
-        if (rc) {
-            char msg[256];
-            snprintf(msg, sizeof msg, "cannot dice and shade face %d of object %d (%s)", p->face,
-                     p->obj, rc == RY_ENOMEM ? "out of memory" : "evaluation failed");
-            fail(f, rc, msg);
-            free(n);
-            return NULL;
-        }
-    }
     return n;
 }
 
@@ -442,6 +441,147 @@ static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
     return n;
 }
 
+/* --- stitching ------------------------------------------------------------------ */
+
+/* A run of a neighbour's grid edge along a line of the face: parameters
+ * [a, b] along the line, diced at `step`. */
+typedef struct edge_seg {
+    float a, b, step;
+} edge_seg;
+
+#define MAX_SEGS 64
+
+/* The diced leaves of the face's split tree that touch the line (u = c if
+ * vertical, else v = c) on its `side` (+1: beyond c, -1: before c) within
+ * [lo, hi] along it.  Nodes are pure functions of their rectangle, so the
+ * walk may make nodes no bucket has reached yet. */
+static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, float lo, float hi,
+                        edge_seg *segs, int nseg)
+{
+    const ry_prim *r = &n->key;
+    float a0 = vertical ? r->u0 : r->v0, a1 = vertical ? r->u1 : r->v1;
+    float b0 = vertical ? r->v0 : r->u0, b1 = vertical ? r->v1 : r->u1;
+    int covers = side > 0 ? (a0 <= c && c < a1) : (a0 < c && c <= a1);
+    if (!covers || b1 <= lo || b0 >= hi || nseg >= MAX_SEGS)
+        return nseg;
+    if (n->plan.kind == RY_PLAN_DICE) {
+        int k = vertical ? n->plan.nv : n->plan.nu;
+        segs[nseg].a = b0;
+        segs[nseg].b = b1;
+        segs[nseg].step = (b1 - b0) / (float)(k > 0 ? k : 1);
+        return nseg + 1;
+    }
+    if (n->plan.kind != RY_PLAN_SPLIT_U && n->plan.kind != RY_PLAN_SPLIT_V)
+        return nseg;
+    for (int k = 0; k < 2; k++) {
+        if (n->kidb[k].culled)
+            continue;
+        gnode *kid = get_node(w, &n->kid[k], &n->kidb[k]);
+        if (kid)
+            nseg = leaves_along(w, kid, vertical, c, side, lo, hi, segs, nseg);
+    }
+    return nseg;
+}
+
+/* Makes a grid's edges watertight against coarser neighbours in the same
+ * face.  Dicing rates are powers of two on dyadic rectangles, so a coarser
+ * neighbour's edge vertices are a subset of this grid's; the vertices in
+ * between are moved onto the straight raster-space segments of the
+ * neighbour's edge, which is where the hider sees that edge.  The finer
+ * side always moves, so both sides of an edge end up with the same
+ * effective rate.  Edges on the face boundary meet another face and are
+ * left alone here. */
+static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
+{
+    frame *f = w->f;
+    int root = f->root_of[p->obj][p->face];
+    if (root < 0)
+        return;
+    gnode *rn = get_node(w, &f->roots[root], &f->rootb[root]);
+    if (!rn)
+        return;
+    int W = g->nu + 1;
+    struct { int vertical; float c; int side, n, first, stride; float lo, hi, step; } e[4] = {
+        {0, p->v0, -1, g->nu, 0, 1, p->u0, p->u1, g->du},              /* bottom */
+        {0, p->v1, +1, g->nu, g->nv * W, 1, p->u0, p->u1, g->du},      /* top */
+        {1, p->u0, -1, g->nv, 0, W, p->v0, p->v1, g->dv},              /* left */
+        {1, p->u1, +1, g->nv, g->nu, W, p->v0, p->v1, g->dv},          /* right */
+    };
+    for (int k = 0; k < 4; k++) {
+        if (e[k].c <= 0.0f || e[k].c >= 1.0f)
+            continue; /* the face's own boundary */
+        edge_seg segs[MAX_SEGS];
+        int ns = leaves_along(w, rn, e[k].vertical, e[k].c, e[k].side, e[k].lo, e[k].hi, segs, 0);
+        float own = e[k].step;
+        for (int sI = 0; sI < ns; sI++) {
+            float S = segs[sI].step;
+            if (!(S > 1.5f * own))
+                continue;
+            int ratio = (int)(S / own + 0.5f);
+            /* index of the segment's start on this edge (may be < 0) */
+            int ja = (int)floorf((segs[sI].a - e[k].lo) / own + 0.5f);
+            int jb = (int)floorf((segs[sI].b - e[k].lo) / own + 0.5f);
+            int j0 = ja > 1 ? ja : 1, j1 = jb < e[k].n - 1 ? jb : e[k].n - 1;
+            for (int j = j0; j <= j1; j++) {
+                int m = ((j - ja) % ratio + ratio) % ratio;
+                if (m == 0)
+                    continue;
+                int jlo = j - m, jhi = jlo + ratio;
+                if (jlo < 0)
+                    jlo = 0;
+                if (jhi > e[k].n)
+                    jhi = e[k].n;
+                float t = (float)(j - jlo) / (float)(jhi - jlo);
+                ry_vec3 A = R[e[k].first + jlo * e[k].stride], B = R[e[k].first + jhi * e[k].stride];
+                R[e[k].first + j * e[k].stride] = ry_add(A, ry_scale(ry_sub(B, A), t));
+            }
+        }
+    }
+}
+
+/* The node's shaded grid, made by the first bucket that needs it: made
+ * outside the lock (it is a pure function of the node), installed unless
+ * another thread got there first.  Returns 1 if there is a grid. */
+static int make_grid(worker *w, gnode *n)
+{
+    frame *f = w->f;
+    pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS];
+    pthread_mutex_lock(mu);
+    int have = n->mem != NULL;
+    pthread_mutex_unlock(mu);
+    if (have)
+        return 1;
+    gnode tmp = *n;
+    tmp.mem = NULL;
+    const ry_robj *o = &f->objs[n->key.obj];
+    int rc = dice_and_shade(w, o, &n->key, &n->plan, &tmp);
+    if (rc) {
+        char msg[256];
+        snprintf(msg, sizeof msg, "cannot dice and shade face %d of object %d (%s)", n->key.face,
+                 n->key.obj, rc == RY_ENOMEM ? "out of memory" : "evaluation failed");
+        fail(f, rc, msg);
+        return 0;
+    }
+    pthread_mutex_lock(mu);
+    int installed = 0;
+    if (!n->mem) {
+        n->mp = tmp.mp;
+        n->mem = tmp.mem;
+        n->bytes = tmp.bytes;
+        installed = 1;
+    }
+    pthread_mutex_unlock(mu);
+    if (!installed) {
+        free(tmp.mem); /* another thread made the same grid first */
+        return 1;
+    }
+    size_t now = atomic_fetch_add(&f->grid_bytes, tmp.bytes) + tmp.bytes;
+    size_t peak = atomic_load(&f->peak_bytes);
+    while (now > peak && !atomic_compare_exchange_weak(&f->peak_bytes, &peak, now))
+        ;
+    return 1;
+}
+
 static void visit(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *b)
 {
     frame *f = w->f;
@@ -450,7 +590,7 @@ static void visit(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *
     gnode *n = get_node(w, p, b);
     if (!n)
         return;
-    if (n->plan.kind == RY_PLAN_DICE) {
+    if (n->plan.kind == RY_PLAN_DICE && make_grid(w, n)) {
         double t0 = ry_now();
         w->st.sample_hits += ry_hide_grid(w->samples, &n->mp);
         w->st.t[RY_T_HIDE] += ry_now() - t0;
@@ -656,6 +796,20 @@ static int setup_roots(frame *f, ry_err *err)
         free(cap);
         return ry_errf(err, RY_ENOMEM, "out of memory for %ld primitives", n);
     }
+    f->root_of = calloc((size_t)(f->nobjs ? f->nobjs : 1), sizeof *f->root_of);
+    if (!f->root_of) {
+        free(cap);
+        return ry_errf(err, RY_ENOMEM, "out of memory for %ld primitives", n);
+    }
+    for (int k = 0; k < f->nobjs; k++) {
+        f->root_of[k] = malloc((size_t)(f->objs[k].nfaces ? f->objs[k].nfaces : 1) * sizeof(int));
+        if (!f->root_of[k]) {
+            free(cap);
+            return ry_errf(err, RY_ENOMEM, "out of memory for %ld primitives", n);
+        }
+        for (int face = 0; face < f->objs[k].nfaces; face++)
+            f->root_of[k][face] = -1;
+    }
     int r = 0;
     for (int k = 0; k < f->nobjs; k++) {
         const ry_robj *o = &f->objs[k];
@@ -668,6 +822,7 @@ static int setup_roots(frame *f, ry_err *err)
                 continue;
             f->roots[r] = p;
             f->rootb[r] = b;
+            f->root_of[k][face] = r;
             int rg[4];
             bucket_range(f, &b, rg);
             for (int by = rg[2]; by <= rg[3]; by++)
@@ -712,6 +867,11 @@ static void frame_release(frame *f)
         free(f->broots);
     }
     free(f->nbroots);
+    if (f->root_of) {
+        for (int k = 0; k < f->nobjs; k++)
+            free(f->root_of[k]);
+        free(f->root_of);
+    }
     free(f->roots);
     free(f->rootb);
     if (f->objs) {
@@ -817,7 +977,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     ry_shade_ctx_init(&setup_ctx, &f->sframe);
     rc = setup_objects(f, &setup_ctx, spath, err);
     ry_shade_ctx_release(&setup_ctx);
-    size_t tsize = 1u << 16;
+    size_t tsize = 1u << 18; /* nodes stay for the frame */
     f->table = calloc(tsize, sizeof *f->table);
     f->tmask = tsize - 1;
     if (!rc && !f->table)
