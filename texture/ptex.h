@@ -227,6 +227,20 @@ typedef struct ptx_grid_query {
 } ptx_grid_query;
 int ptx_filter_grid(ptx_filter *f, const ptx_grid_query *q, float *out);
 
+/* The resolution a lookup reads on face faceid, for a footprint of uw x vw
+ * (the sums |uw1| + |uw2| and |vw1| + |vw2| of ptx_filter_eval, or a grid's
+ * du and dv) scaled by width and widened by blur: the level of the kernel
+ * the filter builds there, by the same construction code, before the
+ * kernel is split at the face's edges (neighbours are read at their own
+ * level).  With lerp the kernel also blends in the next coarser level; the
+ * finer one is reported.  The point filter reads the face's own level.
+ * OUT: *ulog2, *vlog2.  Returns 0; 1 when the lookup returns the face's
+ * constant value without reading texels (both levels 0); PTX_ERANGE for a
+ * bad face id; PTX_EINVAL for triangle meshes, whose filter this does not
+ * describe. */
+int ptx_filter_level(ptx_filter *f, int faceid, float uw, float vw, float width, float blur,
+                     int *ulog2, int *vlog2);
+
 /* --- writer (format section 21) ---------------------------------------------------- */
 
 typedef struct ptx_writer ptx_writer;

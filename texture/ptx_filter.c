@@ -175,3 +175,48 @@ int ptx_filter_grid(ptx_filter *f, const ptx_grid_query *q, float *out)
         }
     return nch;
 }
+
+int ptx_filter_level(ptx_filter *f, int faceid, float uw, float vw, float width, float blur,
+                     int *ulog2, int *vlog2)
+{
+    ptx_texture *t = f->tex;
+    if (faceid < 0 || faceid >= t->info.nfaces)
+        return PTX_ERANGE;
+    if (t->info.meshtype != PTX_MESH_QUAD)
+        return PTX_EINVAL;
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    if (f->opts.type == PTX_F_POINT) {
+        *ulog2 = fi->ulog2;
+        *vlog2 = fi->vlog2;
+        return 0;
+    }
+    if (fi->flags & PTX_FACE_NBCONSTANT) {
+        *ulog2 = *vlog2 = 0;
+        return 1;
+    }
+    /* What ptxi_ref_eval and ptxi_fast_eval do before building, step for
+     * step; the kernel's position does not change its level, so any centre
+     * serves. */
+    const ptxk_filter *kf = f->scratch;
+    ptxk_kernel k;
+    uw = fabsf(uw);
+    vw = fabsf(vw);
+    if (fi->flags & PTX_FACE_SUBFACE) {
+        uw = uw * width + blur * 2.0f;
+        vw = vw * width + blur * 2.0f;
+        ptxk_build(kf, &k, 0.25f, 0.25f, uw * 0.5f, vw * 0.5f, fi->ulog2 + 1, fi->vlog2 + 1);
+        if (k.ulog2 == 0)
+            ptxk_upres_u(&k);
+        if (k.vlog2 == 0)
+            ptxk_upres_v(&k);
+        k.ulog2--;
+        k.vlog2--;
+    } else {
+        uw = uw * width + blur;
+        vw = vw * width + blur;
+        ptxk_build(kf, &k, 0.5f, 0.5f, uw, vw, fi->ulog2, fi->vlog2);
+    }
+    *ulog2 = k.ulog2;
+    *vlog2 = k.vlog2;
+    return 0;
+}
