@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "builtin.h"
 #include "err.h"
 
 typedef struct ry_chunk {
@@ -165,6 +166,33 @@ void ry_shade_view(const ry_grid *g, ry_vec3 *V)
         V[i] = ry_scale(ry_norm(g->I[i]), -1);
 }
 
+void ry_shade_calculatenormal(const ry_grid *g, ry_vec3 *out)
+{
+    int flip = 0;
+    if (g->Ng && g->dPdu && g->dPdv)
+        for (int i = 0; i < g->npts; i++) {
+            ry_vec3 c = ry_cross(g->dPdu[i], g->dPdv[i]);
+            float d = ry_dot(c, g->Ng[i]);
+            if (d != 0) {
+                flip = d < 0;
+                break;
+            }
+        }
+    /* the same differences as ry_grid_normals_from_P, so a shader sees the
+     * normal the renderer will compute */
+    int nu = g->nu, nv = g->nv, w = nu + 1;
+    const ry_vec3 *P = g->P;
+    for (int j = 0; j <= nv; j++) {
+        int j0 = j > 0 ? j - 1 : 0, j1 = j < nv ? j + 1 : nv;
+        for (int i = 0; i <= nu; i++) {
+            int i0 = i > 0 ? i - 1 : 0, i1 = i < nu ? i + 1 : nu;
+            ry_vec3 n = ry_cross(ry_sub(P[j * w + i1], P[j * w + i0]),
+                                 ry_sub(P[j1 * w + i], P[j0 * w + i]));
+            out[j * w + i] = flip ? ry_scale(n, -1) : n;
+        }
+    }
+}
+
 int ry_shade_space(ry_shade_ctx *ctx, const ry_shader_inst *inst, const char *space,
                    ry_mat4 *to_camera)
 {
@@ -201,9 +229,16 @@ void ry_shade_warn_once(ry_shade_ctx *ctx, const char *key, const char *fmt, ...
 
 /* --- running --------------------------------------------------------------- */
 
+/* What runs for an object whose surface could not be bound (an unknown
+ * name warns once at binding and leaves no instance). */
+static const ry_shader_inst default_surface = {
+    &ry_sh_defaultsurface, NULL, NULL, {{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}}};
+
 int ry_shade_run(ry_shade_ctx *ctx, const ry_shade_object *obj, const ry_shader_inst *inst,
                  ry_grid *g)
 {
+    if (!inst)
+        inst = &default_surface;
     ctx->obj = obj;
     if (ctx->nlight_cache < obj->nlights) {
         ry_light_eval *lc = realloc(ctx->light_cache, (size_t)obj->nlights * sizeof *lc);

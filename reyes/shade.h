@@ -79,8 +79,10 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
                    ry_shader_inst **out);
 void ry_shader_inst_free(ry_shader_inst *inst);
 
-/* Runs a surface or displacement shader over the grid of an object.  Returns
- * 0, or RY_ENOMEM when scratch memory ran out (the grid is then dropped). */
+/* Runs a surface or displacement shader over the grid of an object; a NULL
+ * inst runs the default surface (a binding that failed has warned already).
+ * Returns 0, or RY_ENOMEM when scratch memory ran out (the grid is then
+ * dropped). */
 int ry_shade_run(ry_shade_ctx *ctx, const ry_shade_object *obj, const ry_shader_inst *inst,
                  ry_grid *g);
 

@@ -115,10 +115,10 @@ static void fill_missing(const ry_grid *g, const ry_ptex_lookup *lk, int from, f
             out[(size_t)i * n + c] = lk->missing ? lk->missing[c] : 0.0f;
 }
 
-int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const ry_ptex_lookup *lk,
-                  float *out)
+/* The filter options of a lookup; an unknown filter name warns once and
+ * falls back to bspline. */
+static ptx_filter_opts opts_of(ry_shade_ctx *ctx, const ry_ptex_lookup *lk)
 {
-    int nchan = lk->nchan > 0 ? lk->nchan : 1;
     ptx_filter_opts o = {sizeof o, PTX_F_BSPLINE, lk->lerp, lk->sharpness, 0};
     if (lk->filter) {
         int t = ptx_filter_type_parse(lk->filter);
@@ -130,6 +130,37 @@ int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const r
             o.type = (ptx_filter_type)t;
         }
     }
+    return o;
+}
+
+int ry_shade_ptex_level(ry_shade_ctx *ctx, const ry_grid *g, const char *file,
+                        const ry_ptex_lookup *lk, ry_ptex_level *out)
+{
+    memset(out, 0, sizeof *out);
+    ptx_filter_opts o = opts_of(ctx, lk);
+    ry_texslot *s = file && *file ? slot_for(ctx, file, &o) : NULL;
+    if (!s || !s->filter)
+        return -1;
+    int face = g->faceid + lk->faceoffset;
+    const ptx_faceinfo *fi = ptx_texture_face(s->tex, face);
+    if (!fi)
+        return -1;
+    int rc = ptx_filter_level(s->filter, face, g->du, g->dv, lk->width > 0 ? lk->width : 1,
+                              lk->blur, &out->ulog2, &out->vlog2);
+    if (rc < 0)
+        return -1;
+    out->constant = rc == 1;
+    out->face_ulog2 = fi->ulog2;
+    out->face_vlog2 = fi->vlog2;
+    out->subface = (fi->flags & PTX_FACE_SUBFACE) != 0;
+    return 0;
+}
+
+int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const ry_ptex_lookup *lk,
+                  float *out)
+{
+    int nchan = lk->nchan > 0 ? lk->nchan : 1;
+    ptx_filter_opts o = opts_of(ctx, lk);
     ry_texslot *s = file && *file ? slot_for(ctx, file, &o) : NULL;
     if (!s || !s->filter) {
         fill_missing(g, lk, 0, out);

@@ -9,5 +9,7 @@ extern const ry_shader_class ry_sh_defaultsurface;
 extern const ry_shader_class ry_sh_ambientlight, ry_sh_distantlight, ry_sh_pointlight,
     ry_sh_spotlight;
 extern const ry_shader_class ry_sh_sinedisp;
+extern const ry_shader_class ry_sh_ptexcolor, ry_sh_ptexdisp;
+extern const ry_shader_class ry_sh_showfaces, ry_sh_showuv, ry_sh_showtexels, ry_sh_showlevel;
 
 #endif

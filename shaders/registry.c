@@ -19,6 +19,8 @@ static const ry_shader_class *const builtins[] = {
     &ry_sh_constant, &ry_sh_matte, &ry_sh_plastic, &ry_sh_metal, &ry_sh_defaultsurface,
     &ry_sh_ambientlight, &ry_sh_distantlight, &ry_sh_pointlight, &ry_sh_spotlight,
     &ry_sh_sinedisp,
+    &ry_sh_ptexcolor, &ry_sh_ptexdisp,
+    &ry_sh_showfaces, &ry_sh_showuv, &ry_sh_showtexels, &ry_sh_showlevel,
 };
 
 const ry_shader_class *ry_shader_builtin(const char *name)

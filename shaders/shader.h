@@ -114,6 +114,15 @@ void ry_light_ambient(ry_shade_ctx *ctx);
 /* Shading helpers. */
 void ry_shade_faceforward(const ry_grid *g, ry_vec3 *Nf); /* unit N facing -I */
 void ry_shade_view(const ry_grid *g, ry_vec3 *V);          /* -normalize(I) */
+/* calculatenormal(P): normals of the grid's current P by differences along
+ * the lattice (central inside, one-sided on the border), oriented like the
+ * grid's undisplaced normal: the direction of Ng at the first point whose
+ * dPdu x dPdv is not degenerate decides the sign for the whole grid
+ * (needs P, and Ng, dPdu, dPdv for the orientation; without them the
+ * result is oriented as dPdu x dPdv).  Not normalised.  The renderer
+ * recomputes N this way after every displacement shader itself; this is
+ * for shaders that want the displaced normal before they return. */
+void ry_shade_calculatenormal(const ry_grid *g, ry_vec3 *out);
 
 /* Named spaces: "camera"/"current", "world", "object", "shader", "screen"
  * is not supported; a coordinate system from the scene.  Returns 0 and the
@@ -141,6 +150,22 @@ typedef struct ry_ptex_lookup {
 } ry_ptex_lookup;
 int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const ry_ptex_lookup *lk,
                   float *out);
+
+/* What a lookup lk over grid g reads: the Ptex level its filter picks for
+ * the grid's du x dv (the kernel's resolution on the grid's face, before
+ * any crossing into neighbours; see ptx_filter_level) and the face's own
+ * stored resolution, both log2 per axis.  constant is 1 when the lookup
+ * returns the face's constant value without reading texels (levels 0).
+ * Returns 0, or -1 when the texture cannot be used (warned once, as for
+ * ry_shade_ptex), the face is out of range, or the mesh is triangular. */
+typedef struct ry_ptex_level {
+    int ulog2, vlog2;           /* level the filter reads */
+    int face_ulog2, face_vlog2; /* the face's stored resolution */
+    int constant;
+    int subface;                /* the face is a subface of a non-quad face */
+} ry_ptex_level;
+int ry_shade_ptex_level(ry_shade_ctx *ctx, const ry_grid *g, const char *file,
+                        const ry_ptex_lookup *lk, ry_ptex_level *out);
 
 /* Messages, attributed to the shader binding; warn_once drops repeats of key. */
 void ry_shade_warn_once(ry_shade_ctx *ctx, const char *key, const char *fmt, ...)
