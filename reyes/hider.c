@@ -18,7 +18,11 @@
 
 #include "err.h"
 
-#define LUT 1024 /* table entries per half-width of the filter */
+
+typedef float v4 __attribute__((vector_size(16)));
+typedef int32_t vi4 __attribute__((vector_size(16)));
+static inline v4 splat(float x) { v4 r = {x, x, x, x}; return r; }
+static inline vi4 splati(int32_t x) { vi4 r = {x, x, x, x}; return r; }
 
 typedef struct frag {
     float z;
@@ -39,13 +43,13 @@ struct ry_samples {
     int32_t *head;        /* transparent fragments in front, -1 = none */
     frag *pool;
     int npool, cappool;
-    /* pixel filter: a table of the 1-D filter over |x| in [0, w/2] per axis,
-     * per-sample weights toward the pixels around it, composited samples */
+    /* pixel filter: its taps, one per stratum within reach of a pixel,
+     * weighted by the filter at the stratum's centre (see ry_samples_new) */
     int mx, my;           /* pixels of margin the filter reaches */
-    float *lutx, *luty;   /* f(|x|) at |x| = k / scale, zero past the support */
-    float scx, scy;       /* entries per pixel */
-    int nlutx, nluty;
-    float *wx, *wy;       /* [(2m+1) * n]: weight of sample i toward the pixel at offset o */
+    int ntaps;
+    int *tap_dx, *tap_dy; /* lattice offsets from the pixel's first sample */
+    int *tap_off;         /* the same as array offsets for the current region */
+    float *tap_w, tap_sum;
     float *res;           /* [4 * n] composited rgba */
     int capf;
 };
@@ -73,28 +77,39 @@ void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy)
     *jy = (float)((h >> 24) & 0xffffff) * (1.0f / 16777216.0f);
 }
 
-/* The 1-D filter sampled at |x| = (k + 0.5) / scale for k = 0 .. n-1, with
- * n large enough that every |x| a weight is asked for (up to m + 1 pixels)
- * has an entry, zero past the filter's half-width: lookups need no test.
- * LUT entries per half-width keep the table error far below a sample's
- * worth of noise. */
-static float *make_lut(ry_pixfilter_kind kind, float w, int m, float *scale, int *n)
+/* Reconstruction weights are the filter's values at the centres of the
+ * strata, not at the jittered sample positions: the jitter decides
+ * visibility; weighting by stratum keeps one table of taps for every
+ * pixel (and a constant normaliser), which is what makes filtering cheap.
+ * Within a stratum the filter changes by a small fraction of its value. */
+static int make_taps(ry_samples *s)
 {
-    *scale = (float)LUT / (0.5f * w);
-    *n = (int)ceilf((float)(m + 2) * *scale) + 1;
-    float *lut = malloc((size_t)*n * sizeof *lut);
-    if (!lut)
-        return NULL;
-    for (int k = 0; k < *n; k++) {
-        float x = ((float)k + 0.5f) / *scale;
-        lut[k] = x < 0.5f * w ? ry_pixfilter_1d(kind, x, w) : 0;
+    int xs = s->cfg.xs, ys = s->cfg.ys, mx = s->mx, my = s->my;
+    size_t max = (size_t)(2 * mx + 1) * xs * (2 * my + 1) * ys;
+    s->tap_dx = malloc(max * sizeof(int));
+    s->tap_dy = malloc(max * sizeof(int));
+    s->tap_off = malloc(max * sizeof(int));
+    s->tap_w = malloc(max * sizeof(float));
+    if (!s->tap_dx || !s->tap_dy || !s->tap_off || !s->tap_w)
+        return RY_ENOMEM;
+    s->ntaps = 0;
+    s->tap_sum = 0;
+    for (int gy = -my * ys; gy < (my + 1) * ys; gy++) {
+        float y = ((float)gy + 0.5f) / (float)ys - 0.5f; /* from the pixel centre */
+        float wy = ry_pixfilter_1d(s->cfg.filter, y, s->cfg.ywidth);
+        for (int gx = -mx * xs; gx < (mx + 1) * xs; gx++) {
+            float x = ((float)gx + 0.5f) / (float)xs - 0.5f;
+            float w = ry_pixfilter_1d(s->cfg.filter, x, s->cfg.xwidth) * wy;
+            if (w == 0)
+                continue;
+            s->tap_dx[s->ntaps] = gx;
+            s->tap_dy[s->ntaps] = gy;
+            s->tap_w[s->ntaps] = w;
+            s->tap_sum += w;
+            s->ntaps++;
+        }
     }
-    return lut;
-}
-
-static inline float lut_at(const float *lut, float x, float scale)
-{
-    return lut[(int)(fabsf(x) * scale)];
+    return 0;
 }
 
 ry_samples *ry_samples_new(const ry_hider_cfg *cfg)
@@ -109,9 +124,7 @@ ry_samples *ry_samples_new(const ry_hider_cfg *cfg)
     if (!(s->cfg.ywidth > 0)) s->cfg.ywidth = 1;
     s->mx = (int)ceilf(0.5f * s->cfg.xwidth);
     s->my = (int)ceilf(0.5f * s->cfg.ywidth);
-    s->lutx = make_lut(s->cfg.filter, s->cfg.xwidth, s->mx, &s->scx, &s->nlutx);
-    s->luty = make_lut(s->cfg.filter, s->cfg.ywidth, s->my, &s->scy, &s->nluty);
-    if (!s->lutx || !s->luty) {
+    if (make_taps(s) != 0) {
         ry_samples_free(s);
         return NULL;
     }
@@ -124,7 +137,7 @@ void ry_samples_free(ry_samples *s)
         return;
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->O);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
-    free(s->wx); free(s->wy); free(s->res); free(s->lutx); free(s->luty);
+    free(s->res); free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s);
 }
 
@@ -134,7 +147,7 @@ static int grow(ry_samples *s, int n)
         return 0;
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
-    RE(s->sx, n); RE(s->sy, n); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->O, 3 * n);
+    RE(s->sx, n + 4); RE(s->sy, n + 4); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->O, 3 * n);
     RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);
@@ -153,6 +166,8 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
         return RY_ENOMEM;
     s->x0 = x0; s->y0 = y0; s->w = w; s->h = h;
     s->sw = w * xs; s->sh = h * ys; s->n = n;
+    for (int k = n; k < n + 4; k++)
+        s->sx[k] = s->sy[k] = -INFINITY; /* vector loads past the end read these */
     s->npool = 0;
     for (int gy = 0; gy < s->sh; gy++) {
         int py = y0 + gy / ys, ky = gy % ys;
@@ -358,16 +373,42 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                          O[ib].x >= thr && O[ib].y >= thr && O[ib].z >= thr &&
                          O[ic].x >= thr && O[ic].y >= thr && O[ic].z >= thr &&
                          O[id].x >= thr && O[id].y >= thr && O[id].z >= thr;
+            /* four samples of a stratum row at a time */
+            v4 A1[3], B1[3], C1[3], A2[3], B2[3], C2[3];
+            vi4 T1[3], T2[3];
+            for (int e = 0; e < 3; e++) {
+                A1[e] = splat(t1.A[e]); B1[e] = splat(t1.B[e]); C1[e] = splat(t1.C[e]);
+                A2[e] = splat(t2.A[e]); B2[e] = splat(t2.B[e]); C2[e] = splat(t2.C[e]);
+                T1[e] = splati(t1.tie[e] ? -1 : 0); T2[e] = splati(t2.tie[e] ? -1 : 0);
+            }
+            vi4 ok1 = splati(t1.ok ? -1 : 0), ok2 = splati(t2.ok ? -1 : 0);
             for (int gy = gy0; gy <= gy1; gy++)
-                for (int gx = gx0; gx <= gx1; gx++) {
+                for (int gx = gx0; gx <= gx1; gx += 4) {
                     int k = gy * sw + gx;
-                    float px = s->sx[k], py = s->sy[k], e[3];
-                    if (t1.ok && inside(&t1, px, py, e)) {
-                        hit(s, g, k, &t1, e, ia, opaque);
-                        hits++;
-                    } else if (t2.ok && inside(&t2, px, py, e)) {
-                        hit(s, g, k, &t2, e, ia, opaque);
-                        hits++;
+                    v4 X, Y;
+                    memcpy(&X, &s->sx[k], sizeof X);
+                    memcpy(&Y, &s->sy[k], sizeof Y);
+                    vi4 m1 = ok1, m2 = ok2;
+                    for (int e = 0; e < 3; e++) {
+                        v4 f1 = A1[e] * X + B1[e] * Y + C1[e];
+                        v4 f2 = A2[e] * X + B2[e] * Y + C2[e];
+                        m1 &= (f1 > 0) | ((f1 == 0) & T1[e]);
+                        m2 &= (f2 > 0) | ((f2 == 0) & T2[e]);
+                    }
+                    int lanes = gx1 - gx + 1 < 4 ? gx1 - gx + 1 : 4;
+                    for (int l = 0; l < lanes; l++) {
+                        float e[3];
+                        if (m1[l]) {
+                            for (int q = 0; q < 3; q++)
+                                e[q] = t1.A[q] * X[l] + t1.B[q] * Y[l] + t1.C[q];
+                            hit(s, g, k + l, &t1, e, ia, opaque);
+                            hits++;
+                        } else if (m2[l]) {
+                            for (int q = 0; q < 3; q++)
+                                e[q] = t2.A[q] * X[l] + t2.B[q] * Y[l] + t2.C[q];
+                            hit(s, g, k + l, &t2, e, ia, opaque);
+                            hits++;
+                        }
                     }
                 }
         }
@@ -453,100 +494,44 @@ static float sample_depth(const ry_samples *s, int i)
     return s->z[i];
 }
 
-typedef float v4 __attribute__((vector_size(16)));
-
 int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
 {
     int xs = s->cfg.xs, ys = s->cfg.ys, na = s->cfg.naov;
-    int mx = s->mx, my = s->my, nwx = 2 * mx + 1, nwy = 2 * my + 1;
     if (s->n > s->capf) {
         float *r = realloc(s->res, (size_t)s->n * 4 * sizeof *r);
-        if (r)
-            s->res = r;
-        float *a = realloc(s->wx, (size_t)s->n * nwx * sizeof *a);
-        if (a)
-            s->wx = a;
-        float *b = realloc(s->wy, (size_t)s->n * nwy * sizeof *b);
-        if (b)
-            s->wy = b;
-        if (!r || !a || !b)
+        if (!r)
             return RY_ENOMEM;
+        s->res = r;
         s->capf = s->n;
     }
-    /* Each sample once: its composite, and its filter weight toward the
-     * pixel columns and rows around its own (offsets -m .. m). */
-    size_t n = (size_t)s->n;
-    for (int gy = 0; gy < s->sh; gy++) {
-        float cy = (float)(s->y0 + gy / ys) + 0.5f;
-        for (int gx = 0; gx < s->sw; gx++) {
-            int i = gy * s->sw + gx;
-            composite(s, i, &s->res[4 * i]);
-            float cx = (float)(s->x0 + gx / xs) + 0.5f;
-            float dx = s->sx[i] - cx, dy = s->sy[i] - cy;
-            for (int k = 0; k < nwx; k++)
-                s->wx[(size_t)k * n + i] = lut_at(s->lutx, dx - (float)(k - mx), s->scx);
-            for (int k = 0; k < nwy; k++)
-                s->wy[(size_t)k * n + i] = lut_at(s->luty, dy - (float)(k - my), s->scy);
-        }
-    }
+    for (int i = 0; i < s->n; i++)
+        composite(s, i, &s->res[4 * i]);
+    /* The taps of this region's lattice: sample offsets from a pixel's
+     * first sample and their weights (the filter at the strata centres). */
+    int *tap = s->tap_off;
+    for (int t = 0; t < s->ntaps; t++)
+        tap[t] = s->tap_dy[t] * s->sw + s->tap_dx[t];
     const v4 *res4 = (const v4 *)(const void *)s->res;
+    float inv = s->tap_sum != 0 ? 1.0f / s->tap_sum : 0;
     float acc_aov[64];
-    /* Strata of a pixel at offset o that can fall inside the support of the
-     * pixel at offset 0: sample x in [o + k/xs, o + (k+1)/xs) relative to
-     * the pixel's corner, support [0.5 - w/2, 0.5 + w/2]. */
-    int kxlo[64], kxhi[64], kylo[64], kyhi[64];
-    for (int o = -mx; o <= mx && o + mx < 64; o++) {
-        float lo = 0.5f - 0.5f * s->cfg.xwidth - (float)o, hi = 0.5f + 0.5f * s->cfg.xwidth - (float)o;
-        int a = (int)floorf(lo * (float)xs), b = (int)floorf(hi * (float)xs) + 1;
-        kxlo[o + mx] = a < 0 ? 0 : a > xs ? xs : a;
-        kxhi[o + mx] = b < 0 ? 0 : b > xs ? xs : b;
-    }
-    for (int o = -my; o <= my && o + my < 64; o++) {
-        float lo = 0.5f - 0.5f * s->cfg.ywidth - (float)o, hi = 0.5f + 0.5f * s->cfg.ywidth - (float)o;
-        int a = (int)floorf(lo * (float)ys), b = (int)floorf(hi * (float)ys) + 1;
-        kylo[o + my] = a < 0 ? 0 : a > ys ? ys : a;
-        kyhi[o + my] = b < 0 ? 0 : b > ys ? ys : b;
-    }
     for (int py = 0; py < out->h; py++) {
         int Y = out->y0 + py, ry = Y - s->y0;
         for (int px = 0; px < out->w; px++) {
             int X = out->x0 + px, rx = X - s->x0;
+            int own0 = ry * ys * s->sw + rx * xs;
             v4 acc = {0, 0, 0, 0};
-            float wsum = 0;
-            for (int c = 0; c < na && c < 64; c++)
-                acc_aov[c] = 0;
-            /* the samples of the pixels within the filter's reach: pixel
-             * offset (ox, oy), strata [k0, k1) of that pixel that can be
-             * inside the support (the same for every pixel) */
-            for (int oy = -my; oy <= my; oy++) {
-                int ppy = ry + oy;
-                if (ppy < 0 || ppy >= s->h)
-                    continue;
-                for (int ky = kylo[oy + my]; ky < kyhi[oy + my]; ky++) {
-                    int row = (ppy * ys + ky) * s->sw;
-                    for (int ox = -mx; ox <= mx; ox++) {
-                        int ppx = rx + ox;
-                        if (ppx < 0 || ppx >= s->w)
-                            continue;
-                        const float *wxr = s->wx + (size_t)(mx - ox) * n;
-                        const float *wyr = s->wy + (size_t)(my - oy) * n;
-                        for (int kx = kxlo[ox + mx]; kx < kxhi[ox + mx]; kx++) {
-                            int i = row + ppx * xs + kx;
-                            float wgt = wxr[i] * wyr[i];
-                            wsum += wgt;
-                            acc += res4[i] * wgt;
-                            for (int c = 0; c < na && c < 64; c++)
-                                acc_aov[c] += wgt * s->aov[(size_t)i * na + c];
-                        }
-                    }
-                }
+            for (int t = 0; t < s->ntaps; t++)
+                acc += res4[own0 + tap[t]] * s->tap_w[t];
+            for (int c = 0; c < na && c < 64; c++) {
+                float a = 0;
+                for (int t = 0; t < s->ntaps; t++)
+                    a += s->tap_w[t] * s->aov[(size_t)(own0 + tap[t]) * na + c];
+                acc_aov[c] = a;
             }
-            float inv = wsum != 0 ? 1.0f / wsum : 0;
             float *dst = &out->rgba[4 * (py * out->w + px)];
             for (int c = 0; c < 4; c++)
                 dst[c] = acc[c] * inv;
             /* Depth and nearest-sample AOVs from the pixel's own samples. */
-            int own0 = ry * ys * s->sw + rx * xs;
             float zf = s->cfg.depthfilter == RY_DEPTH_MAX ? -INFINITY : INFINITY;
             double zsum = 0;
             int nearest = own0;
