@@ -170,7 +170,7 @@ int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, in
     int rc = ry_grid_alloc(g, nu, nv, vars | RY_VAR_UV);
     if (rc)
         return rc;
-    g->faceid = p->face + o->faceid_offset;
+    g->faceid = ry_robj_ptex(o, p->face) + o->faceid_offset;
     g->triangle = o->triangles;
     g->u0 = p->u0;
     g->v0 = p->v0;
@@ -224,6 +224,13 @@ int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, in
     if (g->I) {
         for (int k = 0; k < g->npts; k++)
             g->I[k] = cam->proj == RY_PROJ_PERSPECTIVE ? g->P[k] : ry_v3(0, 0, g->P[k].z);
+    }
+    if (o->triangles) {
+        /* shaders see the triangle's own (u, v); du, dv stay the lattice's */
+        int corner = p->face % 3;
+        ry_prim_tri_jac(corner, 0.5f * (p->u0 + p->u1), 0.5f * (p->v0 + p->v1), g->uvjac);
+        for (int k = 0; k < g->npts; k++)
+            ry_prim_tri_uv(corner, g->u[k], g->v[k], &g->u[k], &g->v[k]);
     }
     if (g->s) {
         memcpy(g->s, g->u, (size_t)g->npts * sizeof(float));

@@ -44,8 +44,10 @@ typedef struct ry_grid {
     int nu, nv;           /* micropolygons in u and v */
     int npts;             /* (nu + 1) * (nv + 1) */
     int faceid;           /* Ptex face id of the face (with the mesh's offset) */
-    int triangle;         /* 1 if the face is a Ptex triangle (u,v barycentric) */
-    float u0, v0, du, dv; /* parameter origin and constant steps */
+    int triangle;         /* 1 if the face is a Ptex triangle: then the lattice is one
+                           * corner quad of it and u, v hold the triangle's (u, v) */
+    float u0, v0, du, dv; /* lattice origin and constant steps */
+    float uvjac[4];       /* triangles: d(u,v)/d(s,t) at the grid centre */
     uint32_t vars;        /* RY_VAR_* bits of the arrays below that exist */
     ry_vec3 *P, *N, *Ng, *dPdu, *dPdv, *I;
     float *u, *v, *s, *t;

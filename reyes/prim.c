@@ -30,6 +30,76 @@ static int mesh_eval_grid(const ry_robj *o, int face, int nu, int nv, const floa
 
 const ry_geom_ops ry_geom_mesh = {"mesh", mesh_hull, mesh_eval, mesh_eval_grid};
 
+/* --- triangle faces as three quads ----------------------------------------------- */
+
+/* Corner c's quad: (0,0) at triangle vertex c, (1,0) at the midpoint of
+ * edge c -> c+1, (1,1) at the centroid, (0,1) at the midpoint of edge
+ * c-1 -> c; vertices 0, 1, 2 are at (u,v) = (0,0), (1,0), (0,1). */
+static void tri_corners(int c, float q[4][2])
+{
+    static const float V[3][2] = {{0, 0}, {1, 0}, {0, 1}};
+    int n = (c + 1) % 3, p = (c + 2) % 3;
+    q[0][0] = V[c][0]; q[0][1] = V[c][1];
+    q[1][0] = 0.5f * (V[c][0] + V[n][0]); q[1][1] = 0.5f * (V[c][1] + V[n][1]);
+    q[2][0] = 1.0f / 3; q[2][1] = 1.0f / 3;
+    q[3][0] = 0.5f * (V[c][0] + V[p][0]); q[3][1] = 0.5f * (V[c][1] + V[p][1]);
+}
+
+void ry_prim_tri_uv(int corner, float s, float t, float *u, float *v)
+{
+    float q[4][2];
+    tri_corners(corner, q);
+    float a = (1 - s) * (1 - t), b = s * (1 - t), c = s * t, d = (1 - s) * t;
+    *u = a * q[0][0] + b * q[1][0] + c * q[2][0] + d * q[3][0];
+    *v = a * q[0][1] + b * q[1][1] + c * q[2][1] + d * q[3][1];
+}
+
+void ry_prim_tri_jac(int corner, float s, float t, float jac[4])
+{
+    float q[4][2];
+    tri_corners(corner, q);
+    for (int k = 0; k < 2; k++) {
+        /* d/ds and d/dt of the bilinear map */
+        jac[k] = (1 - t) * (q[1][k] - q[0][k]) + t * (q[2][k] - q[3][k]);
+        jac[2 + k] = (1 - s) * (q[3][k] - q[0][k]) + s * (q[2][k] - q[1][k]);
+    }
+}
+
+/* The whole triangle's hull: conservative for any sub-rectangle. */
+static int tri_hull(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
+                    ry_vec3 *pts, int max)
+{
+    return ry_osd_hull(o->osd, face / 3, 0, 1, 0, 1, (float *)pts, max);
+}
+
+static int tri_eval(const ry_robj *o, int face, int n, const float *s, const float *t,
+                    ry_vec3 *P, ry_vec3 *dPds, ry_vec3 *dPdt)
+{
+    int corner = face % 3;
+    float ub[256], vb[256];
+    ry_vec3 Pu[256], Pv[256];
+    for (int i0 = 0; i0 < n; i0 += 256) {
+        int m = n - i0 < 256 ? n - i0 : 256;
+        for (int i = 0; i < m; i++)
+            ry_prim_tri_uv(corner, s[i0 + i], t[i0 + i], &ub[i], &vb[i]);
+        int rc = ry_osd_eval(o->osd, face / 3, m, ub, vb, (float *)(P + i0),
+                             dPds ? (float *)Pu : NULL, dPds ? (float *)Pv : NULL, NULL);
+        if (rc)
+            return rc;
+        if (!dPds)
+            continue;
+        for (int i = 0; i < m; i++) {
+            float j[4];
+            ry_prim_tri_jac(corner, s[i0 + i], t[i0 + i], j);
+            dPds[i0 + i] = ry_add(ry_scale(Pu[i], j[0]), ry_scale(Pv[i], j[1]));
+            dPdt[i0 + i] = ry_add(ry_scale(Pu[i], j[2]), ry_scale(Pv[i], j[3]));
+        }
+    }
+    return 0;
+}
+
+const ry_geom_ops ry_geom_tri = {"triangle mesh", tri_hull, tri_eval, NULL};
+
 /* --- spheres ---------------------------------------------------------------- */
 
 typedef struct sphere_frame {
@@ -134,9 +204,9 @@ int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
     int rc = ry_osd_new(&d, &o->osd, err);
     if (rc)
         return rc;
-    o->ops = &ry_geom_mesh;
-    o->nfaces = ry_osd_num_ptex(o->osd);
     o->triangles = ry_osd_is_triangle(o->osd);
+    o->ops = o->triangles ? &ry_geom_tri : &ry_geom_mesh;
+    o->nfaces = ry_osd_num_ptex(o->osd) * (o->triangles ? 3 : 1);
     o->faceid_offset = m->faceindex_base;
     return 0;
 }

@@ -37,13 +37,21 @@ typedef struct ry_geom_ops {
                      ry_vec3 *P, ry_vec3 *dPdu, ry_vec3 *dPdv);
 } ry_geom_ops;
 
+/* Triangle faces (Loop meshes) are diced as three quads each, one per
+ * corner (corner, edge midpoint, centroid, edge midpoint), so grids stay
+ * regular lattices; primitive face k*3 + c is corner c of Ptex face k.
+ * ry_prim_tri_uv maps a sub-quad's (s, t) to the triangle's (u, v). */
+void ry_prim_tri_uv(int corner, float s, float t, float *u, float *v);
+/* d(u,v)/d(s,t) of that map at (s, t): dus, dvs, dut, dvt. */
+void ry_prim_tri_jac(int corner, float s, float t, float jac[4]);
+
 /* An object as the renderer holds it for one frame. */
 struct ry_robj {
     const ry_object *obj;
     const ry_geom_ops *ops;
     ry_osd *osd;             /* meshes */
-    int nfaces;              /* Ptex faces */
-    int triangles;           /* Ptex faces are triangles (Loop) */
+    int nfaces;              /* primitive faces: Ptex faces, times 3 for triangles */
+    int triangles;           /* Ptex faces are triangles (Loop), diced as sub-quads */
     int faceid_offset;       /* added to Ptex ids for texture lookups */
     ry_mat4 to_camera;       /* object to camera */
     int flip_normals;        /* orientation says the normal points the other way */
@@ -61,7 +69,10 @@ typedef struct ry_prim {
     int eyesplits;
 } ry_prim;
 
-extern const ry_geom_ops ry_geom_mesh, ry_geom_sphere;
+extern const ry_geom_ops ry_geom_mesh, ry_geom_tri, ry_geom_sphere;
+
+/* The Ptex face a primitive face belongs to. */
+static inline int ry_robj_ptex(const ry_robj *o, int face) { return o->triangles ? face / 3 : face; }
 
 /* Prepares the geometry of an object: builds the subdivision surface of a
  * mesh (bilinear for polygons).  Fills ops, osd, nfaces, triangles. */

@@ -745,13 +745,18 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
             if (ry_shade_space(ctx, NULL, a->displacement_bound_space, &m) == 0)
                 dspace = m;
         }
-        o->dbound = a->displacement_bound > 0 ? a->displacement_bound * max_stretch(&dspace) : 0;
+
         if (a->surface.name)
             ry_shader_bind(ctx, &a->surface, RY_SHADER_SURFACE, &o->to_camera, shader_path,
                            &o->surface);
         if (a->displacement.name)
             ry_shader_bind(ctx, &a->displacement, RY_SHADER_DISPLACEMENT, &o->to_camera,
                            shader_path, &o->displacement);
+        /* The bound only matters when something displaces: RIB exports set
+         * it on everything. */
+        o->dbound = o->displacement && a->displacement_bound > 0
+                        ? a->displacement_bound * max_stretch(&dspace)
+                        : 0;
         ry_shader_inst **ls = calloc((size_t)(a->nlights ? a->nlights : 1), sizeof *ls);
         if (!ls)
             return ry_errf(err, RY_ENOMEM, "out of memory");
@@ -814,7 +819,7 @@ static int setup_roots(frame *f, ry_err *err)
     for (int k = 0; k < f->nobjs; k++) {
         const ry_robj *o = &f->objs[k];
         for (int face = 0; face < o->nfaces; face++) {
-            if (o->osd && ry_osd_ptex_is_hole(o->osd, face))
+            if (o->osd && ry_osd_ptex_is_hole(o->osd, ry_robj_ptex(o, face)))
                 continue;
             ry_prim p = {k, face, 0, 1, 0, 1, 0};
             ry_rbound b;
