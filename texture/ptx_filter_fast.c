@@ -315,6 +315,38 @@ static void build_axis(const ptxk_filter *kf, float x, float w, int facelog2, in
     a->sum = sum(a->w, a->kw);
 }
 
+/* A grid point whose kernel leaves the face: the column's and row's axis
+ * kernels are exactly what a single lookup there would build, so they go
+ * straight to the edge rules without being built again. */
+static void edge_point(ptx_filter *f, const ptxf_state *s, const ptx_grid_query *q, int i, int j,
+                       int nch, float *o)
+{
+    const ptxf_axis *cl = &s->cols[i], *r = &s->rows[j];
+    if (!cl->centre_ok || !r->centre_ok) {
+        memset(o, 0, (size_t)nch * sizeof(float)); /* outside a black border */
+        return;
+    }
+    if (cl->kw <= 0 || r->kw <= 0)
+        return;
+    ptxk_ctx c;
+    ctx_init(&c, f, q->firstchan, nch);
+    ptxk_kernel k;
+    k.ulog2 = cl->reslog2;
+    k.vlog2 = r->reslog2;
+    k.u = cl->k0;
+    k.v = r->k0;
+    k.uw = cl->kw;
+    k.vw = r->kw;
+    k.rot = 0;
+    memcpy(k.ku, cl->w, (size_t)cl->kw * sizeof(float));
+    memcpy(k.kv, r->w, (size_t)r->kw * sizeof(float));
+    c.weight = ptxk_weight(&k);
+    ptxk_split_and_apply(&c, &k, q->faceid);
+    float scale = 1.0f / (c.weight * ptxi_one_value(c.dt));
+    for (int ch = 0; ch < nch; ch++)
+        o[ch] = c.acc[ch] * scale;
+}
+
 int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out)
 {
     ptxf_state *s = ptxi_fast_state(f);
@@ -404,9 +436,7 @@ int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out)
             float *o = out + ((size_t)j * nu + i) * nch;
             int in = rin && cl->centre_ok && cl->k0 >= 0 && cl->k0 + cl->kw <= U;
             if (!in) {
-                float u = q->u0 + (float)i * q->du, v = q->v0 + (float)j * q->dv;
-                ptxi_fast_eval(f, o, q->firstchan, nch, q->faceid, u, v, q->du, 0, 0, q->dv,
-                               q->width, q->blur);
+                edge_point(f, s, q, i, j, nch, o);
                 continue;
             }
             float w = cl->sum * r->sum;
