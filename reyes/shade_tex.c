@@ -5,7 +5,7 @@
  * options, so a grid's lookup is one table scan and one grid filter call:
  * the fast filter's grid entry point, with the grid's own du x dv as the
  * footprint.  File names are resolved against the frame's texture search
- * path once per context and name.  A file that cannot be used fills the
+ * path once per context and name (see resolve).  A file that cannot be used fills the
  * missing colour and warns once per file for the whole run. */
 #include <stdlib.h>
 #include <string.h>
@@ -39,28 +39,52 @@ static int is_file(const char *p)
     return stat(p, &st) == 0 && S_ISREG(st.st_mode);
 }
 
-/* The first of: the name itself, then each search-path directory. */
-static char *resolve(const char *name, const char *path)
+/* dir/name if that is a file (malloc'd), else NULL; *oom on no memory. */
+static char *try_dir(const char *d, size_t n, const char *name, int *oom)
 {
+    char *p = malloc(n + strlen(name) + 2);
+    if (!p) {
+        *oom = 1;
+        return NULL;
+    }
+    memcpy(p, d, n);
+    p[n] = '/';
+    strcpy(p + n + 1, name);
+    if (is_file(p))
+        return p;
+    free(p);
+    return NULL;
+}
+
+/* The first of: the name itself, then each search-path directory, then
+ * (for a relative name with directories in it) its last component in each
+ * search-path directory.  The last rule is for scenes exported with
+ * another folder layout (the legacy Ptex RIBs name "test5/x.ptx" for a file
+ * that ships as "test/x.ptx"); *by_base says it was used, so the caller
+ * can say which file it took.  NULL only on OOM. */
+static char *resolve(const char *name, const char *path, int *by_base)
+{
+    *by_base = 0;
     if (name[0] == '/' || is_file(name) || !path)
         return strdup(name);
-    for (const char *d = path; *d;) {
-        const char *e = strchr(d, ':');
-        size_t n = e ? (size_t)(e - d) : strlen(d);
-        if (n) {
-            char *p = malloc(n + strlen(name) + 2);
-            if (!p)
+    const char *slash = strrchr(name, '/');
+    for (int pass = 0; pass < (slash ? 2 : 1); pass++) {
+        const char *want = pass ? slash + 1 : name;
+        for (const char *d = path; *d;) {
+            const char *e = strchr(d, ':');
+            size_t n = e ? (size_t)(e - d) : strlen(d);
+            int oom = 0;
+            char *p = n ? try_dir(d, n, want, &oom) : NULL;
+            if (oom)
                 return NULL;
-            memcpy(p, d, n);
-            p[n] = '/';
-            strcpy(p + n + 1, name);
-            if (is_file(p))
+            if (p) {
+                *by_base = pass;
                 return p;
-            free(p);
+            }
+            if (!e)
+                break;
+            d = e + 1;
         }
-        if (!e)
-            break;
-        d = e + 1;
     }
     return strdup(name);
 }
@@ -92,8 +116,14 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
                          "missing colour", file);
         return s;
     }
-    char *path = resolve(file, f->texture_path);
+    int by_base;
+    char *path = resolve(file, f->texture_path, &by_base);
     ptx_err err;
+    char bkey[1200];
+    snprintf(bkey, sizeof bkey, "texbase:%s", file);
+    if (path && by_base)
+        ry_log_warn_once(f->log, bkey, NULL, 0, 0, "texture \"%s\" is not on the texture path; "
+                         "using %s, found by its file name", file, path);
     if (!path || ptx_cache_get(f->textures, path, &s->tex, &err) != 0) {
         ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": %s; using the missing colour",
                          file, path ? err.msg : "out of memory");
@@ -177,9 +207,24 @@ int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const r
         fill_missing(g, lk, 0, out);
         return 0;
     }
-    ptx_grid_query q = {face, g->nu, g->nv, g->u0, g->v0, g->du, g->dv,
-                        lk->width > 0 ? lk->width : 1, lk->blur, lk->firstchan, nchan};
-    int got = ptx_filter_grid(s->filter, &q, out);
+    float width = lk->width > 0 ? lk->width : 1;
+    int got;
+    if (g->triangle && g->u && g->v) {
+        /* A triangle's grid is a corner quad mapped into the triangle: its
+         * lattice lines are not the face's, so each point is its own
+         * lookup, with the lattice steps carried into (u, v) by uvjac. */
+        const float *J = g->uvjac;
+        int nch = nchan < in->nchannels - lk->firstchan ? nchan : in->nchannels - lk->firstchan;
+        for (int i = 0; i < g->npts; i++)
+            ptx_filter_eval(s->filter, out + (size_t)i * nch, lk->firstchan, nch, face, g->u[i],
+                            g->v[i], J[0] * g->du, J[1] * g->du, J[2] * g->dv, J[3] * g->dv,
+                            width, lk->blur);
+        got = nch;
+    } else {
+        ptx_grid_query q = {face, g->nu, g->nv, g->u0, g->v0, g->du, g->dv,
+                            width, lk->blur, lk->firstchan, nchan};
+        got = ptx_filter_grid(s->filter, &q, out);
+    }
     ctx->texture_lookups += g->npts;
     if (got < nchan) {
         /* channels past the file's: the missing colour, laid out per point */

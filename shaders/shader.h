@@ -30,7 +30,10 @@
 extern "C" {
 #endif
 
-#define RY_SHADER_ABI 1
+/* Bumped whenever ry_shader_class, ry_grid, ry_shader_inst or the services
+ * change shape, so a shader built against other headers is refused with a
+ * message instead of reading the wrong fields.  2: ry_grid.uvjac. */
+#define RY_SHADER_ABI 2
 
 typedef enum {
     RY_SHADER_SURFACE,
@@ -131,7 +134,10 @@ int ry_shade_space(ry_shade_ctx *ctx, const ry_shader_inst *inst, const char *sp
                    ry_mat4 *to_camera);
 
 /* Ptex lookups over the whole grid, by file name through the renderer's
- * shared texture cache, with the grid's own du x dv as the footprint.  out
+ * shared texture cache, with the grid's own du x dv as the footprint.  A
+ * relative name is looked for as given, then in each texture search-path
+ * directory, then by its last component in each of them (with a warning
+ * naming the file used: for scenes exported with another folder layout).  out
  * receives npts * nchan floats.  A missing or bad texture fills `missing`
  * (nchan floats, or zeros when NULL) and warns once per file.  Returns the
  * number of channels the file actually has from firstchan (<= nchan), or
