@@ -315,9 +315,12 @@ static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, co
     if (na && g->aov && z < s->aovz[i]) {
         s->aovz[i] = z;
         float *dst = &s->aov[(size_t)i * na];
+        const uint8_t *flat = s->cfg.aov_flat;
         for (int k = 0; k < na; k++)
-            dst[k] = w0 * g->aov[(size_t)a * na + k] + w1 * g->aov[(size_t)b * na + k] +
-                     w2 * g->aov[(size_t)c * na + k];
+            dst[k] = flat && flat[k] ? g->aov[(size_t)iconst * na + k]
+                                     : w0 * g->aov[(size_t)a * na + k] +
+                                           w1 * g->aov[(size_t)b * na + k] +
+                                           w2 * g->aov[(size_t)c * na + k];
     }
 }
 

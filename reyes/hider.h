@@ -28,6 +28,7 @@ typedef struct ry_hider_cfg {
     float othreshold;         /* opacity at which a hit is opaque */
     ry_depthfilter depthfilter;
     int naov;                 /* AOV floats per sample */
+    const uint8_t *aov_flat;  /* [naov]: 1 = not interpolated across a micropolygon (ids) */
     ry_pixfilter_kind filter; /* pixel filter and its full widths in pixels */
     float xwidth, ywidth;
 } ry_hider_cfg;

@@ -965,6 +965,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     f->hcfg.othreshold = fminf(f->opt.othreshold[0], fminf(f->opt.othreshold[1], f->opt.othreshold[2]));
     f->hcfg.depthfilter = f->opt.depthfilter;
     f->hcfg.naov = f->fb.naov;
+    f->hcfg.aov_flat = f->fb.nearest;
     f->hcfg.filter = f->pf;
     f->hcfg.xwidth = f->fw;
     f->hcfg.ywidth = f->fh;
