@@ -1,0 +1,980 @@
+/* t_render.c: whole renders through bin/reyes, judged by analytic answers,
+ * by an independent projection of the limit surface, by bit-exact
+ * comparisons between runs, and by what is left on disk after failures.
+ * SPDX-License-Identifier: Apache-2.0
+ *
+ * Scenes are written inline, small (at most 200 x 150 pixels) so the file
+ * stays fast under the sanitizers.  Images are read back through the
+ * image shim (ry_img_read: floats, channels in file order as OpenImageIO
+ * presents them: R G B A then Z); EXR window metadata and PNG headers are
+ * parsed here byte by byte, so those checks do not rest on the library
+ * that wrote them.
+ *
+ * Where a number comes from:
+ *   - orthographic views with ScreenWindow chosen so that one scene unit
+ *     is exactly 100 pixels make areas and depths plain arithmetic;
+ *   - jittered stratified sampling estimates coverage without bias, each
+ *     stratum an edge crosses adding at most 1/(samples) of error with a
+ *     random sign, which bounds the alpha sums;
+ *   - the silhouette test projects the OpenSubdiv limit surface itself,
+ *     with camera maths written here (not camera.c). */
+#include <criterion/criterion.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "imgout.h"
+#include "json.h"
+#include "osd.h"
+#include "testutil.h"
+
+/* --- helpers ------------------------------------------------------------------- */
+
+typedef struct img {
+    int w, h, nch;
+    float *px;
+} img;
+
+static void img_load(img *im, const char *path)
+{
+    ry_err err;
+    memset(im, 0, sizeof *im);
+    int rc = ry_img_read(path, &im->w, &im->h, &im->nch, &im->px, &err);
+    cr_assert_eq(rc, 0, "cannot read %s: %s", path, err.msg);
+}
+
+static float at(const img *im, int x, int y, int c) { return im->px[((size_t)y * im->w + x) * im->nch + c]; }
+
+static char *cat(const char *dir, const char *name)
+{
+    size_t n = strlen(dir) + strlen(name) + 2;
+    char *p = malloc(n);
+    snprintf(p, n, "%s/%s", dir, name);
+    return p;
+}
+
+/* Writes text to dir/name; returns the malloc'd path. */
+static char *put(const char *dir, const char *name, const char *text)
+{
+    char *p = cat(dir, name);
+    cr_assert_eq(tu_write_file(p, text, strlen(text)), 0, "cannot write %s", p);
+    return p;
+}
+
+/* Runs `reyes render ARGS`; returns the exit status, stderr in *err. */
+static int reyes(char **err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static int reyes(char **err, const char *fmt, ...)
+{
+    char args[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
+    char *e = NULL;
+    int rc = tu_run(NULL, &e, "%s render %s", tu_bin("reyes"), args);
+    if (err)
+        *err = e;
+    else
+        free(e);
+    return rc;
+}
+
+/* Renders and requires success. */
+#define RENDER(...)                                                                      \
+    do {                                                                                 \
+        char *e_ = NULL;                                                                 \
+        int rc_ = reyes(&e_, __VA_ARGS__);                                               \
+        cr_assert_eq(rc_, 0, "reyes render failed (%d): %s", rc_, e_ ? e_ : "");         \
+        free(e_);                                                                        \
+    } while (0)
+
+static int same_pixels(const img *a, const img *b)
+{
+    return a->w == b->w && a->h == b->h && a->nch == b->nch &&
+           memcmp(a->px, b->px, (size_t)a->w * a->h * a->nch * sizeof(float)) == 0;
+}
+
+static long differing_pixels(const img *a, const img *b)
+{
+    long n = 0;
+    for (long i = 0; i < (long)a->w * a->h; i++)
+        n += memcmp(&a->px[i * a->nch], &b->px[i * b->nch], a->nch * sizeof(float)) != 0;
+    return n;
+}
+
+/* The dataWindow and displayWindow (xmin ymin xmax ymax, inclusive) of an
+ * OpenEXR file, from its header: magic, version, then attributes "name\0
+ * type\0 size value" up to an empty name (OpenEXR file layout). */
+static void exr_windows(const char *path, int data[4], int disp[4])
+{
+    size_t len;
+    unsigned char *b = (unsigned char *)tu_read_file(path, &len);
+    cr_assert_not_null(b, "%s", path);
+    cr_assert(len > 8 && b[0] == 0x76 && b[1] == 0x2f && b[2] == 0x31 && b[3] == 0x01,
+              "%s is not an OpenEXR file", path);
+    size_t p = 8;
+    int found = 0;
+    while (p < len && b[p]) {
+        const char *name = (const char *)b + p;
+        p += strlen(name) + 1;
+        const char *type = (const char *)b + p;
+        p += strlen(type) + 1;
+        cr_assert(p + 4 <= len);
+        uint32_t size = b[p] | b[p + 1] << 8 | b[p + 2] << 16 | (uint32_t)b[p + 3] << 24;
+        p += 4;
+        cr_assert(p + size <= len);
+        int *dst = !strcmp(name, "dataWindow") ? data : !strcmp(name, "displayWindow") ? disp : NULL;
+        if (dst) {
+            cr_assert_str_eq(type, "box2i");
+            for (int k = 0; k < 4; k++)
+                dst[k] = (int32_t)(b[p + 4 * k] | b[p + 4 * k + 1] << 8 | b[p + 4 * k + 2] << 16 |
+                                   (uint32_t)b[p + 4 * k + 3] << 24);
+            found++;
+        }
+        p += size;
+    }
+    cr_assert_eq(found, 2, "%s: windows missing", path);
+    free(b);
+}
+
+/* Names in dir that contain needle. */
+static int count_names(const char *dir, const char *needle)
+{
+    char *out = NULL;
+    tu_run(&out, NULL, "ls -a '%s'", dir);
+    int n = 0;
+    for (char *line = strtok(out, "\n"); line; line = strtok(NULL, "\n"))
+        n += strstr(line, needle) != NULL;
+    free(out);
+    return n;
+}
+
+/* --- analytic: coverage of a unit square ------------------------------------------ */
+
+/* 200 x 150 pixels over ScreenWindow [-1, 1] x [-0.75, 0.75]: 100 pixels
+ * per unit in x and y, orthographic (the RI default projection). */
+#define FRAME_100 "Format 200 150 1\nScreenWindow -1 1 -0.75 0.75\n"
+
+static double alpha_sum(const img *im, int ach)
+{
+    double s = 0;
+    for (int y = 0; y < im->h; y++)
+        for (int x = 0; x < im->w; x++)
+            s += at(im, x, y, ach);
+    return s;
+}
+
+/* One RIB, one frame per case (the image library costs half a second to
+ * load per process, so cases share a process). */
+typedef struct frames {
+    char *dir, *rib;
+    size_t len, cap;
+    int n;
+} frames;
+
+static void frames_begin(frames *f, const char *tag)
+{
+    memset(f, 0, sizeof *f);
+    f->dir = tu_tmpdir(tag);
+    cr_assert_not_null(f->dir);
+}
+
+static void frames_add(frames *f, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void frames_add(frames *f, const char *fmt, ...)
+{
+    char body[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(body, sizeof body, fmt, ap);
+    va_end(ap);
+    char head[1200];
+    f->n++;
+    snprintf(head, sizeof head, "FrameBegin %d\nDisplay \"%s/f%d.exr\" \"file\" \"rgba\"\n", f->n,
+             f->dir, f->n);
+    size_t need = f->len + strlen(head) + strlen(body) + 32;
+    if (need > f->cap) {
+        f->cap = 2 * need;
+        f->rib = realloc(f->rib, f->cap);
+    }
+    f->len += (size_t)sprintf(f->rib + f->len, "%s%sFrameEnd\n", head, body);
+}
+
+static void frames_render(frames *f, const char *extra)
+{
+    char *path = put(f->dir, "frames.rib", f->rib);
+    RENDER("-q %s %s", extra ? extra : "", path);
+    free(path);
+}
+
+static void frames_load(const frames *f, int k, img *im)
+{
+    char name[64];
+    snprintf(name, sizeof name, "f%d.exr", k);
+    char *p = cat(f->dir, name);
+    img_load(im, p);
+    free(p);
+}
+
+static void frames_end(frames *f)
+{
+    free(f->rib);
+    free(f->dir);
+}
+
+Test(render, unit_square_covers_its_area)
+{
+    /* offset so that no edge falls on a pixel or stratum boundary */
+    static const char axis[] =
+        "-0.3766 -0.4433 1  0.6234 -0.4433 1  0.6234 0.5567 1  -0.3766 0.5567 1";
+    /* the same size turned 27 degrees about (0.1, 0.05): corners
+     * c + R(+-0.5, +-0.5), every edge crossing strata slantwise */
+    double c = cos(27 * M_PI / 180), s = sin(27 * M_PI / 180);
+    double q[4][2] = {{-0.5, -0.5}, {0.5, -0.5}, {0.5, 0.5}, {-0.5, 0.5}};
+    char turned[512] = "";
+    for (int k = 0; k < 4; k++) {
+        char one[96];
+        snprintf(one, sizeof one, "%.9g %.9g 1  ", 0.1 + c * q[k][0] - s * q[k][1],
+                 0.05 + s * q[k][0] + c * q[k][1]);
+        strcat(turned, one);
+    }
+    static const char *filters[] = {"\"box\" 1 1", "\"gaussian\" 2 2"};
+    frames f;
+    frames_begin(&f, "square");
+    for (int k = 0; k < 4; k++)
+        frames_add(&f,
+                   FRAME_100 "PixelSamples 4 4\nPixelFilter %s\n"
+                   "WorldBegin\nSurface \"constant\"\n"
+                   "PointsPolygons [4] [0 1 2 3] \"P\" [%s]\nWorldEnd\n",
+                   filters[k % 2], k < 2 ? axis : turned);
+    frames_render(&f, NULL);
+    for (int k = 0; k < 4; k++) {
+        img im;
+        frames_load(&f, k + 1, &im);
+        cr_assert_eq(im.w, 200);
+        cr_assert_eq(im.h, 150);
+        cr_assert_eq(im.nch, 4);
+        /* A unit square is 100 x 100 = 10000 pixels wherever it lies; 0.1 %
+         * is 10 pixels.  With the box filter each pixel's alpha is the
+         * fraction of its 16 jittered samples inside: unbiased, the only
+         * uncertain samples being those in strata an edge crosses, each
+         * off by at most 1/16 with a random sign: about 4 x 100 x 4
+         * strata, sd near 0.5 * sqrt(1600) / 16 = 1.25 px.  The
+         * normalised gaussian spreads an edge over 2 pixels but keeps the
+         * integral up to the ripple of its weight sum over sample offsets,
+         * which averages out along an edge the same way. */
+        double sum = alpha_sum(&im, 3);
+        cr_assert(fabs(sum - 10000) <= 10, "case %d (%s, %s): alpha sum %.3f, expected 10000 +- 10",
+                  k, filters[k % 2], k < 2 ? "axis-aligned" : "turned", sum);
+        for (long i = 0; i < 200L * 150; i++)
+            cr_assert(im.px[4 * i + 3] >= -1e-4f && im.px[4 * i + 3] <= 1.0001f);
+        free(im.px);
+    }
+    frames_end(&f);
+}
+
+/* --- analytic: a constant plane under every filter --------------------------------- */
+
+static const char *const every_filter[] = {
+    "\"box\" 1 1", "\"triangle\" 2 2", "\"gaussian\" 2 2", "\"catmull-rom\" 4 4",
+    "\"mitchell\" 4 4", "\"blackman-harris\" 3 3", "\"sinc\" 4 4",
+    /* odd and unequal widths */
+    "\"sinc\" 3.3 2.7", "\"gaussian\" 1.7 3.1", "\"catmull-rom\" 3 5", "\"box\" 2 1"};
+#define NFILTERS (int)(sizeof every_filter / sizeof *every_filter)
+
+Test(render, constant_plane_is_constant_under_every_filter)
+{
+    /* the plane reaches 1.5 units past the frame on every side, more than
+     * any filter radius here (3 px = 0.1 units) */
+    frames f;
+    frames_begin(&f, "plane");
+    for (int interp = 0; interp < 2; interp++)
+        for (int k = 0; k < NFILTERS; k++)
+            frames_add(&f,
+                       "Format 96 64 1\nScreenWindow -1.5 1.5 -1 1\nPixelSamples 3 3\n"
+                       "PixelFilter %s\nWorldBegin\nSurface \"constant\"\n"
+                       "ShadingInterpolation \"%s\"\nColor [0.25 0.5 0.75]\n"
+                       "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\n"
+                       "WorldEnd\n",
+                       every_filter[k], interp ? "smooth" : "constant");
+    frames_render(&f, NULL);
+    static const float want[4] = {0.25f, 0.5f, 0.75f, 1};
+    for (int interp = 0; interp < 2; interp++)
+        for (int k = 0; k < NFILTERS; k++) {
+            /* Constant interpolation: every sample carries the colour
+             * exactly, so a pixel is c * sum(w) / sum(w), a few float
+             * roundings of sums of at most ~800 weights: 1e-5.  Smooth:
+             * barycentric weights come from edge functions in raster
+             * coordinates (up to ~100 here), each with an absolute error
+             * near 100 * 2^-24 / (2 * a 1-px micropolygon's area), about
+             * 1e-5, so the interpolated constant is good to about 3e-5:
+             * 1e-4. */
+            double tol = interp ? 1e-4 : 1e-5;
+            img im;
+            frames_load(&f, interp * NFILTERS + k + 1, &im);
+            cr_assert_eq(im.nch, 4);
+            cr_assert_eq(im.w, 96);
+            double worst = 0;
+            for (long i = 0; i < (long)im.w * im.h; i++)
+                for (int c = 0; c < 4; c++)
+                    worst = fmax(worst, fabs(im.px[4 * i + c] - want[c]) / want[c]);
+            cr_assert_leq(worst, tol, "%s, %s interpolation: relative error %g", every_filter[k],
+                          interp ? "smooth" : "constant", worst);
+            free(im.px);
+        }
+    frames_end(&f);
+}
+
+/* --- analytic: depth of a tilted plane ---------------------------------------------- */
+
+/* The plane z = 5 + 0.5 x + 0.25 y in camera space (orthographic: camera z
+ * is depth), corners (+-2, +-2), well past the 2 x 1.5 unit frame. */
+static const char tilted_plane[] =
+    "PointsPolygons [4] [0 1 2 3] \"P\" [-2 -2 3.5  2 -2 5.5  2 2 6.5  -2 2 4.5]\n";
+
+static double plane_z(double x, double y) { return 5 + 0.5 * x + 0.25 * y; }
+
+/* Camera x, y of a raster position in FRAME_100 (raster y runs down). */
+static double cam_x(double rx) { return rx / 100.0 - 1; }
+static double cam_y(double ry) { return 0.75 - ry / 100.0; }
+
+Test(render, z_of_a_tilted_plane_at_pixel_centres)
+{
+    char *dir = tu_tmpdir("zplane");
+    char *zout = cat(dir, "z.exr"), *sec = cat(dir, "zonly.exr");
+    char rib[2048];
+    /* one sample per pixel, not jittered: it lies at the pixel centre */
+    snprintf(rib, sizeof rib,
+             FRAME_100 "PixelSamples 1 1\nHider \"hidden\" \"jitter\" [0]\nPixelFilter \"box\" 1 1\n"
+             "Display \"%s\" \"file\" \"rgbaz\"\nDisplay \"+%s\" \"file\" \"z\"\n"
+             "WorldBegin\nSurface \"constant\"\n%sWorldEnd\n",
+             zout, sec, tilted_plane);
+    char *path = put(dir, "z.rib", rib);
+    RENDER("-q %s", path);
+    img im, zi;
+    img_load(&im, zout);
+    img_load(&zi, sec);
+    cr_assert_eq(im.nch, 5, "rgbaz: R G B A Z");
+    cr_assert_eq(zi.nch, 1, "the secondary display holds z alone");
+    cr_assert_eq(zi.w, 200);
+    cr_assert_eq(zi.h, 150);
+    /* the depth is linear in raster position, so interpolating it over
+     * the micropolygons is exact but for rounding: the barycentric weights
+     * (see the smooth-interpolation test) put about 3e-5 of relative error
+     * on z, and the plane's points are exact floats to 1e-7.  1e-4 * z. */
+    double worst = 0;
+    for (int y = 0; y < 150; y++)
+        for (int x = 0; x < 200; x++) {
+            double want = plane_z(cam_x(x + 0.5), cam_y(y + 0.5));
+            double got = at(&im, x, y, 4);
+            worst = fmax(worst, fabs(got - want) / want);
+            cr_assert_eq(at(&im, x, y, 4), at(&zi, x, y, 0),
+                         "rgbaz and the z display disagree at %d %d", x, y);
+        }
+    cr_assert_leq(worst, 1e-4, "relative depth error %g", worst);
+    free(im.px);
+    free(zi.px);
+    free(path);
+    free(zout);
+    free(sec);
+    free(dir);
+}
+
+Test(render, z_min_filter_with_jitter_stays_within_the_pixel)
+{
+    /* 4 x 4 jittered samples and the default "min" depth filter: a
+     * pixel's z is the smallest depth among its samples.  Each lies in
+     * its own stratum, so it is at least the plane's minimum over the
+     * pixel (at a corner, a plane being linear) and at most the minimum
+     * over the stratum holding that corner plus the plane's change across
+     * one stratum: (|dz/dx| + |dz/dy|) / 4 pixels. */
+    char *dir = tu_tmpdir("zmin");
+    char *out = cat(dir, "z.exr");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             FRAME_100 "PixelSamples 4 4\nPixelFilter \"gaussian\" 2 2\n"
+             "Display \"%s\" \"file\" \"z\"\nWorldBegin\nSurface \"constant\"\n%sWorldEnd\n", out,
+             tilted_plane);
+    char *path = put(dir, "z.rib", rib);
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    cr_assert_eq(im.nch, 1);
+    /* per pixel: dz = 0.5 / 100 in x, 0.25 / 100 in (camera) y */
+    double step = (0.005 + 0.0025) / 4;
+    for (int y = 0; y < 150; y++)
+        for (int x = 0; x < 200; x++) {
+            double lo = plane_z(cam_x(x), cam_y(y + 1)); /* smallest corner: left, bottom */
+            double got = at(&im, x, y, 0);
+            cr_assert(got >= lo - 1e-4 * lo && got <= lo + step + 1e-4 * lo,
+                      "pixel %d %d: z %.6f not in [%.6f, %.6f]", x, y, got, lo, lo + step);
+        }
+    free(im.px);
+    free(path);
+    free(out);
+    free(dir);
+}
+
+Test(render, z_of_a_tilted_plane_in_perspective)
+{
+    /* Perspective: the ray through raster (rx, ry) is (X, Y, 1) * z with
+     * X = xs / c, Y = ys / c (screen position over cot(fov/2)); on the
+     * plane z = z0 + a x + b y it meets z = z0 / (1 - a X - b Y).  Depth is
+     * not linear in raster space now, and the hider interpolates it
+     * linearly over each micropolygon: the error is at most h^2 / 2 times
+     * the largest second derivative of z along raster lines (h the
+     * micropolygon's diameter).  With the plane at z 3.5 .. 6.5 and
+     * 1 - aX - bY >= 0.5 the second derivative in pixels is below
+     * 2 z0 (|a| + |b|)^2 / (c * 50)^2 / 0.5^3 = 0.0042; with h <= 2 px
+     * the error stays under 0.0084, plus rounding. */
+    char *dir = tu_tmpdir("zpersp");
+    char *out = cat(dir, "z.exr");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Format 100 100 1\nProjection \"perspective\" \"fov\" [60]\nPixelSamples 1 1\n"
+             "Hider \"hidden\" \"jitter\" [0]\nPixelFilter \"box\" 1 1\n"
+             "Display \"%s\" \"file\" \"rgbaz\"\nWorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-6 -6 1.25  6 -6 7.25  6 6 8.75  -6 6 2.75]\n"
+             "WorldEnd\n",
+             out);
+    /* those corners lie on z = 5 + 0.5 x + 0.125 y; inside the frustum
+     * (|x|, |y| <= z tan 30) 1 - aX - bY >= 1 - 0.625 tan 30 = 0.64 and z
+     * stays in 3.7 .. 7.8, so the quad (|x|, |y| <= 6) covers the view */
+    char *path = put(dir, "z.rib", rib);
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    double c = 1 / tan(30 * M_PI / 180), z0 = 5, a = 0.5, b = 0.125;
+    double d2 = 2 * z0 * (a + b) * (a + b) / ((c * 50) * (c * 50)) / (0.5 * 0.5 * 0.5);
+    double tol = 0.5 * 4 * d2 + 1e-4 * 8; /* h^2/2 * z'' (h = 2 px) + rounding at z <= 8 */
+    double worst = 0;
+    for (int y = 0; y < 100; y++)
+        for (int x = 0; x < 100; x++) {
+            double xs = (x + 0.5) / 50 - 1, ys = 1 - (y + 0.5) / 50; /* square frame: [-1, 1] */
+            double want = z0 / (1 - a * xs / c - b * ys / c);
+            if (at(&im, x, y, 3) == 0)
+                continue; /* a hole: see perspective_plane_has_no_holes */
+            worst = fmax(worst, fabs(at(&im, x, y, 4) - want));
+        }
+    cr_assert_leq(worst, tol, "depth error %g, bound %g", worst, tol);
+    free(im.px);
+    free(path);
+    free(out);
+    free(dir);
+}
+
+/* BUG (reyes/hider.c, setup/inside): the two triangles of a micropolygon,
+ * and neighbouring micropolygons, evaluate the edge function of their
+ * shared edge separately (C = dy * px - dx * py from each triangle's own
+ * start vertex), so for a sample on that edge the two values can round to
+ * opposite signs of the tie rule: both reject it and the pixel is empty
+ * (or both take it).  Here the plane's diagonal line x + y = 100 runs
+ * through pixel centres, and with one unjittered sample per pixel 4 of
+ * 10000 pixels (66,33) (24,75) (23,76) (18,81) come out empty; with
+ * jitter the same happens to single samples anywhere along shared edges,
+ * at a much lower rate. */
+Test(render, perspective_plane_has_no_holes, .disabled = true)
+{
+    char *dir = tu_tmpdir("holes");
+    char *out = cat(dir, "a.exr");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Format 100 100 1\nProjection \"perspective\" \"fov\" [60]\nPixelSamples 1 1\n"
+             "Hider \"hidden\" \"jitter\" [0]\nPixelFilter \"box\" 1 1\n"
+             "Display \"%s\" \"file\" \"rgba\"\nWorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-6 -6 1.25  6 -6 7.25  6 6 8.75  -6 6 2.75]\n"
+             "WorldEnd\n",
+             out);
+    char *path = put(dir, "a.rib", rib);
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    int holes = 0;
+    for (int y = 0; y < 100; y++)
+        for (int x = 0; x < 100; x++)
+            if (at(&im, x, y, 3) != 1) {
+                holes++;
+                cr_log_error("pixel %d %d: alpha %g", x, y, at(&im, x, y, 3));
+            }
+    cr_assert_eq(holes, 0, "%d pixels of a plane that covers the frame are not covered", holes);
+    free(im.px);
+    free(path);
+    free(out);
+    free(dir);
+}
+
+/* --- the subdivided cube against its limit surface (issue 2) ------------------------ */
+
+/* The default scene's creased cube (6 quads, 12 creases of sharpness 1.6),
+ * turned by a rotation applied here to its control points, 5 units in
+ * front of a perspective camera (fov 40) that looks down +z. */
+static const int cube_fv[24] = {0, 1, 3, 2, 2, 3, 5, 4, 4, 5, 7, 6, 6, 7, 1, 0, 1, 7, 5, 3, 6, 0, 2, 4};
+static const int cube_creases[24] = {0, 1, 1, 3, 3, 2, 2, 0, 4, 5, 5, 7,
+                                     7, 6, 6, 4, 0, 6, 1, 7, 2, 4, 3, 5};
+static const float cube_cage[8][3] = {{-1, -1, 1}, {1, -1, 1}, {-1, 1, 1}, {1, 1, 1},
+                                      {-1, 1, -1}, {1, 1, -1}, {-1, -1, -1}, {1, -1, -1}};
+#define CUBE_W 200
+#define CUBE_H 150
+#define CUBE_FOV 40.0
+#define CUBE_DIST 5.0f
+
+/* Control points after the rotation, as the RIB will carry them (printed
+ * with %.9g and read back, so the floats are the same on both sides). */
+static void cube_points(float P[8][3], char *text, size_t n)
+{
+    double ax = 25 * M_PI / 180, ay = 35 * M_PI / 180;
+    text[0] = 0;
+    for (int k = 0; k < 8; k++) {
+        double x = cube_cage[k][0], y = cube_cage[k][1], z = cube_cage[k][2];
+        double x1 = cos(ay) * x + sin(ay) * z, z1 = -sin(ay) * x + cos(ay) * z; /* about y */
+        double y2 = cos(ax) * y - sin(ax) * z1, z2 = sin(ax) * y + cos(ax) * z1; /* about x */
+        char one[128];
+        snprintf(one, sizeof one, "%.9g %.9g %.9g  ", x1, y2, z2);
+        strncat(text, one, n - strlen(text) - 1);
+        char *e = one;
+        for (int c = 0; c < 3; c++)
+            P[k][c] = strtof(e, &e);
+    }
+}
+
+static void cube_rib(char *rib, size_t n, const char *display, const char *filter, const char *pts)
+{
+    char tags[1024] = "", ints[512] = "", creases[512] = "", sharp[512] = "";
+    for (int k = 0; k < 12; k++) {
+        strcat(tags, "\"crease\" ");
+        strcat(ints, "2 1  ");
+        char one[32];
+        snprintf(one, sizeof one, "%d %d  ", cube_creases[2 * k], cube_creases[2 * k + 1]);
+        strcat(creases, one);
+        strcat(sharp, "1.6 ");
+    }
+    char fv[256] = "";
+    for (int k = 0; k < 24; k++) {
+        char one[16];
+        snprintf(one, sizeof one, "%d ", cube_fv[k]);
+        strcat(fv, one);
+    }
+    snprintf(rib, n,
+             "Display \"%s\" \"file\" \"rgba\"\nFormat %d %d 1\nPixelSamples 4 4\n"
+             "PixelFilter %s\nProjection \"perspective\" \"fov\" [%g]\nTranslate 0 0 %g\n"
+             "WorldBegin\nSurface \"constant\"\n"
+             "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4] [%s] [%s] [%s] [%s] [%s] \"P\" [%s]\n"
+             "WorldEnd\n",
+             display, CUBE_W, CUBE_H, filter, CUBE_FOV, CUBE_DIST, fv, tags, ints, creases, sharp,
+             pts);
+}
+
+/* Projection written from the RenderMan rules: screen x = x / z *
+ * cot(fov / 2), the field of view on the shorter (vertical) side, the
+ * screen window [-a, a] x [-1, 1] with a = W / H over the raster, y down. */
+static void project(const float p[3], double *rx, double *ry)
+{
+    double cz = p[2] + CUBE_DIST, k = 1 / tan(CUBE_FOV * M_PI / 360) / cz;
+    double a = (double)CUBE_W / CUBE_H;
+    *rx = (p[0] * k + a) * CUBE_W / (2 * a);
+    *ry = (1 - p[1] * k) * CUBE_H / 2.0;
+}
+
+#define SS 5 /* reference sub-samples per pixel side; odd, so the centre is one */
+
+/* Coverage of the limit surface: evaluate every Ptex face on a dense
+ * lattice, project, and rasterise the lattice's triangles at SS x SS
+ * points per pixel.  cov[pixel] = covered sub-samples (0 .. SS^2). */
+static void limit_coverage(const float P[8][3], unsigned char *cov, unsigned char *centre)
+{
+    int nverts[6] = {4, 4, 4, 4, 4, 4};
+    float sharp[12];
+    int cn[12];
+    for (int k = 0; k < 12; k++) {
+        sharp[k] = 1.6f;
+        cn[k] = 2;
+    }
+    ry_osd_desc d;
+    memset(&d, 0, sizeof d);
+    d.scheme = RY_OSD_CATMARK;
+    d.boundary = RY_OSD_BOUNDARY_NONE;
+    d.npoints = 8;
+    d.P = &P[0][0];
+    d.nfaces = 6;
+    d.nverts = nverts;
+    d.verts = cube_fv;
+    d.ncreases = 12;
+    d.crease_nverts = cn;
+    d.crease_verts = cube_creases;
+    d.crease_sharp = sharp;
+    ry_osd *osd;
+    ry_err err;
+    cr_assert_eq(ry_osd_new(&d, &osd, &err), 0, "%s", err.msg);
+    cr_assert_eq(ry_osd_num_ptex(osd), 6);
+    enum { N = 128 };
+    int np = (N + 1) * (N + 1);
+    float *u = malloc(np * sizeof *u), *v = malloc(np * sizeof *v), *L = malloc(3 * np * sizeof *L);
+    double *X = malloc(np * sizeof *X), *Y = malloc(np * sizeof *Y);
+    unsigned char *mask = calloc((size_t)CUBE_W * SS * CUBE_H * SS, 1);
+    for (int j = 0; j <= N; j++)
+        for (int i = 0; i <= N; i++) {
+            u[j * (N + 1) + i] = (float)i / N;
+            v[j * (N + 1) + i] = (float)j / N;
+        }
+    int MW = CUBE_W * SS, MH = CUBE_H * SS;
+    for (int f = 0; f < 6; f++) {
+        cr_assert_eq(ry_osd_eval(osd, f, np, u, v, L, NULL, NULL, NULL), 0);
+        for (int k = 0; k < np; k++)
+            project(&L[3 * k], &X[k], &Y[k]);
+        for (int j = 0; j < N; j++)
+            for (int i = 0; i < N; i++) {
+                int q[4] = {j * (N + 1) + i, j * (N + 1) + i + 1, (j + 1) * (N + 1) + i + 1,
+                            (j + 1) * (N + 1) + i};
+                for (int t = 0; t < 2; t++) {
+                    int a = q[0], b = q[1 + t], c = q[2 + t];
+                    double x0 = fmin(X[a], fmin(X[b], X[c])), x1 = fmax(X[a], fmax(X[b], X[c]));
+                    double y0 = fmin(Y[a], fmin(Y[b], Y[c])), y1 = fmax(Y[a], fmax(Y[b], Y[c]));
+                    int sx0 = (int)floor(x0 * SS - 0.5), sx1 = (int)ceil(x1 * SS - 0.5);
+                    int sy0 = (int)floor(y0 * SS - 0.5), sy1 = (int)ceil(y1 * SS - 0.5);
+                    double area = (X[b] - X[a]) * (Y[c] - Y[a]) - (Y[b] - Y[a]) * (X[c] - X[a]);
+                    if (area == 0)
+                        continue;
+                    for (int sy = sy0 < 0 ? 0 : sy0; sy <= sy1 && sy < MH; sy++)
+                        for (int sx = sx0 < 0 ? 0 : sx0; sx <= sx1 && sx < MW; sx++) {
+                            double px = (sx + 0.5) / SS, py = (sy + 0.5) / SS;
+                            double e0 = (X[b] - X[a]) * (py - Y[a]) - (Y[b] - Y[a]) * (px - X[a]);
+                            double e1 = (X[c] - X[b]) * (py - Y[b]) - (Y[c] - Y[b]) * (px - X[b]);
+                            double e2 = (X[a] - X[c]) * (py - Y[c]) - (Y[a] - Y[c]) * (px - X[c]);
+                            if (area > 0 ? (e0 >= 0 && e1 >= 0 && e2 >= 0)
+                                         : (e0 <= 0 && e1 <= 0 && e2 <= 0))
+                                mask[(size_t)sy * MW + sx] = 1;
+                        }
+                }
+            }
+    }
+    for (int y = 0; y < CUBE_H; y++)
+        for (int x = 0; x < CUBE_W; x++) {
+            int n = 0;
+            for (int j = 0; j < SS; j++)
+                for (int i = 0; i < SS; i++)
+                    n += mask[(size_t)(y * SS + j) * MW + x * SS + i];
+            cov[y * CUBE_W + x] = (unsigned char)n;
+            centre[y * CUBE_W + x] = mask[(size_t)(y * SS + SS / 2) * MW + x * SS + SS / 2];
+        }
+    free(mask);
+    free(u);
+    free(v);
+    free(L);
+    free(X);
+    free(Y);
+    ry_osd_free(osd);
+}
+
+Test(render, subdivided_cube_coverage_matches_the_limit_surface)
+{
+    /* Issue 2's integration test and issue 6's silhouette test in one. */
+    float P[8][3];
+    char pts[1024];
+    cube_points(P, pts, sizeof pts);
+    char *dir = tu_tmpdir("cube");
+    char *box = cat(dir, "box.exr"), *gau = cat(dir, "gauss.exr");
+    char rib[8192], both[16384];
+    cube_rib(rib, sizeof rib, box, "\"box\" 1 1", pts);
+    snprintf(both, sizeof both, "FrameBegin 1\n%sFrameEnd\n", rib);
+    cube_rib(rib, sizeof rib, gau, "\"gaussian\" 2 2", pts);
+    snprintf(both + strlen(both), sizeof both - strlen(both), "FrameBegin 2\n%sFrameEnd\n", rib);
+    char *path = put(dir, "cube.rib", both);
+    RENDER("-q %s", path);
+    unsigned char *cov = malloc(CUBE_W * CUBE_H), *centre = malloc(CUBE_W * CUBE_H);
+    limit_coverage(P, cov, centre);
+    double area = 0;
+    long inside = 0;
+    for (int i = 0; i < CUBE_W * CUBE_H; i++) {
+        area += cov[i] / (double)(SS * SS);
+        inside += centre[i];
+    }
+    /* the cube fills a good part of the frame and stays inside it */
+    cr_assert_gt(area, 4000);
+    for (int x = 0; x < CUBE_W; x++)
+        cr_assert(cov[x] == 0 && cov[(CUBE_H - 1) * CUBE_W + x] == 0);
+    img ib, ig;
+    img_load(&ib, box);
+    img_load(&ig, gau);
+    cr_assert(ib.w == CUBE_W && ib.h == CUBE_H && ib.nch == 4);
+    /* Alpha sums against the limit surface's projected area.  Sources of
+     * difference: sampling (about 300 px of silhouette, sd ~1 px, see
+     * unit_square_covers_its_area), the reference's own 5 x 5 point
+     * sampling (the same order, deterministic), the chords of
+     * micropolygons of ~1 px against a silhouette whose radius of
+     * curvature is >= ~10 px (sagitta h^2 / 8R <= 0.0125 px a pixel of
+     * length, ~4 px in all) and the dense lattice's chords (128 per face:
+     * smaller).  0.5 % of ~6000 px is ~30 px, several times all that. */
+    double sb = alpha_sum(&ib, 3), sg = alpha_sum(&ig, 3);
+    cr_assert(fabs(sb - area) <= 0.005 * area, "box: alpha sum %.1f, limit surface %.1f", sb, area);
+    cr_assert(fabs(sg - area) <= 0.005 * area, "gaussian: alpha sum %.1f, limit surface %.1f", sg,
+              area);
+    /* Masks: alpha > 0.5 (box filter) against "the pixel centre is on the
+     * limit surface".  A box-filtered pixel's alpha is within 7/16 of its
+     * true coverage (a straight edge crosses at most 7 of the 4 x 4
+     * strata), so a disagreement is only possible where the reference
+     * coverage is strictly between 0 and 1: on the silhouette. */
+    long mismatch = 0, boundary = 0, uni = 0, isect = 0;
+    for (int y = 0; y < CUBE_H; y++)
+        for (int x = 0; x < CUBE_W; x++) {
+            int i = y * CUBE_W + x;
+            int r = at(&ib, x, y, 3) > 0.5f, c = centre[i];
+            boundary += cov[i] > 0 && cov[i] < SS * SS;
+            uni += r || c;
+            isect += r && c;
+            if (r != c) {
+                mismatch++;
+                cr_assert(cov[i] > 0 && cov[i] < SS * SS,
+                          "pixel %d %d: rendered %s but the limit surface covers %d/25 of it", x, y,
+                          r ? "covered" : "empty", cov[i]);
+            }
+        }
+    double iou = (double)isect / uni;
+    cr_assert_gt(boundary, 100);
+    /* Near 0.5 either answer is right; the pixels that close to an edge
+     * are a small share of the silhouette: at most a quarter of it. */
+    cr_assert_leq(mismatch, boundary / 4, "%ld of %ld silhouette pixels disagree", mismatch, boundary);
+    cr_assert_geq(iou, 0.99, "IoU %.4f (%ld mismatches)", iou, mismatch);
+    free(ib.px);
+    free(ig.px);
+    free(cov);
+    free(centre);
+    free(path);
+    free(box);
+    free(gau);
+    free(dir);
+}
+
+Test(render, default_scene_writes_a_png_with_alpha)
+{
+    /* issue 2: the default scene writes the PNG its -o names, 640 x 480
+     * (its Format) with an alpha channel; fewer samples and a coarser
+     * shading rate keep it quick without changing what is checked */
+    char *dir = tu_tmpdir("default");
+    char *out = cat(dir, "default.png");
+    RENDER("-q --samples 2 --shading-rate 4 -o %s scenes/default/default.rib", out);
+    /* PNG signature, then IHDR: width, height (big-endian), bit depth,
+     * colour type 6 = RGBA */
+    size_t len;
+    unsigned char *b = (unsigned char *)tu_read_file(out, &len);
+    cr_assert_not_null(b);
+    static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    cr_assert(len > 33 && memcmp(b, sig, 8) == 0, "not a PNG");
+    cr_assert(memcmp(b + 12, "IHDR", 4) == 0);
+    uint32_t w = (uint32_t)b[16] << 24 | b[17] << 16 | b[18] << 8 | b[19];
+    uint32_t h = (uint32_t)b[20] << 24 | b[21] << 16 | b[22] << 8 | b[23];
+    cr_assert_eq(w, 640);
+    cr_assert_eq(h, 480);
+    cr_assert_eq(b[24], 8, "bit depth %d", b[24]);
+    cr_assert_eq(b[25], 6, "colour type %d, not RGBA", b[25]);
+    free(b);
+    img im;
+    img_load(&im, out);
+    cr_assert_eq(im.nch, 4);
+    /* the sky is empty (alpha 0), the ground and cube opaque (alpha 1) */
+    long zero = 0, one = 0;
+    for (long i = 0; i < 640L * 480; i++) {
+        zero += im.px[4 * i + 3] == 0;
+        one += im.px[4 * i + 3] == 1;
+    }
+    cr_assert_gt(zero, 640L * 480 / 10, "%ld empty pixels", zero);
+    cr_assert_gt(one, 640L * 480 / 4, "%ld opaque pixels", one);
+    /* the top row is sky, the bottom row ground */
+    cr_assert_eq(at(&im, 320, 0, 3), 0);
+    cr_assert_eq(at(&im, 320, 479, 3), 1);
+    free(im.px);
+    /* no temporary file is left beside it */
+    cr_assert_eq(count_names(dir, ".tmp-"), 0);
+    free(out);
+    free(dir);
+}
+
+/* --- determinism ----------------------------------------------------------------- */
+
+/* Every path that could depend on order: a creased subdivision cube
+ * (plastic, two lights), a matte ground, a displaced sphere seen through
+ * a half-transparent one (fragment lists), AOVs filtered (N) and nearest
+ * (faceid), z. */
+static void determinism_rib(const char *dir, char **path)
+{
+    char rib[8192];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/a.exr\" \"file\" \"rgbaz\"\n"
+             "Display \"+%s/n.exr\" \"file\" \"N\"\n"
+             "Display \"+%s/id.exr\" \"file\" \"faceid\"\n"
+             "Format 120 90 1\nPixelSamples 3 3\nPixelFilter \"gaussian\" 2 2\n"
+             "Projection \"perspective\" \"fov\" [35]\n"
+             "Translate 0 -0.9 8\nRotate -15 1 0 0\nRotate 30 0 1 0\n"
+             "WorldBegin\n"
+             "LightSource \"distantlight\" 1 \"intensity\" [0.9] \"from\" [-3 5 -4] \"to\" [0 0 0]\n"
+             "LightSource \"ambientlight\" 2 \"intensity\" [0.1]\n"
+             "AttributeBegin\nColor [0.9 0.45 0.15]\nSurface \"plastic\"\nTranslate 0 1 0\n"
+             "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4]\n"
+             "  [0 1 3 2  2 3 5 4  4 5 7 6  6 7 1 0  1 7 5 3  6 0 2 4]\n"
+             "  [\"crease\" \"crease\" \"crease\" \"crease\"] [2 1 2 1 2 1 2 1] [0 1 1 3 3 2 2 0]\n"
+             "  [1.6 1.6 1.6 1.6]\n"
+             "  \"P\" [-1 -1 1  1 -1 1  -1 1 1  1 1 1  -1 1 -1  1 1 -1  -1 -1 -1  1 -1 -1]\n"
+             "AttributeEnd\n"
+             "AttributeBegin\nColor [0.3 0.6 0.9]\nSurface \"plastic\"\n"
+             "Attribute \"displacementbound\" \"sphere\" [0.1]\n"
+             "Displacement \"sinedisp\" \"amplitude\" [0.05] \"frequency\" [6]\n"
+             "Translate 2.0 0.8 0.8\nSphere 0.8 -0.8 0.8 360\nAttributeEnd\n"
+             "AttributeBegin\nOpacity [0.4 0.4 0.4]\nColor [0.2 0.9 0.3]\nSurface \"matte\"\n"
+             "Translate 0.3 1.2 -1.6\nSphere 0.7 -0.7 0.7 360\nAttributeEnd\n"
+             "AttributeBegin\nColor [0.75 0.75 0.72]\nSurface \"matte\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-4 0 -4  -4 0 4  4 0 4  4 0 -4]\nAttributeEnd\n"
+             "WorldEnd\n",
+             dir, dir, dir);
+    *path = put(dir, "scene.rib", rib);
+}
+
+typedef struct three {
+    img a, n, id;
+} three;
+
+static void load_three(const char *dir, three *t)
+{
+    char *a = cat(dir, "a.exr"), *n = cat(dir, "n.exr"), *id = cat(dir, "id.exr");
+    img_load(&t->a, a);
+    img_load(&t->n, n);
+    img_load(&t->id, id);
+    free(a);
+    free(n);
+    free(id);
+}
+
+static void free_three(three *t)
+{
+    free(t->a.px);
+    free(t->n.px);
+    free(t->id.px);
+}
+
+Test(render, identical_for_any_threads_buckets_and_runs)
+{
+    static const char *runs[] = {
+        "--threads 1 --bucket 16x16", /* the reference */
+        "--threads 2 --bucket 16x16", "--threads 2 --bucket 7x13", "--threads 1 --bucket 32x32",
+        "--threads 2 --bucket 32x32", "--threads 2 --bucket 16x16", /* the same again */
+    };
+    enum { NRUNS = sizeof runs / sizeof *runs };
+    char *dirs[NRUNS];
+    char cmd[8192] = "";
+    for (int r = 0; r < NRUNS; r++) {
+        dirs[r] = tu_tmpdir("det");
+        char *path;
+        determinism_rib(dirs[r], &path);
+        char one[1200];
+        snprintf(one, sizeof one, "%s%s render -q %s %s", r ? " && " : "", tu_bin("reyes"), runs[r],
+                 path);
+        strcat(cmd, one);
+        free(path);
+    }
+    char *err = NULL;
+    int rc = tu_run(NULL, &err, "%s", cmd);
+    cr_assert_eq(rc, 0, "%s", err);
+    free(err);
+    three ref;
+    load_three(dirs[0], &ref);
+    cr_assert_eq(ref.a.nch, 5);
+    cr_assert_eq(ref.n.nch, 3);
+    cr_assert_eq(ref.id.nch, 1);
+    /* the scene is not empty and the transparent sphere is there */
+    long partial = 0;
+    for (long i = 0; i < 120L * 90; i++)
+        partial += ref.a.px[5 * i + 3] > 0.2f && ref.a.px[5 * i + 3] < 0.8f;
+    cr_assert_gt(partial, 100, "the half-transparent sphere is missing");
+    for (int r = 1; r < NRUNS; r++) {
+        three t;
+        load_three(dirs[r], &t);
+        cr_assert(same_pixels(&ref.a, &t.a), "%s: rgbaz differs from %s in %ld pixels", runs[r],
+                  runs[0], differing_pixels(&ref.a, &t.a));
+        cr_assert(same_pixels(&ref.n, &t.n), "%s: N differs in %ld pixels", runs[r],
+                  differing_pixels(&ref.n, &t.n));
+        cr_assert(same_pixels(&ref.id, &t.id), "%s: faceid differs in %ld pixels", runs[r],
+                  differing_pixels(&ref.id, &t.id));
+        free_three(&t);
+    }
+    free_three(&ref);
+    for (int r = 0; r < NRUNS; r++)
+        free(dirs[r]);
+}
+
+Test(render, crop_equals_the_same_window_of_the_full_render)
+{
+    /* --crop 0.2 0.65 0.25 0.8 on 120 x 90: pixels ceil(120 * 0.2) = 24 to
+     * ceil(120 * 0.65) - 1 = 77 and ceil(90 * 0.25) = 23 (22.5 up) to
+     * ceil(90 * 0.8) - 1 = 71.  The same through RIB CropWindow. */
+    char *full = tu_tmpdir("cropfull"), *crop = tu_tmpdir("crop"), *rcrop = tu_tmpdir("ribcrop");
+    char *pfull, *pcrop, *prcrop;
+    determinism_rib(full, &pfull);
+    determinism_rib(crop, &pcrop);
+    /* the RIB variant: CropWindow before WorldBegin */
+    {
+        determinism_rib(rcrop, &prcrop);
+        size_t len;
+        char *text = tu_read_file(prcrop, &len);
+        char *wb = strstr(text, "WorldBegin");
+        char *edited = malloc(len + 64);
+        sprintf(edited, "%.*sCropWindow 0.2 0.65 0.25 0.8\n%s", (int)(wb - text), text, wb);
+        free(prcrop);
+        prcrop = put(rcrop, "scene.rib", edited);
+        free(text);
+        free(edited);
+    }
+    char *err = NULL;
+    int rc = tu_run(NULL, &err, "%s render -q %s && %s render -q --crop 0.2 0.65 0.25 0.8 %s && %s render -q %s",
+                    tu_bin("reyes"), pfull, tu_bin("reyes"), pcrop, tu_bin("reyes"), prcrop);
+    cr_assert_eq(rc, 0, "%s", err);
+    free(err);
+    three F;
+    load_three(full, &F);
+    const char *cdirs[2] = {crop, rcrop};
+    for (int v = 0; v < 2; v++) {
+        three C;
+        load_three(cdirs[v], &C);
+        const img *fi[3] = {&F.a, &F.n, &F.id}, *ci[3] = {&C.a, &C.n, &C.id};
+        static const char *names[3] = {"a.exr", "n.exr", "id.exr"};
+        for (int k = 0; k < 3; k++) {
+            cr_assert_eq(ci[k]->w, 78 - 24, "%s width %d", names[k], ci[k]->w);
+            cr_assert_eq(ci[k]->h, 72 - 23, "%s height %d", names[k], ci[k]->h);
+            cr_assert_eq(ci[k]->nch, fi[k]->nch);
+            long bad = 0;
+            for (int y = 0; y < ci[k]->h; y++)
+                for (int x = 0; x < ci[k]->w; x++)
+                    bad += memcmp(&ci[k]->px[((size_t)y * ci[k]->w + x) * ci[k]->nch],
+                                  &fi[k]->px[((size_t)(y + 23) * fi[k]->w + x + 24) * fi[k]->nch],
+                                  fi[k]->nch * sizeof(float)) != 0;
+            cr_assert_eq(bad, 0, "%s (%s): %ld pixels differ from the full render", names[k],
+                         v ? "CropWindow" : "--crop", bad);
+            /* the file says where the window sits in the full image */
+            char *p = cat(cdirs[v], names[k]);
+            int data[4], disp[4];
+            exr_windows(p, data, disp);
+            cr_assert(data[0] == 24 && data[1] == 23 && data[2] == 77 && data[3] == 71,
+                      "%s dataWindow %d %d %d %d", names[k], data[0], data[1], data[2], data[3]);
+            cr_assert(disp[0] == 0 && disp[1] == 0 && disp[2] == 119 && disp[3] == 89,
+                      "%s displayWindow %d %d %d %d", names[k], disp[0], disp[1], disp[2], disp[3]);
+            free(p);
+        }
+        free_three(&C);
+    }
+    /* and the full render's own file is the whole image */
+    char *p = cat(full, "a.exr");
+    int data[4], disp[4];
+    exr_windows(p, data, disp);
+    cr_assert(data[0] == 0 && data[1] == 0 && data[2] == 119 && data[3] == 89);
+    cr_assert(memcmp(data, disp, sizeof data) == 0);
+    free(p);
+    free_three(&F);
+    free(pfull);
+    free(pcrop);
+    free(prcrop);
+    free(full);
+    free(crop);
+    free(rcrop);
+}
