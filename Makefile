@@ -61,6 +61,7 @@ REYES_CXX  := reyes/osd_shim.cpp
 IMG_SHIM   := reyes/imgout_oiio.cpp
 TEST_SRC   := $(wildcard tests/t_*.c) tests/testutil.c tests/json.c
 BENCH_SRC  := $(wildcard tests/bench/*.c)
+TSAN_SRC   := tests/tsan/tsan_driver.c
 FUZZ_SRC   := $(wildcard tests/fuzz/fuzz_*.c)
 EXAMPLE_SH := $(wildcard shaders/examples/*.c)
 
@@ -75,7 +76,7 @@ SHADER_SO := $(patsubst shaders/examples/%.c,$(B)/shaders/%.so,$(EXAMPLE_SH))
 IMG_SO    := $(B)/lib/reyes_oiio.so
 BENCH_EXE := $(patsubst tests/bench/%.c,$(B)/bench/%,$(BENCH_SRC))
 
-ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_MAIN) $(TEST_SRC) $(BENCH_SRC))
+ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_MAIN) $(TEST_SRC) $(BENCH_SRC) $(TSAN_SRC))
 -include $(ALL_OBJ:.o=.d)
 
 # ---------------------------------------------------------------------------
@@ -98,8 +99,22 @@ TEST_ENV := REYES_BIN=$(REYES_EXE) PTEX_BIN=$(PTEX_EXE) REYES_SHADER_DIR=$(B)/sh
             REYES_BUILD=$(B) ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
             LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
             UBSAN_OPTIONS=print_stacktrace=1
+ifeq ($(VARIANT),tsan)
+# Criterion cannot start under ThreadSanitizer; a plain driver exercises the
+# threaded code instead (tests/tsan/tsan_driver.c).
+TSAN_EXE := $(B)/tests/tsan_driver
+test: all $(TSAN_EXE) $(IMG_SO)
+	@mkdir -p $(B)/testtmp
+	@$(TEST_ENV) TSAN_OPTIONS=halt_on_error=1 $(TSAN_EXE) ../shared/ptex-reference/fan5_f32_rgba_mip.ptx \
+	  scenes/default/default.rib $(B)/testtmp
+
+$(TSAN_EXE): $(B)/obj/tests/tsan/tsan_driver.o $(REYES_LIB) $(PTEX_LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
+else
 test: all $(TEST_EXE) $(IMG_SO)
 	@$(TEST_ENV) $(TEST_EXE) $(TESTFLAGS)
+endif
 
 bench: all $(BENCH_EXE)
 	@sh tests/bench/run.sh $(B) $(BIN)

@@ -551,8 +551,12 @@ static int make_grid(worker *w, gnode *n)
     pthread_mutex_unlock(mu);
     if (have)
         return 1;
-    gnode tmp = *n;
-    tmp.mem = NULL;
+    /* key and plan never change once the node is published; the rest of
+     * it belongs to whoever installs the grid */
+    gnode tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.key = n->key;
+    tmp.plan = n->plan;
     const ry_robj *o = &f->objs[n->key.obj];
     int rc = dice_and_shade(w, o, &n->key, &n->plan, &tmp);
     if (rc) {

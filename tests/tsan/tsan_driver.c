@@ -1,0 +1,207 @@
+/* tsan_driver.c: the threaded code under ThreadSanitizer.
+ *
+ * Criterion's runner cannot start under TSan (its shared arena collides
+ * with TSan's address-space layout), so `make TSAN=1 test` runs this plain
+ * program instead.  It exercises what is shared between threads:
+ *   1. the Ptex cache: 4 threads read and filter the same faces in
+ *      different orders through a cache small enough to evict constantly,
+ *      while a fifth reads the statistics; every thread's results must
+ *      equal a single-threaded pass;
+ *   2. the renderer: one frame rendered with 1 and with 3 threads, which
+ *      must give identical pixels (and race-free bucket, node-cache and
+ *      texture code).
+ * Exit status 0 when everything agreed; TSan itself reports races. */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ptex.h"
+#include "render.h"
+#include "rib.h"
+#include "shade.h"
+
+#define NTHREADS 4
+
+typedef struct job {
+    ptx_cache *cache;
+    const char *path;
+    int order;
+    double sum;
+} job;
+
+static uint64_t fnv(const void *p, size_t n, uint64_t h)
+{
+    const unsigned char *b = p;
+    for (size_t i = 0; i < n; i++)
+        h = (h ^ b[i]) * 0x100000001b3ull;
+    return h;
+}
+
+static void *reader(void *arg)
+{
+    job *j = arg;
+    ptx_texture *t;
+    ptx_err e;
+    if (ptx_cache_get(j->cache, j->path, &t, &e) != 0) {
+        fprintf(stderr, "tsan: %s\n", e.msg);
+        j->sum = NAN;
+        return NULL;
+    }
+    const ptx_info *in = ptx_texture_info(t);
+    ptx_filter_opts o = {sizeof o, PTX_F_BICUBIC, 1, 0.5f, 0};
+    ptx_filter *f;
+    if (ptx_filter_new(t, &o, PTX_IMPL_FAST, &f, &e) != 0) {
+        j->sum = NAN;
+        ptx_texture_release(t);
+        return NULL;
+    }
+    double sum = 0;
+    uint64_t h = 0xcbf29ce484222325ull;
+    for (int pass = 0; pass < 3; pass++)
+        for (int k = 0; k < in->nfaces; k++) {
+            int face = j->order ? in->nfaces - 1 - k : k;
+            const ptx_faceinfo *fi = ptx_texture_face(t, face);
+            int ps = ptx_dtype_size(in->datatype) * in->nchannels;
+            for (int r = 0; r <= (fi->ulog2 < fi->vlog2 ? fi->ulog2 : fi->vlog2); r++) {
+                size_t n = ((size_t)1 << (fi->ulog2 - r)) * ((size_t)1 << (fi->vlog2 - r)) * ps;
+                void *buf = malloc(n);
+                if (buf && ptx_texture_data(t, face, fi->ulog2 - r, fi->vlog2 - r, buf, 0, NULL, &e) == 0)
+                    h = fnv(buf, n, h);
+                free(buf);
+            }
+            for (int q = 0; q < 64; q++) {
+                float res[4] = {0, 0, 0, 0};
+                float u = (float)((q * 37 + k) % 64) / 63.0f, v = (float)((q * 11) % 64) / 63.0f;
+                ptx_filter_eval(f, res, 0, 4, face, u, v, 0.02f, 0, 0, 0.02f, 1, 0);
+                sum += res[0] + res[1] + res[2] + res[3];
+            }
+        }
+    j->sum = sum + (double)(h & 0xffff);
+    ptx_filter_free(f);
+    ptx_texture_release(t);
+    return NULL;
+}
+
+static void *stats_reader(void *arg)
+{
+    ptx_cache *c = arg;
+    ptx_cache_stats s;
+    for (int i = 0; i < 2000; i++)
+        ptx_cache_stats_get(c, &s);
+    return NULL;
+}
+
+static int cache_test(const char *path)
+{
+    ptx_cache_opts o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.max_bytes = 256 << 10; /* evicts constantly */
+    o.max_open_files = 2;
+    o.premultiply = 1;
+    ptx_cache *c;
+    ptx_err e;
+    if (ptx_cache_new(&o, &c, &e) != 0)
+        return 1;
+    /* one thread first, in both orders: the sums depend on the order */
+    job single[2] = {{c, path, 0, 0}, {c, path, 1, 0}};
+    reader(&single[0]);
+    reader(&single[1]);
+    job jobs[NTHREADS];
+    pthread_t th[NTHREADS + 1];
+    for (int k = 0; k < NTHREADS; k++) {
+        jobs[k] = (job){c, path, k & 1, 0};
+        pthread_create(&th[k], NULL, reader, &jobs[k]);
+    }
+    pthread_create(&th[NTHREADS], NULL, stats_reader, c);
+    for (int k = 0; k <= NTHREADS; k++)
+        pthread_join(th[k], NULL);
+    int bad = 0;
+    for (int k = 0; k < NTHREADS; k++)
+        if (jobs[k].sum != single[k & 1].sum) {
+            fprintf(stderr, "tsan: thread %d read %.17g, one thread %.17g\n", k, jobs[k].sum,
+                    single[k & 1].sum);
+            bad = 1;
+        }
+    ptx_cache_free(c);
+    printf("tsan: ptex cache, %d threads on %s: %s\n", NTHREADS, path, bad ? "DIFFERENT" : "same");
+    return bad;
+}
+
+typedef struct frames {
+    ry_scene *scene;
+} frames;
+
+static int keep(void *ud, ry_scene *s)
+{
+    ((frames *)ud)->scene = s;
+    return 1;
+}
+
+static int render_test(const char *rib, const char *out1, const char *out3)
+{
+    ry_log *log = ry_log_new(stderr, RY_QUIET);
+    frames fr = {NULL};
+    ry_err err;
+    ry_rib_read_file(rib, NULL, keep, &fr, log, &err);
+    if (!fr.scene) {
+        fprintf(stderr, "tsan: %s: %s\n", rib, err.msg);
+        ry_log_free(log);
+        return 1;
+    }
+    ptx_cache_opts co;
+    memset(&co, 0, sizeof co);
+    co.size = sizeof co;
+    co.max_bytes = 1 << 20;
+    co.premultiply = 1;
+    ptx_cache *tc = NULL;
+    if (ptx_cache_new(&co, &tc, NULL) != 0)
+        tc = NULL;
+    ry_render_env env = {log, ry_shader_lib_new(log), tc};
+    ry_render_opts ro;
+    memset(&ro, 0, sizeof ro);
+    ro.xres = 96;
+    ro.yres = 72;
+    ry_stats st;
+    int bad = 0;
+    ro.threads = 1;
+    ro.output = out1;
+    bad |= ry_render_frame(fr.scene, &ro, &env, &st, &err) != 0;
+    ro.threads = 3;
+    ro.output = out3;
+    bad |= ry_render_frame(fr.scene, &ro, &env, &st, &err) != 0;
+    ry_scene_free(fr.scene);
+    ry_shader_lib_free(env.shaders);
+    ptx_cache_free(tc);
+    ry_log_free(log);
+    FILE *a = fopen(out1, "rb"), *b = fopen(out3, "rb");
+    if (!a || !b) {
+        bad = 1;
+    } else {
+        int ca, cb;
+        do {
+            ca = fgetc(a);
+            cb = fgetc(b);
+            bad |= ca != cb;
+        } while (ca != EOF && cb != EOF && !bad);
+    }
+    if (a) fclose(a);
+    if (b) fclose(b);
+    printf("tsan: render with 1 and 3 threads: %s\n", bad ? "DIFFERENT" : "same");
+    return bad;
+}
+
+int main(int argc, char **argv)
+{
+    const char *ptx = argc > 1 ? argv[1] : "../shared/ptex-reference/fan5_f32_rgba_mip.ptx";
+    const char *rib = argc > 2 ? argv[2] : "scenes/default/default.rib";
+    const char *dir = argc > 3 ? argv[3] : "/tmp";
+    char o1[1024], o3[1024];
+    snprintf(o1, sizeof o1, "%s/tsan_1.tif", dir);
+    snprintf(o3, sizeof o3, "%s/tsan_3.tif", dir);
+    int bad = cache_test(ptx);
+    bad |= render_test(rib, o1, o3);
+    return bad;
+}
