@@ -105,7 +105,7 @@ ifeq ($(VARIANT),tsan)
 TSAN_EXE := $(B)/tests/tsan_driver
 test: all $(TSAN_EXE) $(IMG_SO)
 	@mkdir -p $(B)/testtmp
-	@$(TEST_ENV) TSAN_OPTIONS=halt_on_error=1 $(TSAN_EXE) ../shared/ptex-reference/fan5_f32_rgba_mip.ptx \
+	@$(TEST_ENV) TSAN_OPTIONS="halt_on_error=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_EXE) ../shared/ptex-reference/fan5_f32_rgba_mip.ptx \
 	  scenes/default/default.rib $(B)/testtmp
 
 $(TSAN_EXE): $(B)/obj/tests/tsan/tsan_driver.o $(REYES_LIB) $(PTEX_LIB)

@@ -17,6 +17,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "imgout.h"
 #include "ptex.h"
 #include "render.h"
 #include "rib.h"
@@ -176,19 +177,19 @@ static int render_test(const char *rib, const char *out1, const char *out3)
     ry_shader_lib_free(env.shaders);
     ptx_cache_free(tc);
     ry_log_free(log);
-    FILE *a = fopen(out1, "rb"), *b = fopen(out3, "rb");
-    if (!a || !b) {
+    /* pixels, not files: the images carry their render time as metadata */
+    int w1, h1, c1, w3, h3, c3;
+    float *p1 = NULL, *p3 = NULL;
+    if (ry_img_read(out1, &w1, &h1, &c1, &p1, &err) != 0 ||
+        ry_img_read(out3, &w3, &h3, &c3, &p3, &err) != 0) {
+        fprintf(stderr, "tsan: %s\n", err.msg);
         bad = 1;
     } else {
-        int ca, cb;
-        do {
-            ca = fgetc(a);
-            cb = fgetc(b);
-            bad |= ca != cb;
-        } while (ca != EOF && cb != EOF && !bad);
+        bad |= w1 != w3 || h1 != h3 || c1 != c3 ||
+               memcmp(p1, p3, (size_t)w1 * h1 * c1 * sizeof(float)) != 0;
     }
-    if (a) fclose(a);
-    if (b) fclose(b);
+    free(p1);
+    free(p3);
     printf("tsan: render with 1 and 3 threads: %s\n", bad ? "DIFFERENT" : "same");
     return bad;
 }
