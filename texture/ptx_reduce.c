@@ -115,24 +115,42 @@ void ptxi_encode_diff(void *data, size_t nbytes, ptx_dtype dt)
     }
 }
 
+/* Typed loops: a byte copy per element made reading large faces
+ * memcpy-bound. */
+#define INTERLEAVE(T)                                                                      \
+    do {                                                                                   \
+        const T *sp = planar;                                                              \
+        T *dp = out;                                                                       \
+        for (int c = 0; c < nchan; c++, sp += npix)                                        \
+            for (int i = 0; i < npix; i++)                                                 \
+                dp[(size_t)i * nchan + c] = sp[i];                                         \
+    } while (0)
+
+#define DEINTERLEAVE(T)                                                                    \
+    do {                                                                                   \
+        const T *sp = inter;                                                               \
+        T *dp = out;                                                                       \
+        for (int c = 0; c < nchan; c++, dp += npix)                                        \
+            for (int i = 0; i < npix; i++)                                                 \
+                dp[i] = sp[(size_t)i * nchan + c];                                         \
+    } while (0)
+
 void ptxi_interleave(const void *planar, void *out, int npix, ptx_dtype dt, int nchan)
 {
-    int es = ptx_dtype_size(dt);
-    const uint8_t *s = planar;
-    uint8_t *d = out;
-    for (int c = 0; c < nchan; c++)
-        for (int i = 0; i < npix; i++)
-            memcpy(d + ((size_t)i * nchan + c) * es, s + ((size_t)c * npix + i) * es, (size_t)es);
+    switch (ptx_dtype_size(dt)) {
+    case 1: INTERLEAVE(uint8_t); break;
+    case 2: INTERLEAVE(uint16_t); break;
+    default: INTERLEAVE(uint32_t); break;
+    }
 }
 
 void ptxi_deinterleave(const void *inter, void *out, int npix, ptx_dtype dt, int nchan)
 {
-    int es = ptx_dtype_size(dt);
-    const uint8_t *s = inter;
-    uint8_t *d = out;
-    for (int c = 0; c < nchan; c++)
-        for (int i = 0; i < npix; i++)
-            memcpy(d + ((size_t)c * npix + i) * es, s + ((size_t)i * nchan + c) * es, (size_t)es);
+    switch (ptx_dtype_size(dt)) {
+    case 1: DEINTERLEAVE(uint8_t); break;
+    case 2: DEINTERLEAVE(uint16_t); break;
+    default: DEINTERLEAVE(uint32_t); break;
+    }
 }
 
 /* --- alpha (section 16) ------------------------------------------------------------- */
