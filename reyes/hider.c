@@ -20,9 +20,6 @@
 
 
 typedef float v4 __attribute__((vector_size(16)));
-typedef int32_t vi4 __attribute__((vector_size(16)));
-static inline v4 splat(float x) { v4 r = {x, x, x, x}; return r; }
-static inline vi4 splati(int32_t x) { vi4 r = {x, x, x, x}; return r; }
 
 typedef struct frag {
     float z;
@@ -147,7 +144,7 @@ static int grow(ry_samples *s, int n)
         return 0;
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
-    RE(s->sx, n + 4); RE(s->sy, n + 4); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->O, 3 * n);
+    RE(s->sx, n); RE(s->sy, n); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->O, 3 * n);
     RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);
@@ -166,8 +163,6 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
         return RY_ENOMEM;
     s->x0 = x0; s->y0 = y0; s->w = w; s->h = h;
     s->sw = w * xs; s->sh = h * ys; s->n = n;
-    for (int k = n; k < n + 4; k++)
-        s->sx[k] = s->sy[k] = -INFINITY; /* vector loads past the end read these */
     s->npool = 0;
     for (int gy = 0; gy < s->sh; gy++) {
         int py = y0 + gy / ys, ky = gy % ys;
@@ -376,42 +371,16 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                          O[ib].x >= thr && O[ib].y >= thr && O[ib].z >= thr &&
                          O[ic].x >= thr && O[ic].y >= thr && O[ic].z >= thr &&
                          O[id].x >= thr && O[id].y >= thr && O[id].z >= thr;
-            /* four samples of a stratum row at a time */
-            v4 A1[3], B1[3], C1[3], A2[3], B2[3], C2[3];
-            vi4 T1[3], T2[3];
-            for (int e = 0; e < 3; e++) {
-                A1[e] = splat(t1.A[e]); B1[e] = splat(t1.B[e]); C1[e] = splat(t1.C[e]);
-                A2[e] = splat(t2.A[e]); B2[e] = splat(t2.B[e]); C2[e] = splat(t2.C[e]);
-                T1[e] = splati(t1.tie[e] ? -1 : 0); T2[e] = splati(t2.tie[e] ? -1 : 0);
-            }
-            vi4 ok1 = splati(t1.ok ? -1 : 0), ok2 = splati(t2.ok ? -1 : 0);
             for (int gy = gy0; gy <= gy1; gy++)
-                for (int gx = gx0; gx <= gx1; gx += 4) {
+                for (int gx = gx0; gx <= gx1; gx++) {
                     int k = gy * sw + gx;
-                    v4 X, Y;
-                    memcpy(&X, &s->sx[k], sizeof X);
-                    memcpy(&Y, &s->sy[k], sizeof Y);
-                    vi4 m1 = ok1, m2 = ok2;
-                    for (int e = 0; e < 3; e++) {
-                        v4 f1 = A1[e] * X + B1[e] * Y + C1[e];
-                        v4 f2 = A2[e] * X + B2[e] * Y + C2[e];
-                        m1 &= (f1 > 0) | ((f1 == 0) & T1[e]);
-                        m2 &= (f2 > 0) | ((f2 == 0) & T2[e]);
-                    }
-                    int lanes = gx1 - gx + 1 < 4 ? gx1 - gx + 1 : 4;
-                    for (int l = 0; l < lanes; l++) {
-                        float e[3];
-                        if (m1[l]) {
-                            for (int q = 0; q < 3; q++)
-                                e[q] = t1.A[q] * X[l] + t1.B[q] * Y[l] + t1.C[q];
-                            hit(s, g, k + l, &t1, e, ia, opaque);
-                            hits++;
-                        } else if (m2[l]) {
-                            for (int q = 0; q < 3; q++)
-                                e[q] = t2.A[q] * X[l] + t2.B[q] * Y[l] + t2.C[q];
-                            hit(s, g, k + l, &t2, e, ia, opaque);
-                            hits++;
-                        }
+                    float px = s->sx[k], py = s->sy[k], e[3];
+                    if (t1.ok && inside(&t1, px, py, e)) {
+                        hit(s, g, k, &t1, e, ia, opaque);
+                        hits++;
+                    } else if (t2.ok && inside(&t2, px, py, e)) {
+                        hit(s, g, k, &t2, e, ia, opaque);
+                        hits++;
                     }
                 }
         }
