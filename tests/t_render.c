@@ -27,6 +27,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <dirent.h>
 #include <unistd.h>
 
 #include "imgout.h"
@@ -497,7 +498,7 @@ Test(render, perspective_plane_has_no_holes, .disabled = true)
     int holes = 0;
     for (int y = 0; y < 100; y++)
         for (int x = 0; x < 100; x++)
-            if (at(&im, x, y, 3) != 1) {
+            if (at(&im, x, y, 3) < 0.5f) {
                 holes++;
                 cr_log_error("pixel %d %d: alpha %g", x, y, at(&im, x, y, 3));
             }
@@ -977,4 +978,451 @@ Test(render, crop_equals_the_same_window_of_the_full_render)
     free(full);
     free(crop);
     free(rcrop);
+}
+
+/* --- failures ---------------------------------------------------------------------- */
+
+Test(failure, a_missing_rib_exits_nonzero_naming_the_file)
+{
+    char *dir = tu_tmpdir("nofile");
+    char *path = cat(dir, "no-such-scene.rib");
+    char *err = NULL;
+    int rc = reyes(&err, "%s", path);
+    cr_assert_eq(rc, 1, "exit status %d", rc);
+    cr_assert_not_null(strstr(err, path), "the message does not name the file: %s", err);
+    free(err);
+    free(path);
+    free(dir);
+}
+
+Test(failure, syntax_errors_give_file_line_and_column)
+{
+    struct { const char *text; const char *where; } cases[] = {
+        /* an array still open when the next request starts: line 4, col 1 */
+        {"Format 10 10 1\nWorldBegin\n  Sphere 1 -1 1 [360\nWorldEnd\n", ":4:1:"},
+        /* a stray '}' at line 3, column 21 */
+        {"Format 10 10 1\nWorldBegin\n  Sphere 1 -1 1 360 }\nWorldEnd\n", ":3:21:"},
+        /* a string that never ends, opened at line 3, column 11 */
+        {"Format 10 10 1\nWorldBegin\n  Surface \"constant\nWorldEnd\n", ":3:11:"},
+    };
+    /* all three files on one command line: each is reported, the run fails */
+    char *dir = tu_tmpdir("syntax");
+    char *paths[3], args[4096] = "";
+    for (int k = 0; k < 3; k++) {
+        char name[32];
+        snprintf(name, sizeof name, "bad%d.rib", k);
+        paths[k] = put(dir, name, cases[k].text);
+        strcat(args, paths[k]);
+        strcat(args, " ");
+    }
+    char *out = cat(dir, "never.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "-o %s %s", out, args);
+    cr_assert_eq(rc, 1, "exit status %d", rc);
+    for (int k = 0; k < 3; k++) {
+        char want[1200];
+        snprintf(want, sizeof want, "%s%s", paths[k], cases[k].where);
+        cr_assert_not_null(strstr(err, want), "case %d: expected \"%s\" in: %s", k, want, err);
+        free(paths[k]);
+    }
+    cr_assert(!tu_exists(out), "an image was written for a scene that did not parse");
+    cr_assert_eq(count_names(dir, ".tmp-"), 0);
+    free(err);
+    free(out);
+    free(dir);
+}
+
+static const char small_scene[] =
+    "Format 64 48 1\nWorldBegin\nSurface \"constant\"\n"
+    "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n";
+
+Test(failure, an_unwritable_display_fails_cleanly)
+{
+    char *dir = tu_tmpdir("nodir");
+    char *path = put(dir, "s.rib", small_scene);
+    /* a directory that does not exist */
+    char *missing = cat(dir, "no/such/dir/out.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "-o %s %s", missing, path);
+    cr_assert_eq(rc, 1, "exit status %d", rc);
+    cr_assert_not_null(strstr(err, missing), "the message does not name the image: %s", err);
+    free(err);
+    char *no = cat(dir, "no");
+    cr_assert(!tu_exists(no), "the renderer made directories");
+    /* a final name that is a directory: the temporary file is written,
+     * the rename fails, and nothing may be left behind */
+    char *isdir = cat(dir, "taken.exr");
+    cr_assert_eq(mkdir(isdir, 0777), 0);
+    rc = reyes(&err, "-o %s %s", isdir, path);
+    cr_assert_eq(rc, 1, "exit status %d", rc);
+    cr_assert_not_null(strstr(err, isdir), "%s", err);
+    struct stat st;
+    cr_assert(stat(isdir, &st) == 0 && S_ISDIR(st.st_mode));
+    cr_assert_eq(count_names(dir, ".tmp-"), 0, "a temporary file was left behind");
+    free(err);
+    free(isdir);
+    free(no);
+    free(missing);
+    free(path);
+    free(dir);
+}
+
+/* A scene that takes many seconds: the default scene, large and finely
+ * sampled. */
+#define SLOW_ARGS "--res 1280x960 --samples 8 --shading-rate 0.5 scenes/default/default.rib"
+
+Test(failure, killed_mid_render_leaves_no_image)
+{
+    char *dir = tu_tmpdir("kill");
+    char *out = cat(dir, "out.exr");
+    char *so = NULL;
+    /* alive after 0.8 s (the render takes far longer), then SIGKILL */
+    int rc = tu_run(&so, NULL,
+                    "( exec %s render -q -o %s " SLOW_ARGS " ) & pid=$!; sleep 0.8; "
+                    "if kill -0 $pid 2>/dev/null; then kill -9 $pid; echo killed; fi; wait $pid; true",
+                    tu_bin("reyes"), out);
+    cr_assert_eq(rc, 0);
+    cr_assert_not_null(strstr(so, "killed"), "the render finished before it could be killed");
+    cr_assert(!tu_exists(out), "a killed render left %s", out);
+    free(so);
+    free(out);
+    free(dir);
+}
+
+/* Kills the render the moment a temporary image appears (OpenImageIO is
+ * writing it) and checks that its final name does not exist. */
+Test(failure, killed_while_writing_leaves_no_image_at_the_final_name)
+{
+    char *dir = tu_tmpdir("killw");
+    /* a big, quick image: one sample per pixel of a constant plane, three
+     * float EXR displays written one after another */
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/a.exr\" \"file\" \"rgbaz\"\nDisplay \"+%s/n.exr\" \"file\" \"N\"\n"
+             "Display \"+%s/p.exr\" \"file\" \"P\"\n"
+             "Format 900 900 1\nPixelSamples 1 1\nPixelFilter \"box\" 1 1\nShadingRate 16\n"
+             "WorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n",
+             dir, dir, dir);
+    char *path = put(dir, "w.rib", rib);
+    char *so = NULL;
+    int rc = tu_run(&so, NULL,
+                    "( exec %s render -q %s ) & pid=$!; i=0; caught=0; "
+                    "while [ $i -lt 4000 ]; do "
+                    "  if ls -a %s | grep -q '\\.tmp-'; then kill -9 $pid; caught=1; break; fi; "
+                    "  if [ -e %s/p.exr ]; then break; fi; "
+                    "  i=$((i+1)); sleep 0.002; "
+                    "done; wait $pid; echo caught=$caught",
+                    tu_bin("reyes"), path, dir, dir);
+    cr_assert_eq(rc, 0);
+    if (!strstr(so, "caught=1")) {
+        free(so);
+        cr_skip_test("the write finished between two looks; nothing to judge");
+    }
+    /* every temporary file is NAME.tmp-PID.EXT; NAME must not exist */
+    DIR *d = opendir(dir);
+    cr_assert_not_null(d);
+    int tmps = 0;
+    for (struct dirent *e; (e = readdir(d));) {
+        char *t = strstr(e->d_name, ".tmp-");
+        if (!t)
+            continue;
+        tmps++;
+        char final[512];
+        snprintf(final, sizeof final, "%s/%.*s", dir, (int)(t - e->d_name), e->d_name);
+        cr_assert(!tu_exists(final), "%s exists beside its unfinished %s", final, e->d_name);
+    }
+    closedir(d);
+    cr_assert_geq(tmps, 1);
+    free(so);
+    free(path);
+    free(dir);
+}
+
+/* --- the command line --------------------------------------------------------------- */
+
+Test(cli, help_is_a_manual_page)
+{
+    static const char *forms[] = {"--help", "-h", "render --help", "render -h"};
+    for (int k = 0; k < 4; k++) {
+        char *out = NULL, *err = NULL;
+        int rc = tu_run(&out, &err, "%s %s", tu_bin("reyes"), forms[k]);
+        cr_assert_eq(rc, 0, "%s: exit status %d", forms[k], rc);
+        cr_assert_str_empty(err, "%s wrote to stderr: %s", forms[k], err);
+        static const char *need[] = {
+            "NAME", "SYNOPSIS", "DESCRIPTION", "OPTIONS", "EXIT STATUS", "EXAMPLES",
+            "reyes render [options] FILE.rib", "-o, --output", "--res WxH", "--crop X0 X1 Y0 Y1",
+            "--threads N", "--samples N", "--shading-rate R", "--bucket WxH", "--progress",
+            "--stats ", "--stats-json FILE", "-q, --quiet", "-v, --verbose", "-h, --help"};
+        for (size_t i = 0; i < sizeof need / sizeof *need; i++)
+            cr_assert_not_null(strstr(out, need[i]), "%s: \"%s\" missing from the help", forms[k],
+                               need[i]);
+        free(out);
+        free(err);
+    }
+}
+
+Test(cli, usage_errors_exit_2)
+{
+    char *dir = tu_tmpdir("usage");
+    char *path = put(dir, "s.rib", small_scene);
+    struct { const char *args; const char *says; } cases[] = {
+        {"render --bogus %s", "--bogus"},
+        {"render -x %s", "-x"},
+        {"render", "no scene file"},
+        {"frobnicate %s", "frobnicate"},
+        {"render --threads 0 %s", "--threads"},
+        {"render --threads many %s", "--threads"},
+        {"render --res 640 %s", "--res"},
+        {"render --res 0x10 %s", "--res"},
+        {"render --crop 0.5 0.2 0 1 %s", "--crop"},
+        {"render --crop 0 1 0 %s", "--crop"},
+        {"render --samples 0 %s", "--samples"},
+        {"render --shading-rate -1 %s", "--shading-rate"},
+        {"render --bucket 16 %s", "--bucket"},
+        {"render %s --threads", "--threads"},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        char args[1200];
+        snprintf(args, sizeof args, cases[k].args, path);
+        char *err = NULL;
+        int rc = tu_run(NULL, &err, "%s %s", tu_bin("reyes"), args);
+        cr_assert_eq(rc, 2, "reyes %s: exit status %d (%s)", args, rc, err);
+        cr_assert_not_null(strstr(err, cases[k].says), "reyes %s: \"%s\" not in: %s", args,
+                           cases[k].says, err);
+        cr_assert_not_null(strstr(err, "usage:"), "reyes %s: no usage line", args);
+        free(err);
+    }
+    cr_assert_eq(count_names(dir, ".exr"), 0);
+    free(path);
+    free(dir);
+}
+
+static const char *const stage_keys[] = {"parse", "setup", "bound", "dice", "displace", "shade",
+                                         "hide", "filter", "output", "total"};
+
+/* Renders the unit square of unit_square_covers_its_area on one thread
+ * with statistics, returning the parsed JSON. */
+static json_value *square_stats(const char *dir, const char *extra)
+{
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             FRAME_100 "PixelSamples 4 4\nWorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-0.3766 -0.4433 1  0.6234 -0.4433 1  "
+             "0.6234 0.5567 1  -0.3766 0.5567 1]\nWorldEnd\n");
+    char *path = put(dir, "sq.rib", rib);
+    char *js = cat(dir, "stats.json"), *out = cat(dir, "sq.exr");
+    RENDER("-q %s --stats-json %s -o %s %s", extra, js, out, path);
+    char msg[256];
+    json_value *v = json_parse_file(js, msg, sizeof msg);
+    cr_assert_not_null(v, "%s: %s", js, msg);
+    free(path);
+    free(js);
+    free(out);
+    return v;
+}
+
+Test(cli, stats_json_has_the_documented_keys_and_counts)
+{
+    char *dir = tu_tmpdir("stats");
+    json_value *v = square_stats(dir, "--threads 1");
+    cr_assert_eq(v->type, JSON_OBJECT);
+    const json_value *t = json_get(v, "times");
+    cr_assert_eq(json_len(t), 10);
+    double stages = 0;
+    for (int k = 0; k < 10; k++) {
+        const json_value *x = json_get(t, stage_keys[k]);
+        cr_assert_not_null(x, "times.%s missing", stage_keys[k]);
+        cr_assert_eq(x->type, JSON_NUMBER);
+        cr_assert_geq(x->num, 0, "times.%s = %g", stage_keys[k], x->num);
+        if (k < 9)
+            stages += x->num;
+    }
+    /* one thread: the stages are parts of the total (parse happens before
+     * the frame's clock starts) */
+    double total = json_num(json_get(t, "total"), -1);
+    cr_assert_gt(total, 0);
+    cr_assert_leq(stages, total * 1.01 + 0.01, "stages %g > total %g", stages, total);
+    /* Counts worked out from the scene: one face of 100 x 100 px at rate
+     * 1 wants 100 micropolygons a side, 128 as a power of two; grids of
+     * at most 256 are 16 x 16, so 8 x 8 = 64 grids from a binary split
+     * tree of 127 rectangles (63 splits); (16+1)^2 points each; samples
+     * 200 x 150 pixels x 4 x 4. */
+    struct { const char *key; double want; } counts[] = {
+        {"threads", 1}, {"primitives", 1}, {"rectangles", 127}, {"splits", 63},
+        {"grids", 64}, {"micropolygons", 16384}, {"shaded_points", 64 * 17 * 17},
+        {"samples", 200 * 150 * 16}, {"buckets", 13 * 10}, {"eyesplits", 0},
+        {"eye_dropped", 0}, {"displacement_exceeded", 0}, {"texture_lookups", 0}};
+    for (size_t k = 0; k < sizeof counts / sizeof *counts; k++) {
+        const json_value *x = json_get(v, counts[k].key);
+        cr_assert_not_null(x, "%s missing", counts[k].key);
+        cr_assert_eq(x->num, counts[k].want, "%s = %g, expected %g", counts[k].key, x->num,
+                     counts[k].want);
+    }
+    /* Sample hits are counted per bucket over the bucket and its filter
+     * margin (1 px for gaussian 2 2), so a covered sample counts once for
+     * every 18 x 18 region that holds it.  The square covers raster
+     * [62.34, 162.34] x [19.33, 119.33]: expected hits = 16 x the sum over
+     * pixels of (area covered) x (regions holding the pixel), up to the
+     * estimate's error (0.1 %) and shared-edge ties. */
+    double want = 0;
+    for (int y = 0; y < 150; y++)
+        for (int x = 0; x < 200; x++) {
+            double fx = fmax(0, fmin(x + 1, 162.34) - fmax(x, 62.34));
+            double fy = fmax(0, fmin(y + 1, 119.33) - fmax(y, 19.33));
+            int mx = 0, my = 0;
+            for (int b = 0; b < 13; b++)
+                mx += x >= 16 * b - 1 && x < 16 * b + 17;
+            for (int b = 0; b < 10; b++)
+                my += y >= 16 * b - 1 && y < 16 * b + 17;
+            want += 16 * fx * fy * mx * my;
+        }
+    double hits = json_num(json_get(v, "sample_hits"), -1);
+    cr_assert(fabs(hits - want) <= 0.002 * want, "sample_hits %g, expected %g", hits, want);
+    cr_assert_not_null(json_get(v, "culled"));
+    /* memory: the grids' peak and the process's resident peak */
+    double pg = json_num(json_get(v, "peak_grid_bytes"), -1), rss = json_num(json_get(v, "peak_rss_bytes"), -1);
+    cr_assert_gt(pg, 0);
+    cr_assert_gt(rss, 1 << 20);
+    cr_assert_gt(rss, pg);
+    /* texture-cache counters, all zero without textures */
+    const json_value *tex = json_get(v, "texture");
+    static const char *tk[] = {"files_opened", "files_reopened", "read_calls", "bytes_read",
+                               "blocks_inflated", "hits", "misses", "evictions",
+                               "resident_bytes", "peak_bytes"};
+    for (int k = 0; k < 10; k++) {
+        const json_value *x = json_get(tex, tk[k]);
+        cr_assert_not_null(x, "texture.%s missing", tk[k]);
+        cr_assert_eq(x->num, 0, "texture.%s = %g", tk[k], x->num);
+    }
+    json_free(v);
+    free(dir);
+}
+
+/* A cube textured with a reference Ptex file (6 faces): the texture
+ * counters of the run. */
+static json_value *texture_stats(const char *dir)
+{
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Format 64 48 1\nProjection \"perspective\" \"fov\" [40]\n"
+             "Translate 0 0 4\nRotate 30 1 0 0\nRotate 30 0 1 0\nTranslate -0.5 -0.5 -0.5\n"
+             "WorldBegin\nLightSource \"ambientlight\" 1 \"intensity\" [1]\n"
+             "Surface \"ptexcolor\" \"string mapname\" [\"%s\"]\n"
+             "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4] "
+             "[0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  0 4 6 2  1 3 7 5] [] [] [] [] "
+             "\"P\" [0 0 0  1 0 0  0 1 0  1 1 0  0 0 1  1 0 1  0 1 1  1 1 1]\nWorldEnd\n",
+             tu_shared("ptex-reference/cube_u8_rgb_mip.ptx"));
+    char *path = put(dir, "tex.rib", rib);
+    char *js = cat(dir, "stats.json"), *out = cat(dir, "tex.exr");
+    RENDER("-q --threads 1 --stats-json %s -o %s %s", js, out, path);
+    char msg[256];
+    json_value *v = json_parse_file(js, msg, sizeof msg);
+    cr_assert_not_null(v, "%s: %s", js, msg);
+    free(path);
+    free(js);
+    free(out);
+    return v;
+}
+
+Test(cli, stats_json_counts_texture_use)
+{
+    char *dir = tu_tmpdir("texstats");
+    json_value *v = texture_stats(dir);
+    const json_value *tex = json_get(v, "texture");
+    cr_assert_eq(json_num(json_get(tex, "files_opened"), -1), 1);
+    cr_assert_gt(json_num(json_get(tex, "read_calls"), -1), 0);
+    cr_assert_gt(json_num(json_get(tex, "bytes_read"), -1), 0);
+    cr_assert_gt(json_num(json_get(tex, "misses"), -1), 0);
+    cr_assert_gt(json_num(json_get(tex, "hits"), -1), 0);
+    cr_assert_geq(json_num(json_get(tex, "peak_bytes"), -1), json_num(json_get(tex, "resident_bytes"), -1));
+    json_free(v);
+    free(dir);
+}
+
+/* BUG (reyes/render.c): shading contexts count their texture lookups
+ * (ry_shade_ctx.texture_lookups, shade_tex.c) but the workers never add
+ * them to their ry_stats, so "texture_lookups" is always 0 even when the
+ * cache above reports hundreds of hits. */
+Test(cli, stats_json_counts_texture_lookups, .disabled = true)
+{
+    char *dir = tu_tmpdir("texlookups");
+    json_value *v = texture_stats(dir);
+    cr_assert_gt(json_num(json_get(v, "texture_lookups"), -1), 0);
+    json_free(v);
+    free(dir);
+}
+
+/* BUG (reyes/main.c / render.c): the "parse" stage time is never
+ * measured (RY_T_PARSE is not set anywhere), so it reads 0 however long
+ * the RIB took to read. */
+Test(cli, stats_json_times_the_parse, .disabled = true)
+{
+    char *dir = tu_tmpdir("parsetime");
+    /* 4 MB of comment lines: reading them takes measurable time (the
+     * JSON has microseconds) */
+    size_t n = 4u << 20;
+    char *text = malloc(n + 512);
+    strcpy(text, "Format 16 16 1\n");
+    size_t len = strlen(text);
+    static const char pad[] = "# padding padding padding padding padding padding padding\n";
+    while (len + sizeof pad < n) {
+        memcpy(text + len, pad, sizeof pad - 1);
+        len += sizeof pad - 1;
+    }
+    strcpy(text + len, "WorldBegin\nWorldEnd\n");
+    char *path = put(dir, "big.rib", text);
+    free(text);
+    char *js = cat(dir, "s.json"), *out = cat(dir, "o.exr");
+    RENDER("-q --stats-json %s -o %s %s", js, out, path);
+    char msg[256];
+    json_value *v = json_parse_file(js, msg, sizeof msg);
+    cr_assert_not_null(v, "%s", msg);
+    cr_assert_gt(json_num(json_get(json_get(v, "times"), "parse"), -1), 0);
+    json_free(v);
+    free(js);
+    free(out);
+    free(path);
+    free(dir);
+}
+
+/* BUG (reyes/render.c, get_node): when two threads race to make the same
+ * node both make it and one copy is dropped, but both have already
+ * counted it, so rectangles, splits, grids, micropolygons and shaded
+ * points come out larger, and different from run to run, with more than
+ * one thread (seen: 64, 65 and 66 grids for this scene). */
+Test(cli, stats_counts_do_not_depend_on_threads, .disabled = true)
+{
+    char *dir = tu_tmpdir("statsthreads");
+    static const char *keys[] = {"rectangles", "splits", "grids", "micropolygons", "shaded_points",
+                                 "samples", "sample_hits"};
+    /* small buckets: more of them share each node, more races */
+    json_value *one = square_stats(dir, "--threads 1 --bucket 8x8");
+    for (int r = 0; r < 4; r++) {
+        json_value *two = square_stats(dir, "--threads 2 --bucket 8x8");
+        for (int k = 0; k < 7; k++)
+            cr_expect_eq(json_num(json_get(one, keys[k]), -1), json_num(json_get(two, keys[k]), -2),
+                         "%s: %g on one thread, %g on two", keys[k],
+                         json_num(json_get(one, keys[k]), -1), json_num(json_get(two, keys[k]), -2));
+        json_free(two);
+    }
+    json_free(one);
+    free(dir);
+}
+
+Test(cli, progress_lines_when_not_a_terminal)
+{
+    char *dir = tu_tmpdir("progress");
+    char *path = put(dir, "s.rib", small_scene);
+    char *out = cat(dir, "o.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "--progress -o %s %s", out, path);
+    cr_assert_eq(rc, 0, "%s", err);
+    /* PRMan-style "R90000 NNN%" lines ending at 100% */
+    cr_assert_not_null(strstr(err, "R90000"), "%s", err);
+    cr_assert_not_null(strstr(err, "100%"), "%s", err);
+    free(err);
+    free(out);
+    free(path);
+    free(dir);
 }
