@@ -241,11 +241,21 @@ static void setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
 
 static inline int inside(const tri_setup *t, float x, float y, float e[3])
 {
-    for (int k = 0; k < 3; k++) {
-        e[k] = t->A[k] * x + t->B[k] * y + t->C[k];
-        if (e[k] < 0 || (e[k] == 0 && !t->tie[k]))
+    float e0 = t->A[0] * x + t->B[0] * y + t->C[0];
+    float e1 = t->A[1] * x + t->B[1] * y + t->C[1];
+    float e2 = t->A[2] * x + t->B[2] * y + t->C[2];
+    float m = ry_minf(e0, ry_minf(e1, e2));
+    if (m < 0)
+        return 0;
+    if (!(m > 0)) {
+        /* on an edge (or NaN): the top-left rule decides */
+        if (!(e0 > 0 || (e0 == 0 && t->tie[0])) || !(e1 > 0 || (e1 == 0 && t->tie[1])) ||
+            !(e2 > 0 || (e2 == 0 && t->tie[2])))
             return 0;
     }
+    e[0] = e0;
+    e[1] = e1;
+    e[2] = e2;
     return 1;
 }
 
