@@ -682,3 +682,71 @@ Test(hider, filter_reaches_the_neighbouring_pixels)
         done(&A);
     }
 }
+
+/* Point-in-quad in double precision: 1 if (x, y) is strictly inside the
+ * convex quad a b c d (either orientation). */
+static int in_quad(const ry_vec3 q[4], double x, double y)
+{
+    int pos = 0, neg = 0;
+    for (int k = 0; k < 4; k++) {
+        const ry_vec3 *p = &q[k], *r = &q[(k + 1) % 4];
+        double e = ((double)r->x - p->x) * (y - p->y) - ((double)r->y - p->y) * (x - p->x);
+        pos += e > 0;
+        neg += e < 0;
+    }
+    return pos == 4 || neg == 4;
+}
+
+/* BUG (reyes/hider.c, setup/inside): a micropolygon is cut into (a b c)
+ * and (a c d), and each triangle evaluates the edge function of the
+ * diagonal a-c on its own (C = dy * px - dx * py from its own start
+ * vertex, after its own orientation swap), so for a sample within
+ * rounding of the diagonal the two results can both come out "outside":
+ * the sample is lost although it lies inside the micropolygon.  The same
+ * holds for edges shared by neighbouring micropolygons and grids.  A
+ * minimal case: a (76.8793488, 34.1206474), b (77.7419434, 34.0585861),
+ * c (77.8456268, 33.1543732), d (77.003479, 33.1889343), one sample at
+ * (77.5, 33.5): no hit.  Of random quads whose diagonal passes through a
+ * pixel centre about 3 % lose the sample.  (In a render: holes in a
+ * perspective plane, t_render perspective_plane_has_no_holes.)  A fix:
+ * evaluate every edge once, from its two end points in a fixed order, and
+ * negate for the other side. */
+Test(hider, samples_near_a_diagonal_are_hit_once, .disabled = true)
+{
+    uint64_t st = 12345;
+    int lost = 0, inside = 0;
+    for (int it = 0; it < 20000; it++) {
+        st = st * 6364136223846793005ull + 1442695040888963407ull;
+        double r1 = (double)(st >> 11) * (1.0 / 9007199254740992.0);
+        st = st * 6364136223846793005ull + 1442695040888963407ull;
+        double r2 = (double)(st >> 11) * (1.0 / 9007199254740992.0);
+        int px = 10 + (int)(r1 * 80), py = 10 + (int)(r2 * 80);
+        float cx = (float)px + 0.5f, cy = (float)py + 0.5f;
+        float t = 0.2f + 0.5f * (float)r1, s = 0.2f + 0.5f * (float)r2;
+        setup A;
+        begin(&A, 1, 1, 0, RY_PF_BOX, 1, 1, 1);
+        A.s = ry_samples_new(&A.cfg);
+        cr_assert_eq(ry_samples_begin(A.s, px, py, 1, 1), 0);
+        tgrid *g = plane(1, 1, 0, 0, 1, 1, 1, ry_v3(1, 1, 1), ry_v3(1, 1, 1));
+        /* points 0 1 3 2 are a b c d; the diagonal a-c runs through the
+         * pixel centre (to float rounding of a and c) */
+        g->R[0] = ry_v3(cx - t, cy + t, 1);
+        g->R[1] = ry_v3(cx + 0.7f * s, cy + 0.9f * t, 1);
+        g->R[3] = ry_v3(cx + s, cy - s, 1);
+        g->R[2] = ry_v3(cx - 0.8f * t, cy - 0.9f * s, 1);
+        ry_vec3 q[4] = {g->R[0], g->R[1], g->R[3], g->R[2]};
+        if (in_quad(q, cx, cy)) {
+            inside++;
+            long h = ry_hide_grid(A.s, &g->g);
+            lost += h == 0;
+            cr_expect_eq(h, 1, "quad a (%.9g, %.9g) b (%.9g, %.9g) c (%.9g, %.9g) d (%.9g, %.9g): "
+                         "%ld hits on the sample at (%g, %g)", q[0].x, q[0].y, q[1].x, q[1].y,
+                         q[2].x, q[2].y, q[3].x, q[3].y, h, cx, cy);
+        }
+        tgrid_free(g);
+        ry_samples_free(A.s);
+        if (lost > 5)
+            break;
+    }
+    cr_assert_eq(lost, 0, "%d samples lost (of %d inside)", lost, inside);
+}
