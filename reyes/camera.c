@@ -5,6 +5,20 @@
 
 #include "err.h"
 
+/* ceil(res * f) of the crop window rule, where f is a float read from
+ * decimal text: 0.3 is stored as 0.300000012, so 90 * 0.3 would come out
+ * a hair above 27 and start the window at 28.  A product within the
+ * float's own rounding (res * 2^-24) of an integer is taken as that
+ * integer.  Neighbouring crop windows share the value of their common
+ * edge, so they still tile the image without gaps or overlaps. */
+static int crop_edge(int res, float f)
+{
+    double x = (double)res * f, k = floor(x + 0.5);
+    if (fabs(x - k) <= res * (1.0 / 16777216.0))
+        return (int)k;
+    return (int)ceil(x);
+}
+
 int ry_camera_setup(ry_camera *cam, const ry_options *opt, ry_err *err)
 {
     cam->xres = opt->xres;
@@ -40,10 +54,10 @@ int ry_camera_setup(ry_camera *cam, const ry_options *opt, ry_err *err)
     cam->oy = cam->screen[3] * -cam->sy;
     /* Crop window rule of the RenderMan specification: pixels from
      * ceil(res * min) to ceil(res * max) - 1. */
-    cam->x0 = (int)ceilf(opt->xres * opt->crop[0]);
-    cam->x1 = (int)ceilf(opt->xres * opt->crop[1]);
-    cam->y0 = (int)ceilf(opt->yres * opt->crop[2]);
-    cam->y1 = (int)ceilf(opt->yres * opt->crop[3]);
+    cam->x0 = crop_edge(opt->xres, opt->crop[0]);
+    cam->x1 = crop_edge(opt->xres, opt->crop[1]);
+    cam->y0 = crop_edge(opt->yres, opt->crop[2]);
+    cam->y1 = crop_edge(opt->yres, opt->crop[3]);
     if (cam->x0 < 0) cam->x0 = 0;
     if (cam->y0 < 0) cam->y0 = 0;
     if (cam->x1 > opt->xres) cam->x1 = opt->xres;
