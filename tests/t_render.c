@@ -30,6 +30,7 @@
 #include <dirent.h>
 #include <unistd.h>
 
+#include "camera.h"
 #include "imgout.h"
 #include "json.h"
 #include "osd.h"
@@ -978,6 +979,58 @@ Test(render, crop_equals_the_same_window_of_the_full_render)
     free(full);
     free(crop);
     free(rcrop);
+}
+
+Test(render, crop_window_pixels_follow_the_decimal_rule)
+{
+    /* RenderMan: pixels ceil(res * min) .. ceil(res * max) - 1, with the
+     * window given in decimal: 90 * 0.3 = 27 exactly, although 0.3f is a
+     * little more than 0.3 (and 90 * 0.3f rounds to 27.000002) */
+    struct { int xres, yres; float c[4]; int want[4]; } cases[] = {
+        {90, 100, {0.3f, 0.6f, 0.3f, 0.6f}, {27, 54, 30, 60}},
+        {120, 90, {0.2f, 0.65f, 0.25f, 0.8f}, {24, 78, 23, 72}},
+        {640, 480, {0.1f, 0.7f, 0.9f, 1}, {64, 448, 432, 480}},
+        {7, 3, {0, 0.5f, 0.34f, 0.67f}, {0, 4, 2, 3}},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        ry_options o;
+        ry_options_default(&o);
+        o.xres = cases[k].xres;
+        o.yres = cases[k].yres;
+        memcpy(o.crop, cases[k].c, sizeof o.crop);
+        ry_camera cam;
+        ry_err err;
+        cr_assert_eq(ry_camera_setup(&cam, &o, &err), 0, "%s", err.msg);
+        int got[4] = {cam.x0, cam.x1, cam.y0, cam.y1};
+        cr_assert(memcmp(got, cases[k].want, sizeof got) == 0,
+                  "case %zu: window %d %d %d %d, expected %d %d %d %d", k, got[0], got[1], got[2],
+                  got[3], cases[k].want[0], cases[k].want[1], cases[k].want[2], cases[k].want[3]);
+        ry_options_free(&o);
+    }
+    /* tiles 0, 0.1, ..., 1 cover every row once, for many sizes */
+    for (int res = 1; res <= 1200; res++) {
+        int prev = 0, total = 0;
+        for (int t = 0; t < 10; t++) {
+            ry_options o;
+            ry_options_default(&o);
+            o.xres = 16;
+            o.yres = res;
+            o.crop[2] = t / 10.0f;
+            o.crop[3] = (t + 1) / 10.0f;
+            ry_camera cam;
+            ry_err err;
+            if (ry_camera_setup(&cam, &o, &err) != 0) {
+                ry_options_free(&o);
+                continue; /* a tile with no rows: allowed */
+            }
+            cr_assert_eq(cam.y0, prev, "res %d tile %d starts at %d, the last ended at %d", res, t,
+                         cam.y0, prev);
+            prev = cam.y1;
+            total += cam.y1 - cam.y0;
+            ry_options_free(&o);
+        }
+        cr_assert_eq(total, res);
+    }
 }
 
 /* --- failures ---------------------------------------------------------------------- */
