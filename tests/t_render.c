@@ -781,18 +781,99 @@ Test(render, default_scene_writes_a_png_with_alpha)
     long zero = 0, one = 0;
     for (long i = 0; i < 640L * 480; i++) {
         zero += im.px[4 * i + 3] == 0;
-        one += im.px[4 * i + 3] == 1;
+        one += im.px[4 * i + 3] >= 254.0f / 255;
     }
     cr_assert_gt(zero, 640L * 480 / 10, "%ld empty pixels", zero);
     cr_assert_gt(one, 640L * 480 / 4, "%ld opaque pixels", one);
-    /* the top row is sky, the bottom row ground */
+    /* the top row is sky, the bottom row ground (alpha within a dither
+     * step of 1: the filtered alpha may be an ulp under 1) */
     cr_assert_eq(at(&im, 320, 0, 3), 0);
-    cr_assert_eq(at(&im, 320, 479, 3), 1);
+    cr_assert_geq(at(&im, 320, 479, 3), 254.0f / 255);
     free(im.px);
     /* no temporary file is left beside it */
     cr_assert_eq(count_names(dir, ".tmp-"), 0);
     free(out);
     free(dir);
+}
+
+Test(render, quantize_dither_and_exposure)
+{
+    /* A constant plane of colour (0.25, 0.55, 0.8) in four frames (255 c
+     * = 63.75, 140.25, 204: no value at a rounding tie):
+     *  1. PNG, Quantize "rgba" 255 0 255 0 (no dither): round(255 c) =
+     *     64, 140, 204 everywhere, alpha 255;
+     *  2. PNG, the default dither 0.5: 255 c + r, r uniform in [-0.5, 0.5),
+     *     rounds to 63 or 64 (for 63.75) with mean 63.75: over 9600 pixels
+     *     the mean is within 0.02 (sd of one value 0.43, of the mean
+     *     0.0044);
+     *  3. EXR, Exposure 2 1: colour doubled, alpha untouched;
+     *  4. EXR, Exposure 1 2: colour^(1/2), alpha untouched. */
+    frames f;
+    frames_begin(&f, "quant");
+    static const char *opts[4] = {"Quantize \"rgba\" 255 0 255 0\n", "", "Exposure 2 1\n",
+                                  "Exposure 1 2\n"};
+    for (int k = 0; k < 4; k++) {
+        char body[1024];
+        snprintf(body, sizeof body,
+                 "%s%sFormat 120 80 1\nScreenWindow -1.5 1.5 -1 1\nPixelSamples 2 2\n"
+                 "WorldBegin\nSurface \"constant\"\nShadingInterpolation \"constant\"\n"
+                 "Color [0.25 0.55 0.8]\n"
+                 "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n",
+                 k < 2 ? "Display \"+" : "", opts[k]);
+        if (k < 2) {
+            /* a PNG beside the frame's EXR: "+DIR/qK.png" */
+            char line[1200];
+            snprintf(line, sizeof line, "Display \"+%s/q%d.png\" \"file\" \"rgba\"\n%s", f.dir, k + 1,
+                     body + strlen("Display \"+"));
+            frames_add(&f, "%s", line);
+        } else {
+            frames_add(&f, "%s", body);
+        }
+    }
+    frames_render(&f, NULL);
+    static const float c[3] = {0.25f, 0.55f, 0.8f};
+    for (int k = 0; k < 2; k++) {
+        char name[32];
+        snprintf(name, sizeof name, "q%d.png", k + 1);
+        char *p = cat(f.dir, name);
+        img im;
+        img_load(&im, p);
+        cr_assert_eq(im.nch, 4);
+        double mean[4] = {0, 0, 0, 0};
+        long n = (long)im.w * im.h;
+        for (long i = 0; i < n; i++)
+            for (int ch = 0; ch < 4; ch++) {
+                float v = im.px[4 * i + ch] * 255;
+                mean[ch] += v / n;
+                if (k == 0) {
+                    float want = ch < 3 ? roundf(255 * c[ch]) : 255;
+                    cr_assert_eq(roundf(v), want, "no dither: channel %d is %g, expected %g", ch, v, want);
+                } else if (ch < 3) {
+                    cr_assert(roundf(v) == floorf(255 * c[ch]) || roundf(v) == ceilf(255 * c[ch]),
+                              "dither: channel %d is %g", ch, v);
+                }
+            }
+        if (k == 1)
+            for (int ch = 0; ch < 3; ch++)
+                cr_assert_float_eq(mean[ch], 255 * c[ch], 0.02, "dither: mean of channel %d is %g, expected %g",
+                                   ch, mean[ch], 255 * c[ch]);
+        free(im.px);
+        free(p);
+    }
+    for (int k = 2; k < 4; k++) {
+        img im;
+        frames_load(&f, k + 1, &im);
+        for (long i = 0; i < (long)im.w * im.h; i++) {
+            for (int ch = 0; ch < 3; ch++) {
+                float want = k == 2 ? 2 * c[ch] : sqrtf(c[ch]);
+                cr_assert_float_eq(im.px[4 * i + ch], want, 1e-5, "frame %d channel %d: %g, expected %g",
+                                   k + 1, ch, im.px[4 * i + ch], want);
+            }
+            cr_assert_float_eq(im.px[4 * i + 3], 1, 1e-6, "exposure changed alpha");
+        }
+        free(im.px);
+    }
+    frames_end(&f);
 }
 
 /* --- determinism ----------------------------------------------------------------- */
