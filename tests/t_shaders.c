@@ -958,3 +958,98 @@ Test(shaders, legacy_nonquad_ribs_render_as_they_are, .timeout = 120)
     free(m.p);
     free(d);
 }
+
+/* --- reyes bake ------------------------------------------------------------------------------ */
+
+static ptx_texture *open_tex(ptx_cache *c, const char *path)
+{
+    ptx_texture *t;
+    ptx_err e;
+    cr_assert_eq(ptx_cache_get(c, path, &t, &e), 0, "%s: %s", path, e.msg);
+    return t;
+}
+
+Test(shaders, bake_gives_the_face_tables_the_original_ptex_tools_wrote, .timeout = 60)
+{
+    /* The legacy textures were written by the Ptex authors' own tools for
+     * these meshes: a baked file must number, flag and connect its faces
+     * the same way (adjacent faces and edges, subface bits), or filters
+     * would cross edges into the wrong faces.  pPlane1Unsub.ptx has 128 x
+     * 128 quads and 64 x 64 subfaces, which is what --res 128 gives. */
+    static const struct { const char *mesh, *ptx; int res; } cases[] = {
+        {"ptex-legacy/nonquad/tritest.obj", "ptex-legacy/nonquad/test/pPlane1Unsub.ptx", 128},
+        {"ptex-legacy/nonquad/tritestsub.obj", "ptex-legacy/nonquad/test/pPlane1.ptx", 0},
+        {"ptex-legacy/cube/cube.obj", "ptex-legacy/cube/text/cube.ptx", 0},
+        {"ptex-legacy/tri/triangle.rib", "ptex-legacy/tri/tri.ptx", 0},
+    };
+    char *d = tu_tmpdir("sh_bake");
+    ptx_cache_opts co;
+    memset(&co, 0, sizeof co);
+    co.size = sizeof co;
+    ptx_cache *cache;
+    ptx_err e;
+    cr_assert_eq(ptx_cache_new(&co, &cache, &e), 0);
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        char out[1200];
+        snprintf(out, sizeof out, "%s/%zu.ptx", d, k);
+        free(reyes(0, "bake -q %s --res %d -o %s", tu_shared(cases[k].mesh),
+                   cases[k].res ? cases[k].res : 4, out));
+        ptx_texture *a = open_tex(cache, out), *b = open_tex(cache, tu_shared(cases[k].ptx));
+        const ptx_info *ia = ptx_texture_info(a), *ib = ptx_texture_info(b);
+        cr_assert_eq(ia->nfaces, ib->nfaces, "%s: %d faces, the original has %d", cases[k].mesh,
+                     ia->nfaces, ib->nfaces);
+        cr_assert_eq(ia->meshtype, ib->meshtype, "%s: mesh type", cases[k].mesh);
+        for (int f = 0; f < ia->nfaces; f++) {
+            const ptx_faceinfo *fa = ptx_texture_face(a, f), *fb = ptx_texture_face(b, f);
+            int na = ia->meshtype == PTX_MESH_TRIANGLE ? 3 : 4;
+            for (int eid = 0; eid < na; eid++) {
+                cr_assert_eq(fa->adjfaces[eid], fb->adjfaces[eid], "%s face %d edge %d: neighbour "
+                             "%d, the original has %d", cases[k].mesh, f, eid, fa->adjfaces[eid],
+                             fb->adjfaces[eid]);
+                if (fb->adjfaces[eid] >= 0)
+                    cr_assert_eq(ptx_adjedge(fa, eid), ptx_adjedge(fb, eid), "%s face %d edge %d: "
+                                 "neighbour's edge", cases[k].mesh, f, eid);
+            }
+            cr_assert_eq(fa->flags & PTX_FACE_SUBFACE, fb->flags & PTX_FACE_SUBFACE,
+                         "%s face %d: subface flag", cases[k].mesh, f);
+            if (cases[k].res)
+                cr_assert(fa->ulog2 == fb->ulog2 && fa->vlog2 == fb->vlog2, "%s face %d: %dx%d, "
+                          "the original %dx%d", cases[k].mesh, f, 1 << fa->ulog2, 1 << fa->vlog2,
+                          1 << fb->ulog2, 1 << fb->vlog2);
+        }
+        ptx_texture_release(a);
+        ptx_texture_release(b);
+    }
+    ptx_cache_free(cache);
+    free(d);
+}
+
+Test(shaders, bake_density_follows_the_surface_size)
+{
+    /* A flat 4 x 1 rectangle (bilinear: the limit surface is the polygon,
+     * dP/du = 4, dP/dv = 1) at 10 texels per unit needs 40 and 10 texels:
+     * rounded up to 64 x 16.  A 1 x 1 square next to it: 16 x 16. */
+    char *d = tu_tmpdir("sh_density");
+    write_text(d, "r.rib",
+               "WorldBegin\nPointsPolygons [4 4] [0 1 2 3  1 4 5 2] \"P\" [0 0 0  4 0 0  4 1 0  "
+               "0 1 0  5 0 0  5 1 0]\nWorldEnd\n");
+    bake(d, "r.rib", "r.ptx", "--density 10 --pattern faces");
+    ptx_cache_opts co;
+    memset(&co, 0, sizeof co);
+    co.size = sizeof co;
+    ptx_cache *cache;
+    ptx_err e;
+    cr_assert_eq(ptx_cache_new(&co, &cache, &e), 0);
+    char *p = path_in(d, "r.ptx");
+    ptx_texture *t = open_tex(cache, p);
+    const ptx_faceinfo *f0 = ptx_texture_face(t, 0), *f1 = ptx_texture_face(t, 1);
+    cr_assert(f0->ulog2 == 6 && f0->vlog2 == 4, "4 x 1 face: %dx%d", 1 << f0->ulog2,
+              1 << f0->vlog2);
+    cr_assert(f1->ulog2 == 4 && f1->vlog2 == 4, "1 x 1 face: %dx%d", 1 << f1->ulog2,
+              1 << f1->vlog2);
+    cr_assert_eq(f0->adjfaces[1], 1, "the faces share edge 1 of face 0");
+    ptx_texture_release(t);
+    ptx_cache_free(cache);
+    free(p);
+    free(d);
+}
