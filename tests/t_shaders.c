@@ -466,6 +466,45 @@ Test(shaders, showlevel_colours_the_chosen_level)
     free(d);
 }
 
+Test(shaders, showfaces_tells_faces_apart_and_draws_their_edges)
+{
+    /* Two faces side by side, 32 x 64 pixels each, diced 8 x 16 (4-pixel
+     * micropolygons): without shading and edges each face is one flat
+     * colour, the two different; with edgewidth 0.2 the grid points with
+     * u or v below 0.2 or above 0.8 are black: u = i/8 for i = 0, 1, 7 and
+     * v = j/16 for j = 0..3 and 13..15. */
+    char *d = tu_tmpdir("sh_faces");
+    for (int pass = 0; pass < 2; pass++) {
+        char rib[2048];
+        snprintf(rib, sizeof rib,
+                 "Format 64 64 1\nProjection \"orthographic\"\nPixelSamples 1 1\n"
+                 "PixelFilter \"box\" 1 1\nHider \"hidden\" \"jitter\" [0]\nShadingRate 16\n"
+                 "ShadingInterpolation \"constant\"\nWorldBegin\n"
+                 "Surface \"showfaces\" \"float shade\" [0] \"float edgewidth\" [%g]\n"
+                 "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-1 -1 5  0 -1 5  1 -1 5  "
+                 "-1 1 5  0 1 5  1 1 5]\nWorldEnd\n", pass ? 0.2 : 0.0);
+        write_text(d, "f.rib", rib);
+        char *r = path_in(d, "f.rib"), *out = path_in(d, "f.exr");
+        free(reyes(0, "render -q -o %s %s", out, r));
+        img m = read_img(out);
+        const float *a = px(&m, 16, 32), *b = px(&m, 48, 32);
+        for (int Y = 0; Y < 64; Y++)
+            for (int X = 0; X < 64; X++) {
+                const float *c = px(&m, X, Y), *want = X < 32 ? a : b;
+                int i = (X % 32) / 4, j = (63 - Y) / 4;
+                int edge = pass && (i <= 1 || i == 7 || j <= 3 || j >= 13);
+                for (int ch = 0; ch < 3; ch++)
+                    cr_assert(edge ? c[ch] == 0 : c[ch] == want[ch],
+                              "pass %d pixel %d %d channel %d: %g", pass, X, Y, ch, c[ch]);
+            }
+        cr_assert(a[0] != b[0] || a[1] != b[1] || a[2] != b[2], "faces 0 and 1 look alike");
+        free(m.p);
+        free(r);
+        free(out);
+    }
+    free(d);
+}
+
 /* --- lights ----------------------------------------------------------------------- */
 
 /* matte with Ka 0, Kd 1 on a white plane: Ci = sum Cl * max(0, Nf.L), Nf
