@@ -430,10 +430,12 @@ Test(render, z_of_a_tilted_plane_in_perspective)
      * not linear in raster space now, and the hider interpolates it
      * linearly over each micropolygon: the error is at most h^2 / 2 times
      * the largest second derivative of z along raster lines (h the
-     * micropolygon's diameter).  With the plane at z 3.5 .. 6.5 and
-     * 1 - aX - bY >= 0.5 the second derivative in pixels is below
-     * 2 z0 (|a| + |b|)^2 / (c * 50)^2 / 0.5^3 = 0.0042; with h <= 2 px
-     * the error stays under 0.0084, plus rounding. */
+     * micropolygon's diameter).  With 1 - aX - bY >= 0.5 (0.64 in view,
+     * see below) the second derivative in pixels is below
+     * 2 z0 (|a| + |b|)^2 / (c * 50)^2 / 0.5^3 = 0.0042.  Micropolygons at
+     * rate 1 should have sides <= 1 px; the dicer overshoots that by up to
+     * 1.9x (t_dice perspective_micropolygons_within_rate), so h <= 3 px
+     * and the error stays under 0.019, plus rounding. */
     char *dir = tu_tmpdir("zpersp");
     char *out = cat(dir, "z.exr");
     char rib[2048];
@@ -453,7 +455,7 @@ Test(render, z_of_a_tilted_plane_in_perspective)
     img_load(&im, out);
     double c = 1 / tan(30 * M_PI / 180), z0 = 5, a = 0.5, b = 0.125;
     double d2 = 2 * z0 * (a + b) * (a + b) / ((c * 50) * (c * 50)) / (0.5 * 0.5 * 0.5);
-    double tol = 0.5 * 4 * d2 + 1e-4 * 8; /* h^2/2 * z'' (h = 2 px) + rounding at z <= 8 */
+    double tol = 0.5 * 9 * d2 + 1e-4 * 8; /* h^2/2 * z'' (h = 3 px) + rounding at z <= 8 */
     double worst = 0;
     for (int y = 0; y < 100; y++)
         for (int x = 0; x < 100; x++) {
