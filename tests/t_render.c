@@ -1418,7 +1418,15 @@ Test(cli, stats_json_has_the_documented_keys_and_counts)
     cr_assert_not_null(json_get(v, "culled"));
     /* memory: the grids' peak and the process's resident peak */
     double pg = json_num(json_get(v, "peak_grid_bytes"), -1), rss = json_num(json_get(v, "peak_rss_bytes"), -1);
-    cr_assert_gt(pg, 0);
+    /* A kept grid holds raster position, colour and opacity (3 x 12
+     * bytes) for each of its 17 x 17 points.  Grids are freed once no
+     * later bucket needs them: buckets go row by row, each grid spans at
+     * most two or three of the eight bucket rows the square covers, so
+     * well under half of the 64 are ever resident at once. */
+    double one_grid = 17 * 17 * 36.0;
+    cr_assert_geq(pg, one_grid, "peak grid memory %g", pg);
+    cr_assert_leq(pg, 0.5 * 64 * one_grid, "peak grid memory %g of %g: grids are not freed", pg,
+                  64 * one_grid);
     cr_assert_gt(rss, 1 << 20);
     cr_assert_gt(rss, pg);
     /* texture-cache counters, all zero without textures */
