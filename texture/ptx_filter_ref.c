@@ -473,7 +473,7 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
 {
     w = fmaxf(w, ptxk_recip_pow2(facelog2));
     int r = ptxk_res_of(w);
-    int R = 1 << r;
+    int R = 1 << (r > 0 ? r : 0); /* r < 0 (w >= 2) takes the w >= 1 branch, which needs no R */
     float lo = 1.0f / (float)R;
     float t = f->lerp ? (w - lo) / lo : 0;
     float a = 1.0f - t;
@@ -680,6 +680,18 @@ void ptxk_apply_ref(ptxk_ctx *c, ptxk_kernel *k, int faceid)
 
 static int is_sub(const ptx_faceinfo *f) { return (f->flags & PTX_FACE_SUBFACE) != 0; }
 
+/* A piece carried to a neighbour is applied there as it is (19.5), which
+ * assumes it fits.  It does not when a black-border lookup is centred
+ * outside the face (19.2 lets u and v reach -1 and 2), so the kernel can
+ * reach past the neighbour too; the public library then reads beyond the
+ * neighbour's texels.  Such a piece is split again at the neighbour and
+ * carried on, which changes nothing for pieces that fit. */
+static int inside(const ptxk_kernel *k)
+{
+    return k->u >= 0 && k->v >= 0 && k->u + k->uw <= (1 << k->ulog2) &&
+           k->v + k->vw <= (1 << k->vlog2);
+}
+
 static void apply_across_edge(ptxk_ctx *c, ptxk_kernel *k, int faceid, int eid)
 {
     const ptx_faceinfo *f = &c->tex->faces[faceid];
@@ -704,7 +716,7 @@ static void apply_across_edge(ptxk_ctx *c, ptxk_kernel *k, int faceid, int eid)
         }
     }
     ptxk_rotate(k, rot);
-    if (is_sub(a))
+    if (is_sub(a) || !inside(k))
         ptxk_split_and_apply(c, k, af);
     else
         c->apply(c, k, af);
@@ -721,7 +733,7 @@ static void apply_to_corner_face(ptxk_ctx *c, ptxk_kernel *k, const ptx_faceinfo
             sub_to_main(k, eid + 3);
     }
     ptxk_rotate(k, eid - ce + 2);
-    if (is_sub(cfi))
+    if (is_sub(cfi) || !inside(k))
         ptxk_split_and_apply(c, k, cf);
     else
         c->apply(c, k, cf);
