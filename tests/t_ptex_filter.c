@@ -1040,3 +1040,86 @@ Test(ptex_filter, box_footprint_of_one_texel_reads_that_level)
     rmdir(dir);
     free(dir);
 }
+
+/* With black borders a lookup may be centred outside its face (u, v in
+ * (-1, 2)).  On a 3 x 3 grid of faces of one resolution, a lookup on the
+ * middle face centred at (X, Y) covers the same texels with the same
+ * weights as the lookup on the face that contains (X, Y), centred at its
+ * own (X - i, Y - j): the kernels differ only by whole faces.  Positions
+ * are multiples of 2^-16 so both centres are exact; footprints reach up
+ * to half a face, so kernels run past the neighbour too. */
+Test(ptex_filter, black_border_lookup_outside_equals_the_neighbours)
+{
+    char *dir = tu_tmpdir("ptex_filter");
+    cr_assert(dir);
+    char path[1400];
+    snprintf(path, sizeof path, "%s/black3x3.ptx", dir);
+    const int LG = 4, R = 1 << LG, NC = 3;
+    ptx_writer_opts o = {sizeof o, PTX_MESH_QUAD, PTX_DT_HALF, NC, -1, 9, 1,
+                         PTX_BORDER_BLACK, PTX_BORDER_BLACK, PTX_EDGE_NONE};
+    ptx_writer *w;
+    ptx_err e;
+    cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
+    uint16_t *data = malloc(sizeof(uint16_t) * (size_t)(R * R * NC));
+    for (int f = 0; f < 9; f++) {
+        int i = f % 3, j = f / 3;
+        ptx_faceinfo fi = {(int8_t)LG, (int8_t)LG, 0, 0, {-1, -1, -1, -1}};
+        int nb[4] = {j > 0 ? f - 3 : -1, i < 2 ? f + 1 : -1, j < 2 ? f + 3 : -1, i > 0 ? f - 1 : -1};
+        for (int k = 0; k < 4; k++)
+            if (nb[k] >= 0) {
+                fi.adjfaces[k] = nb[k];
+                fi.adjedges |= (uint8_t)(((k + 2) & 3) << (2 * k));
+            }
+        for (int t = 0; t < R * R * NC; t++)
+            data[t] = ptx_float_to_half(hash_unit(((uint64_t)f << 20) + (uint64_t)t));
+        cr_assert_eq(ptx_writer_face(w, f, &fi, data, 0, &e), 0, "%s", e.msg);
+    }
+    free(data);
+    cr_assert_eq(ptx_writer_close(w, &e), 0, "%s", e.msg);
+    texset s;
+    ts_open(&s, path);
+    pq_config cfg[PQ_MAX_CONFIGS];
+    int ncfg = pq_configs(0, cfg);
+    pq_rng rng = {99};
+    for (int k = 0; k < ncfg; k++) {
+        if (cfg[k].type == PTX_F_POINT || cfg[k].noedgeblend)
+            continue; /* point reads its own face; noedgeblend never leaves it */
+        int fails = 0;
+        for (int impl = 0; impl < 2; impl++) {
+            ptx_filter *f = ts_filter(&s, &cfg[k], (ptx_filter_impl)impl);
+            for (int n = 0; n < 400; n++) {
+                /* (X, Y) in (-1, 2)^2 away from the lines where a whole-face shift is ambiguous */
+                float X = (float)(pq_int(&rng, 3 << 16) - (1 << 16)) / 65536.0f;
+                float Y = (float)(pq_int(&rng, 3 << 16) - (1 << 16)) / 65536.0f;
+                if (X <= -1 || Y <= -1)
+                    continue;
+                int fi = (int)floorf(X) + 1, fj = (int)floorf(Y) + 1;
+                float uw = pq_range(&rng, 0, 0.5f), vw = pq_range(&rng, 0, 0.5f);
+                float a[NOUT], b[NOUT];
+                fill_nan(a, NOUT);
+                fill_nan(b, NOUT);
+                ptx_filter_eval(f, a, 0, NC, 4, X, Y, uw, 0, 0, vw, 1, 0);
+                ptx_filter_eval(f, b, 0, NC, fj * 3 + fi, X - (float)(fi - 1), Y - (float)(fj - 1),
+                                uw, 0, 0, vw, 1, 0);
+                for (int c = 0; c < NC; c++)
+                    if (!(fabsf(a[c] - b[c]) <= 1e-6f)) {
+                        char buf[128];
+                        if (fails++ < 6)
+                            cr_log_error("%s %s: face 4 at (%.9g, %.9g) footprint %.3g x %.3g "
+                                         "gives %.9g, face %d at its own (%.9g, %.9g) %.9g",
+                                         pq_config_name(&cfg[k], buf, sizeof buf), impl_name[impl],
+                                         X, Y, uw, vw, a[c], fj * 3 + fi, X - (float)(fi - 1),
+                                         Y - (float)(fj - 1), b[c]);
+                        break;
+                    }
+            }
+        }
+        char buf[128];
+        cr_expect_eq(fails, 0, "%s: %d lookups outside face 4 differ from its neighbours'",
+                     pq_config_name(&cfg[k], buf, sizeof buf), fails);
+    }
+    ts_close(&s);
+    unlink(path);
+    rmdir(dir);
+    free(dir);
+}
