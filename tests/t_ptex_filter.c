@@ -20,8 +20,9 @@
  * constant unless written so) must filter to that value for every filter
  * and footprint, on every reference topology; a linear ramp across an edge
  * between a 32x32 and an 8x8 face must filter to the same value on both
- * sides; and a box footprint of exactly one texel of level L must return
- * the texel of level L. */
+ * sides; a box footprint of exactly one texel of level L must return the
+ * texel of level L; and a black-border lookup centred outside its face
+ * must equal the lookup at the same place on the face that is there. */
 #include <criterion/criterion.h>
 #include <criterion/logging.h>
 #include <dirent.h>
