@@ -89,8 +89,14 @@ all: deps $(PTEX_EXE) $(REYES_EXE) $(IMG_SO) $(SHADER_SO)
 deps:
 	@sh mk/deps.sh
 
+# The default scene's texture is baked from its own mesh, not committed.
 RENDER_OUT := scenes/default/default.png
-render: all
+DEFAULT_TEX := scenes/default/cube.ptx
+$(DEFAULT_TEX): scenes/default/default.rib $(REYES_EXE)
+	$(REYES_EXE) bake -q scenes/default/default.rib --object roundedcube --pattern checker3d \
+	  --res 128 --scale 0.5 --color 0.9,0.45,0.15 --color2 0.95,0.85,0.6 -o $@
+
+render: all $(DEFAULT_TEX)
 	@$(REYES_EXE) render --progress --stats scenes/default/default.rib
 	@echo "render: the image is $(RENDER_OUT)"
 
@@ -202,9 +208,10 @@ $(B)/bench/%: $(B)/obj/tests/bench/%.o $(REYES_LIB) $(PTEX_LIB)
 	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
 
 # User shaders are shared objects loaded by name; they see only shaders/.
-$(B)/shaders/%.so: shaders/examples/%.c shaders/shader.h | deps
+$(B)/shaders/%.so: shaders/examples/%.c | deps
 	@mkdir -p $(@D)
-	$(CC) -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) -fPIC -shared -Ishaders -Ireyes -Itexture $< -o $@
+	$(CC) -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) -MMD -MP -fPIC -shared -Ishaders -Ireyes -Itexture $< -o $@
+-include $(SHADER_SO:.so=.d)
 
 $(B)/fuzz/%: $(B)/obj/tests/fuzz/%.o $(B)/obj/tests/fuzz/replay_main.o $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)

@@ -64,7 +64,9 @@ static uint64_t mix64(uint64_t x)
 
 void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy)
 {
-    uint64_t key = (uint64_t)(uint32_t)x * 0x9e3779b97f4a7c15ull ^
+    /* the constant keeps (0,0,0,0) from hashing to 0: a sample exactly on
+     * the corner of pixel 0 */
+    uint64_t key = 0x2545f4914f6cdd1dull ^ (uint64_t)(uint32_t)x * 0x9e3779b97f4a7c15ull ^
                    (uint64_t)(uint32_t)y * 0xc2b2ae3d27d4eb4full ^
                    (uint64_t)(uint32_t)k * 0x165667b19e3779f9ull ^
                    (uint64_t)(uint32_t)frame * 0xd6e8feb86659fd93ull;

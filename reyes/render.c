@@ -347,7 +347,7 @@ static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const r
         t1 = t2;
     }
     if (!rc)
-        rc = ry_shade_run(&w->ctx, &o->shade, o->surface, &g);
+        rc = ry_shade_run(&w->ctx, &o->shade, o->surface ? o->surface : f->default_surface, &g);
     w->st.t[RY_T_SHADE] += ry_now() - t1;
     if (!rc)
         rc = keep_grid(w, o, p, &g, n);
