@@ -708,7 +708,7 @@ static int in_quad(const ry_vec3 q[4], double x, double y)
  * c (77.8456268, 33.1543732), d (77.003479, 33.1889343), one sample at
  * (77.5, 33.5): no hit.  Of random quads whose diagonal passes through a
  * pixel centre about 3 % lose the sample.  (In a render: holes in a
- * perspective plane, t_render perspective_plane_has_no_holes.)  A fix:
+ * frame-filling plane, t_render frame_filling_planes_have_no_holes.)  A fix:
  * evaluate every edge once, from its two end points in a fixed order, and
  * negate for the other side. */
 Test(hider, samples_near_a_diagonal_are_hit_once, .disabled = true)

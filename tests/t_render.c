@@ -462,7 +462,7 @@ Test(render, z_of_a_tilted_plane_in_perspective)
             double xs = (x + 0.5) / 50 - 1, ys = 1 - (y + 0.5) / 50; /* square frame: [-1, 1] */
             double want = z0 / (1 - a * xs / c - b * ys / c);
             if (at(&im, x, y, 3) == 0)
-                continue; /* a hole: see perspective_plane_has_no_holes */
+                continue; /* a hole: see frame_filling_planes_have_no_holes */
             worst = fmax(worst, fabs(at(&im, x, y, 4) - want));
         }
     cr_assert_leq(worst, tol, "depth error %g, bound %g", worst, tol);
@@ -475,41 +475,47 @@ Test(render, z_of_a_tilted_plane_in_perspective)
 /* BUG (reyes/hider.c, setup/inside): the two triangles of a micropolygon,
  * and neighbouring micropolygons, evaluate the edge function of their
  * shared edge separately (C = dy * px - dx * py from each triangle's own
- * start vertex), so for a sample on that edge the two values can round to
- * opposite signs of the tie rule: both reject it and the pixel is empty
- * (or both take it).  Here the plane's diagonal line x + y = 100 runs
- * through pixel centres, and with one unjittered sample per pixel 4 of
- * 10000 pixels (66,33) (24,75) (23,76) (18,81) come out empty; with
- * jitter the same happens to single samples anywhere along shared edges,
- * at a much lower rate. */
-Test(render, perspective_plane_has_no_holes, .disabled = true)
+ * start vertex), so for a sample on or within rounding of that edge the
+ * two values can both come out "outside" (or both "inside"): the sample
+ * is lost (or hit twice).  Two scenes that cover the whole frame:
+ *  1. a perspective plane whose diagonal x + y = 100 runs through pixel
+ *     centres, one unjittered sample per pixel: 4 of 10000 pixels, (66,33)
+ *     (24,75) (23,76) (18,81), come out empty;
+ *  2. a constant plane over a 640 x 480 orthographic frame, 2 x 2 jittered
+ *     samples, gaussian 2 2: 84 pixels (as frame 2 here; 56 as frame 0)
+ *     lose part of their alpha, down to 0.866 (one of a pixel's 4 samples
+ *     lost, e.g. at (182, 48)); the rounding grows with the raster
+ *     coordinates, so small test frames rarely show it.
+ * (hider samples_near_a_diagonal_are_hit_once has a minimal case.) */
+Test(render, frame_filling_planes_have_no_holes, .disabled = true)
 {
-    char *dir = tu_tmpdir("holes");
-    char *out = cat(dir, "a.exr");
-    char rib[2048];
-    snprintf(rib, sizeof rib,
-             "Format 100 100 1\nProjection \"perspective\" \"fov\" [60]\nPixelSamples 1 1\n"
-             "Hider \"hidden\" \"jitter\" [0]\nPixelFilter \"box\" 1 1\n"
-             "Display \"%s\" \"file\" \"rgba\"\nWorldBegin\nSurface \"constant\"\n"
-             "PointsPolygons [4] [0 1 2 3] \"P\" [-6 -6 1.25  6 -6 7.25  6 6 8.75  -6 6 2.75]\n"
-             "WorldEnd\n",
-             out);
-    char *path = put(dir, "a.rib", rib);
-    RENDER("-q %s", path);
-    img im;
-    img_load(&im, out);
-    int holes = 0;
-    for (int y = 0; y < 100; y++)
-        for (int x = 0; x < 100; x++)
-            if (at(&im, x, y, 3) < 0.5f) {
-                holes++;
-                cr_log_error("pixel %d %d: alpha %g", x, y, at(&im, x, y, 3));
-            }
-    cr_assert_eq(holes, 0, "%d pixels of a plane that covers the frame are not covered", holes);
-    free(im.px);
-    free(path);
-    free(out);
-    free(dir);
+    frames f;
+    frames_begin(&f, "holes");
+    frames_add(&f, "Format 100 100 1\nProjection \"perspective\" \"fov\" [60]\nPixelSamples 1 1\n"
+                   "Hider \"hidden\" \"jitter\" [0]\nPixelFilter \"box\" 1 1\n"
+                   "WorldBegin\nSurface \"constant\"\n"
+                   "PointsPolygons [4] [0 1 2 3] \"P\" [-6 -6 1.25  6 -6 7.25  6 6 8.75  -6 6 2.75]\n"
+                   "WorldEnd\n");
+    frames_add(&f, "Format 640 480 1\nScreenWindow -1.333 1.333 -1 1\nPixelSamples 2 2\n"
+                   "WorldBegin\nSurface \"constant\"\n"
+                   "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\n"
+                   "WorldEnd\n");
+    frames_render(&f, NULL);
+    for (int k = 1; k <= 2; k++) {
+        img im;
+        frames_load(&f, k, &im);
+        int holes = 0;
+        for (int y = 0; y < im.h; y++)
+            for (int x = 0; x < im.w; x++)
+                if (at(&im, x, y, 3) < 0.999f) {
+                    if (holes++ < 8)
+                        cr_log_error("scene %d pixel %d %d: alpha %g", k, x, y, at(&im, x, y, 3));
+                }
+        cr_expect_eq(holes, 0, "scene %d: %d pixels of a plane that covers the frame are not covered",
+                     k, holes);
+        free(im.px);
+    }
+    frames_end(&f);
 }
 
 /* --- the subdivided cube against its limit surface (issue 2) ------------------------ */
