@@ -215,6 +215,11 @@ typedef struct tri_setup {
     int ok;
 } tri_setup;
 
+/* Edge functions are computed from the edge's lower-numbered point and
+ * negated when the edge runs the other way: the two triangles (or
+ * micropolygons) that share an edge then get exactly opposite values for
+ * every sample, so a sample on or near it is claimed by exactly one of
+ * them (the top-left rule settles exact zeros). */
 static void setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
 {
     ry_vec3 a = R[ia], b = R[ib], c = R[ic];
@@ -223,21 +228,24 @@ static void setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
     if (!t->ok)
         return;
     if (area < 0) {
-        ry_vec3 tmp = b; b = c; c = tmp;
         int ti = ib; ib = ic; ic = ti;
         area = -area;
     }
     t->v[0] = ia; t->v[1] = ib; t->v[2] = ic;
     t->inv = 1.0f / area;
-    /* edge opposite vertex k, running p -> q */
-    const ry_vec3 *P[3] = {&b, &c, &a}, *Q[3] = {&c, &a, &b};
+    /* edge opposite vertex k runs p -> q */
+    const int P[3] = {ib, ic, ia}, Q[3] = {ic, ia, ib};
     for (int k = 0; k < 3; k++) {
-        float dx = Q[k]->x - P[k]->x, dy = Q[k]->y - P[k]->y;
-        /* e(x, y) = dx * (y - py) - dy * (x - px) */
-        t->A[k] = -dy;
-        t->B[k] = dx;
-        t->C[k] = dy * P[k]->x - dx * P[k]->y;
-        t->tie[k] = dy > 0 || (dy == 0 && dx < 0);
+        int lo = P[k] < Q[k] ? P[k] : Q[k], hi = P[k] < Q[k] ? Q[k] : P[k];
+        ry_vec3 p = R[lo], q = R[hi];
+        float dx = q.x - p.x, dy = q.y - p.y;
+        /* e(x, y) = dx * (y - py) - dy * (x - px), from the lower point */
+        float A = -dy, B = dx, C = dy * p.x - dx * p.y;
+        float sgn = lo == P[k] ? 1.0f : -1.0f;
+        t->A[k] = sgn * A;
+        t->B[k] = sgn * B;
+        t->C[k] = sgn * C;
+        t->tie[k] = sgn * dy > 0 || (dy == 0 && sgn * dx < 0);
     }
 }
 
