@@ -314,8 +314,10 @@ Test(render, constant_plane_is_constant_under_every_filter)
              * barycentric weights come from edge functions in raster
              * coordinates (up to ~100 here), each with an absolute error
              * near 100 * 2^-24 / (2 * a 1-px micropolygon's area), about
-             * 1e-5, so the interpolated constant is good to about 3e-5:
-             * 1e-4. */
+             * 1e-5, and the hider does not renormalise them, so the
+             * interpolated constant is good to about 3e-5 here: 1e-4.
+             * (It grows with the frame: see
+             * smooth_constants_are_exact_on_large_frames.) */
             double tol = interp ? 1e-4 : 1e-5;
             img im;
             frames_load(&f, interp * NFILTERS + k + 1, &im);
@@ -515,6 +517,38 @@ Test(render, frame_filling_planes_have_no_holes, .disabled = true)
                      k, holes);
         free(im.px);
     }
+    frames_end(&f);
+}
+
+/* BUG (reyes/hider.c, hit): smooth interpolation weights are e_k / (2
+ * area) from edge functions evaluated at raster coordinates, and nothing
+ * makes them sum to 1, so a constant (colour, opacity, depth) comes back
+ * scaled by 1 + O(coordinate * 2^-24 / micropolygon size).  At 96 x 64
+ * that is 5e-6 (constant_plane_is_constant_under_every_filter allows
+ * it); at 640 x 480 alpha reaches 1.000095 and 0.99989, and in the
+ * default scene's PNG 459 pixels inside opaque surfaces quantize to alpha
+ * 254.  A fix: w2 = 1 - w0 - w1, or divide by the sum. */
+Test(render, smooth_constants_are_exact_on_large_frames, .disabled = true)
+{
+    frames f;
+    frames_begin(&f, "smooth");
+    frames_add(&f, "Format 640 480 1\nScreenWindow -1.333 1.333 -1 1\nPixelSamples 2 2\n"
+                   "WorldBegin\nSurface \"constant\"\nColor [0.25 0.55 0.8]\n"
+                   "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\n"
+                   "WorldEnd\n");
+    frames_render(&f, NULL);
+    img im;
+    frames_load(&f, 1, &im);
+    static const float want[4] = {0.25f, 0.55f, 0.8f, 1};
+    double worst = 0;
+    for (long i = 0; i < (long)im.w * im.h; i++) {
+        if (im.px[4 * i + 3] < 0.999f)
+            continue; /* lost samples: frame_filling_planes_have_no_holes */
+        for (int c = 0; c < 4; c++)
+            worst = fmax(worst, fabs(im.px[4 * i + c] - want[c]) / want[c]);
+    }
+    cr_assert_leq(worst, 1e-5, "relative error %g", worst);
+    free(im.px);
     frames_end(&f);
 }
 
