@@ -335,11 +335,15 @@ int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *
         ry_err e;
         int rc = write_display(fb, opt, disp, name, meta, nmeta, log, &e);
         if (rc) {
-            ry_log_error(log, NULL, 0, 0, "%s", e.msg);
-            if (!first) {
+            /* the first error goes back to the caller, which reports it;
+             * later ones are only logged here */
+            if (!first && err) {
                 first = rc;
-                if (err)
-                    *err = e;
+                *err = e;
+            } else {
+                ry_log_error(log, NULL, 0, 0, "%s", e.msg);
+                if (!first)
+                    first = rc;
             }
         } else {
             ry_log_info(log, "wrote %s", name);

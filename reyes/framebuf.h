@@ -58,7 +58,9 @@ void ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
 
 /* Writes every display.  `primary_override` replaces the first display's
  * file name (CLI -o), may be NULL.  Returns 0, or the first error (the
- * other displays are still attempted). */
+ * other displays are still attempted).  The first error's message goes
+ * to err for the caller to report (to the log only when err is NULL);
+ * later errors are logged. */
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,
                       const ry_img_meta *meta, int nmeta, ry_log *log, ry_err *err);
 
