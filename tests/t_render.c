@@ -1222,6 +1222,9 @@ Test(failure, an_unwritable_display_fails_cleanly)
     int rc = reyes(&err, "-o %s %s", missing, path);
     cr_assert_eq(rc, 1, "exit status %d", rc);
     cr_assert_not_null(strstr(err, missing), "the message does not name the image: %s", err);
+    /* said once, not once by the frame buffer and again by the frame */
+    cr_assert_null(strstr(strstr(err, "cannot open for writing") + 1, "cannot open for writing"),
+                   "the error is reported twice: %s", err);
     free(err);
     char *no = cat(dir, "no");
     cr_assert(!tu_exists(no), "the renderer made directories");
