@@ -1313,6 +1313,7 @@ Test(failure, killed_while_writing_leaves_no_image_at_the_final_name)
     }
     closedir(d);
     cr_assert_geq(tmps, 1);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir); /* tens of MB of unfinished images */
     free(so);
     free(path);
     free(dir);
