@@ -1296,6 +1296,7 @@ Test(failure, killed_while_writing_leaves_no_image_at_the_final_name)
     cr_assert_eq(rc, 0);
     if (!strstr(so, "caught=1")) {
         free(so);
+        tu_run(NULL, NULL, "rm -rf '%s'", dir);
         cr_skip_test("the write finished between two looks; nothing to judge");
     }
     /* every temporary file is NAME.tmp-PID.EXT; NAME must not exist */
