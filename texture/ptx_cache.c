@@ -177,14 +177,29 @@ static void ring_remove(ptx_cache *c, ptxi_fdata *fd)
 
 static void unlink_entry(ptxi_fdata *fd)
 {
-    _Atomic(ptxi_fdata *) *pp = &fd->tex->facedata[fd->faceid];
-    for (ptxi_fdata *e = atomic_load(pp); e; e = atomic_load(pp)) {
-        if (e == fd) {
-            atomic_store_explicit(pp, atomic_load(&fd->next), memory_order_release);
-            return;
-        }
-        pp = &e->next;
-    }
+    ptxi_fslots *sl = atomic_load(&fd->tex->facedata[fd->faceid]);
+    if (!sl)
+        return;
+    _Atomic(ptxi_fdata *) *slot = &sl->slot[ptxi_slot_of(sl, fd->ulog2, fd->vlog2)];
+    if (atomic_load(slot) == fd)
+        atomic_store_explicit(slot, NULL, memory_order_release);
+}
+
+/* The face's slot table, made on first use (cache mutex held). */
+static ptxi_fslots *slots_of(ptx_texture *t, int faceid)
+{
+    ptxi_fslots *sl = atomic_load(&t->facedata[faceid]);
+    if (sl)
+        return sl;
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    int nu = fi->ulog2 + 1, nv = fi->vlog2 + 1;
+    sl = calloc(1, sizeof *sl + ((size_t)nu * nv + 2) * sizeof sl->slot[0]);
+    if (!sl)
+        return NULL;
+    sl->nu = nu;
+    sl->nv = nv;
+    atomic_store_explicit(&t->facedata[faceid], sl, memory_order_release);
+    return sl;
 }
 
 /* CLOCK: evict until within the limit, sparing `keep`. */
@@ -222,17 +237,24 @@ const ptxi_fdata *ptxi_cache_insert(ptx_texture *t, int faceid, ptxi_fdata *fd)
 {
     ptx_cache *c = t->cache;
     pthread_mutex_lock(&c->mu);
-    for (ptxi_fdata *e = atomic_load(&t->facedata[faceid]); e; e = atomic_load(&e->next))
-        if (e->ulog2 == fd->ulog2 && e->vlog2 == fd->vlog2) {
-            pthread_mutex_unlock(&c->mu);
-            ptxi_fd_free(fd); /* another thread loaded it first */
-            return e;
-        }
+    ptxi_fslots *sl = slots_of(t, faceid);
+    if (!sl) {
+        /* no memory for the table: hand the entry over unshared; it is
+         * never freed, which is the lesser evil at that point */
+        pthread_mutex_unlock(&c->mu);
+        return fd;
+    }
+    _Atomic(ptxi_fdata *) *slot = &sl->slot[ptxi_slot_of(sl, fd->ulog2, fd->vlog2)];
+    ptxi_fdata *e = atomic_load(slot);
+    if (e) {
+        pthread_mutex_unlock(&c->mu);
+        ptxi_fd_free(fd); /* another thread loaded it first */
+        return e;
+    }
     fd->tex = t;
     fd->faceid = faceid;
     atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
-    atomic_store_explicit(&fd->next, atomic_load(&t->facedata[faceid]), memory_order_relaxed);
-    atomic_store_explicit(&t->facedata[faceid], fd, memory_order_release);
+    atomic_store_explicit(slot, fd, memory_order_release);
     ring_insert(c, fd);
     c->resident += fd->bytes;
     if (c->resident > c->peak)

@@ -8,17 +8,12 @@
  *      edits only): that level;
  *   4. otherwise computed from the next larger resolution, reducing in u
  *      or v by the reference's rule, and cached like stored data.
- * The lookup walks the face's list of resident entries without a lock;
+ * The lookup reads the face's slot for the resolution without a lock;
  * misses go to the cache, which may evict other entries. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "ptx_int.h"
-
-static int matches(const ptxi_fdata *fd, int ulog2, int vlog2)
-{
-    return fd->ulog2 == ulog2 && fd->vlog2 == vlog2;
-}
 
 static const ptxi_fdata *zero_face(ptx_texture *t, int faceid, int ulog2, int vlog2)
 {
@@ -192,15 +187,17 @@ const ptxi_fdata *ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2
     const ptx_faceinfo *fi = &t->faces[faceid];
     int is_const = (fi->flags & PTX_FACE_CONSTANT) || (ulog2 == 0 && vlog2 == 0);
     int ku = is_const ? -1 : ulog2, kv = is_const ? -1 : vlog2;
-    for (const ptxi_fdata *fd = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
-         fd; fd = atomic_load_explicit(&fd->next, memory_order_acquire))
-        if (matches(fd, ku, kv)) {
-            if (!atomic_load_explicit(&((ptxi_fdata *)fd)->referenced, memory_order_relaxed))
-                atomic_store_explicit(&((ptxi_fdata *)fd)->referenced, 1, memory_order_relaxed);
+    const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
+    if (sl) {
+        ptxi_fdata *fd = atomic_load_explicit(&sl->slot[ptxi_slot_of(sl, ku, kv)], memory_order_acquire);
+        if (fd) {
+            if (!atomic_load_explicit(&fd->referenced, memory_order_relaxed))
+                atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
             if (r)
                 ptxi_count(&r->hits);
             return fd;
         }
+    }
     if (r)
         ptxi_count(&r->misses);
     ptx_err err;

@@ -1,9 +1,9 @@
 /* ptx_int.h: private declarations shared by the files of the Ptex library.
  *
  * Memory model of the cache (ptx_cache.c holds the details):
- *   - Every open texture keeps, per face, a lock-free singly linked list of
- *     resident face data, one entry per resolution that has been asked for.
- *     Lookups walk the list without a lock.
+ *   - Every open texture keeps, per face, a table of resident face data with
+ *     one slot per resolution (made when the face is first used), so a
+ *     lookup is two loads and no lock.
  *   - Entries are added and evicted under the cache mutex only.  An evicted
  *     entry is unlinked at once but freed only once every registered reader
  *     has passed a quiescent point after the unlinking (quiescent-state
@@ -36,8 +36,7 @@ enum { PTXI_FD_CONST, PTXI_FD_PACKED, PTXI_FD_TILED };
 
 typedef struct ptxi_fdata ptxi_fdata;
 struct ptxi_fdata {
-    _Atomic(ptxi_fdata *) next; /* the face's list */
-    int8_t ulog2, vlog2;
+    int8_t ulog2, vlog2;        /* the key: (-1, -1) for the constant value */
     uint8_t kind;
     atomic_uchar referenced;    /* CLOCK bit */
     int8_t tulog2, tvlog2;      /* tiled: tile resolution */
@@ -53,6 +52,23 @@ struct ptxi_fdata {
     uint64_t retired_at;
     ptxi_fdata *retired_next;
 };
+
+/* A face's slots: resolution (u, v) for 0 <= u < nu, 0 <= v < nv at
+ * u * nv + v, then one slot for the constant value and one shared by
+ * requests for resolutions the face does not have (zeros). */
+typedef struct ptxi_fslots {
+    int nu, nv;
+    _Atomic(ptxi_fdata *) slot[];
+} ptxi_fslots;
+
+static inline int ptxi_slot_of(const ptxi_fslots *s, int ulog2, int vlog2)
+{
+    if (ulog2 == -1 && vlog2 == -1)
+        return s->nu * s->nv;
+    if (ulog2 < 0 || vlog2 < 0 || ulog2 >= s->nu || vlog2 >= s->nv)
+        return s->nu * s->nv + 1;
+    return ulog2 * s->nv + vlog2;
+}
 
 /* Allocation helpers for entries (one malloc per entry). */
 ptxi_fdata *ptxi_fd_const(int pixelsize, const void *pixel);
@@ -133,7 +149,7 @@ struct ptx_texture {
     int fd;                    /* -1 when closed by the open-file limit */
     ptx_texture *fd_prev, *fd_next; /* open-file LRU, under the cache mutex */
 
-    _Atomic(ptxi_fdata *) *facedata;
+    _Atomic(ptxi_fslots *) *facedata; /* per face, made on first insert */
     atomic_uchar *warned;      /* per face: damage reported */
 };
 

@@ -321,12 +321,12 @@ void ptxi_texture_free(ptx_texture *t)
 {
     if (t->facedata)
         for (int i = 0; i < t->info.nfaces; i++) {
-            ptxi_fdata *fd = atomic_load(&t->facedata[i]);
-            while (fd) {
-                ptxi_fdata *n = atomic_load(&fd->next);
-                ptxi_fd_free(fd);
-                fd = n;
-            }
+            ptxi_fslots *sl = atomic_load(&t->facedata[i]);
+            if (!sl)
+                continue;
+            for (int k = 0; k < sl->nu * sl->nv + 2; k++)
+                ptxi_fd_free(atomic_load(&sl->slot[k]));
+            free(sl);
         }
     if (t->levels)
         for (int l = 0; l < t->info.nlevels; l++) {
