@@ -697,21 +697,14 @@ static int in_quad(const ry_vec3 q[4], double x, double y)
     return pos == 4 || neg == 4;
 }
 
-/* BUG (reyes/hider.c, setup/inside): a micropolygon is cut into (a b c)
- * and (a c d), and each triangle evaluates the edge function of the
- * diagonal a-c on its own (C = dy * px - dx * py from its own start
- * vertex, after its own orientation swap), so for a sample within
- * rounding of the diagonal the two results can both come out "outside":
- * the sample is lost although it lies inside the micropolygon.  The same
- * holds for edges shared by neighbouring micropolygons and grids.  A
- * minimal case: a (76.8793488, 34.1206474), b (77.7419434, 34.0585861),
- * c (77.8456268, 33.1543732), d (77.003479, 33.1889343), one sample at
- * (77.5, 33.5): no hit.  Of random quads whose diagonal passes through a
- * pixel centre about 3 % lose the sample.  (In a render: holes in a
- * frame-filling plane, t_render frame_filling_planes_have_no_holes.)  A fix:
- * evaluate every edge once, from its two end points in a fixed order, and
- * negate for the other side. */
-Test(hider, samples_near_a_diagonal_are_hit_once, .disabled = true)
+/* A micropolygon is cut into (a b c) and (a c d); a sample within
+ * rounding of the diagonal a-c must still be hit exactly once, so the two
+ * triangles have to evaluate the diagonal's edge function identically
+ * (with opposite signs).  Before hider.c did that (fd54935) about 3 % of
+ * these quads lost their sample; the first one was a (76.8793488,
+ * 34.1206474), b (77.7419434, 34.0585861), c (77.8456268, 33.1543732),
+ * d (77.003479, 33.1889343) with the sample at (77.5, 33.5). */
+Test(hider, samples_near_a_diagonal_are_hit_once)
 {
     uint64_t st = 12345;
     int lost = 0, inside = 0;

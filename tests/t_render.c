@@ -463,8 +463,6 @@ Test(render, z_of_a_tilted_plane_in_perspective)
         for (int x = 0; x < 100; x++) {
             double xs = (x + 0.5) / 50 - 1, ys = 1 - (y + 0.5) / 50; /* square frame: [-1, 1] */
             double want = z0 / (1 - a * xs / c - b * ys / c);
-            if (at(&im, x, y, 3) == 0)
-                continue; /* a hole: see frame_filling_planes_have_no_holes */
             worst = fmax(worst, fabs(at(&im, x, y, 4) - want));
         }
     cr_assert_leq(worst, tol, "depth error %g, bound %g", worst, tol);
@@ -474,22 +472,20 @@ Test(render, z_of_a_tilted_plane_in_perspective)
     free(dir);
 }
 
-/* BUG (reyes/hider.c, setup/inside): the two triangles of a micropolygon,
- * and neighbouring micropolygons, evaluate the edge function of their
- * shared edge separately (C = dy * px - dx * py from each triangle's own
- * start vertex), so for a sample on or within rounding of that edge the
- * two values can both come out "outside" (or both "inside"): the sample
- * is lost (or hit twice).  Two scenes that cover the whole frame:
+/* Planes that cover the whole frame must leave no sample uncovered, also
+ * where shared micropolygon edges pass within rounding of a sample.  Both
+ * scenes showed holes before hider.c gave shared edges exactly opposite
+ * edge functions (fd54935):
  *  1. a perspective plane whose diagonal x + y = 100 runs through pixel
  *     centres, one unjittered sample per pixel: 4 of 10000 pixels, (66,33)
- *     (24,75) (23,76) (18,81), come out empty;
+ *     (24,75) (23,76) (18,81), came out empty;
  *  2. a constant plane over a 640 x 480 orthographic frame, 2 x 2 jittered
- *     samples, gaussian 2 2: 84 pixels (as frame 2 here; 56 as frame 0)
- *     lose part of their alpha, down to 0.866 (one of a pixel's 4 samples
- *     lost, e.g. at (182, 48)); the rounding grows with the raster
- *     coordinates, so small test frames rarely show it.
- * (hider samples_near_a_diagonal_are_hit_once has a minimal case.) */
-Test(render, frame_filling_planes_have_no_holes, .disabled = true)
+ *     samples, gaussian 2 2: 84 pixels lost part of their alpha, down to
+ *     0.866 (one of a pixel's 4 samples lost, e.g. at (182, 48)); the
+ *     rounding grows with the raster coordinates, so small frames rarely
+ *     show it.
+ * (hider samples_near_a_diagonal_are_hit_once is the unit-level case.) */
+Test(render, frame_filling_planes_have_no_holes)
 {
     frames f;
     frames_begin(&f, "holes");
@@ -542,8 +538,6 @@ Test(render, smooth_constants_are_exact_on_large_frames, .disabled = true)
     static const float want[4] = {0.25f, 0.55f, 0.8f, 1};
     double worst = 0;
     for (long i = 0; i < (long)im.w * im.h; i++) {
-        if (im.px[4 * i + 3] < 0.999f)
-            continue; /* lost samples: frame_filling_planes_have_no_holes */
         for (int c = 0; c < 4; c++)
             worst = fmax(worst, fabs(im.px[4 * i + c] - want[c]) / want[c]);
     }
