@@ -522,8 +522,9 @@ Test(render, frame_filling_planes_have_no_holes)
  * scaled by 1 + O(coordinate * 2^-24 / micropolygon size).  At 96 x 64
  * that is 5e-6 (constant_plane_is_constant_under_every_filter allows
  * it); at 640 x 480 alpha reaches 1.000095 and 0.99989, and in the
- * default scene's PNG 459 pixels inside opaque surfaces quantize to alpha
- * 254.  A fix: w2 = 1 - w0 - w1, or divide by the sum. */
+ * default scene's PNG (make render) 247 pixels inside opaque surfaces
+ * quantize to alpha 254.  A fix: w2 = 1 - w0 - w1, or divide by the
+ * sum. */
 Test(render, smooth_constants_are_exact_on_large_frames, .disabled = true)
 {
     frames f;
