@@ -12,15 +12,15 @@ int main(int argc, char **argv)
     const int nu = 24, nv = 12;
     const double R = 1.0, r = 0.38, pi = 3.14159265358979323846;
     printf("##RenderMan RIB\n# benchmark: displaced Catmull-Clark torus (tests/bench/torus_rib.c)\n");
-    printf("version 3.04\nDisplay \"torus.exr\" \"openexr\" \"rgba\"\n");
+    printf("version 3.04\nDisplay \"torus.exr\" \"openexr\" \"rgba\" \"string exrpixeltype\" [\"half\"]\n");
     printf("Format %d %d 1\nPixelSamples 4 4\nPixelFilter \"gaussian\" 2 2\nShadingRate 1\n", w, h);
-    printf("Projection \"perspective\" \"fov\" [30]\nTranslate 0 0 4.2\nRotate -35 1 0 0\n");
+    printf("Projection \"perspective\" \"fov\" [30]\nTranslate 0 0 4.8\nRotate -35 1 0 0\n");
     printf("WorldBegin\n");
     printf("LightSource \"distantlight\" 1 \"intensity\" [0.9] \"from\" [-2 4 -3] \"to\" [0 0 0]\n");
     printf("LightSource \"ambientlight\" 2 \"intensity\" [0.1]\n");
     printf("Color [0.8 0.55 0.3]\nSurface \"plastic\" \"roughness\" [0.15]\n");
     printf("Attribute \"displacementbound\" \"sphere\" [0.031]\n");
-    printf("Displacement \"sinedisp\" \"amplitude\" [0.03] \"frequency\" [1]\n");
+    printf("Displacement \"sinedisp\" \"float amplitude\" [0.03] \"float frequency\" [1]\n");
     printf("SubdivisionMesh \"catmull-clark\" [");
     for (int k = 0; k < nu * nv; k++)
         printf("%s4", k ? " " : "");
