@@ -100,6 +100,92 @@ int ry_prim_bound(const ry_robj *o, const ry_prim *p, const ry_camera *cam, floa
 
 #define TEST 4 /* test grid points per side */
 
+/* The longest micropolygon side along u and along v of the lattice the
+ * plan would dice, in raster space. */
+static int lattice_sides(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, int nv,
+                         float *su, float *sv)
+{
+    int w = nu + 1, np = w * (nv + 1);
+    float *u = malloc((size_t)np * 2 * sizeof(float));
+    ry_vec3 *P = malloc((size_t)np * sizeof *P);
+    if (!u || !P) {
+        free(u);
+        free(P);
+        return RY_ENOMEM;
+    }
+    float *v = u + np, du = (p->u1 - p->u0) / nu, dv = (p->v1 - p->v0) / nv;
+    for (int j = 0; j <= nv; j++)
+        for (int i = 0; i <= nu; i++) {
+            u[j * w + i] = i == nu ? p->u1 : p->u0 + i * du;
+            v[j * w + i] = j == nv ? p->v1 : p->v0 + j * dv;
+        }
+    int rc;
+    if (o->ops->eval_grid) {
+        float rows[513];
+        if (nv >= 512) {
+            rc = o->ops->eval(o, p->face, np, u, v, P, NULL, NULL);
+        } else {
+            for (int j = 0; j <= nv; j++)
+                rows[j] = v[j * w];
+            rc = o->ops->eval_grid(o, p->face, nu, nv, u, rows, P, NULL, NULL);
+        }
+    } else {
+        rc = o->ops->eval(o, p->face, np, u, v, P, NULL, NULL);
+    }
+    float mu = 0, mv = 0;
+    if (!rc) {
+        for (int k = 0; k < np; k++)
+            P[k] = ry_camera_raster(cam, ry_xform_point(&o->to_camera, P[k]));
+        for (int j = 0; j <= nv; j++)
+            for (int i = 0; i <= nu; i++) {
+                ry_vec3 a = P[j * w + i];
+                if (i < nu) {
+                    ry_vec3 b = P[j * w + i + 1];
+                    mu = ry_maxf(mu, hypotf(b.x - a.x, b.y - a.y));
+                }
+                if (j < nv) {
+                    ry_vec3 c = P[(j + 1) * w + i];
+                    mv = ry_maxf(mv, hypotf(c.x - a.x, c.y - a.y));
+                }
+            }
+    }
+    free(u);
+    free(P);
+    *su = mu;
+    *sv = mv;
+    return rc;
+}
+
+/* The test grid sees chords; foreshortening and curvature can make some
+ * micropolygons longer than the average.  Measure the planned lattice
+ * itself and double the rate along a direction whose longest side is too
+ * long (splitting instead when the grid would outgrow the limit), so no
+ * micropolygon side exceeds sqrt(rate) pixels before displacement.  Still
+ * a pure function of the primitive. */
+static int verify_rates(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
+                        float shading_rate, int gridsize, ry_plan *pl)
+{
+    float side = sqrtf(shading_rate > 1e-6f ? shading_rate : 1e-6f) * 1.00005f;
+    int gs = gridsize > 0 ? gridsize : 256;
+    for (int round = 0; round < 8; round++) {
+        float su, sv;
+        int rc = lattice_sides(o, p, cam, pl->nu, pl->nv, &su, &sv);
+        if (rc)
+            return rc;
+        int nu = pl->nu * (su > side ? 2 : 1), nv = pl->nv * (sv > side ? 2 : 1);
+        if (nu == pl->nu && nv == pl->nv)
+            return 0;
+        if ((long)nu * nv > gs) {
+            pl->kind = nu > pl->nu && (nu >= nv || nv == pl->nv) ? RY_PLAN_SPLIT_U : RY_PLAN_SPLIT_V;
+            pl->nu = pl->nv = 0;
+            return 0;
+        }
+        pl->nu = nu;
+        pl->nv = nv;
+    }
+    return 0;
+}
+
 int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
                  const ry_rbound *b, float shading_rate, int gridsize, int max_eyesplits,
                  ry_plan *out)
@@ -146,6 +232,8 @@ int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
             return RY_EINVAL;
     }
     ry_plan_decide(&in, out);
+    if (out->kind == RY_PLAN_DICE)
+        return verify_rates(o, p, cam, shading_rate, gridsize, out);
     return 0;
 }
 
@@ -244,4 +332,32 @@ int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, in
         for (int k = 0; k < g->npts; k++)
             g->Os[k] = ry_v3(a->opacity[0], a->opacity[1], a->opacity[2]);
     return 0;
+}
+
+void ry_stitch_edge(ry_vec3 *R, int first, int stride, int n, float lo, float step,
+                    const ry_edge_seg *segs, int nsegs)
+{
+    for (int k = 0; k < nsegs; k++) {
+        float S = segs[k].step;
+        if (!(S > 1.5f * step))
+            continue; /* the neighbour is as fine or finer: it moves, not us */
+        int ratio = (int)(S / step + 0.5f);
+        /* index of the segment's start on this edge (may be < 0) */
+        int ja = (int)floorf((segs[k].a - lo) / step + 0.5f);
+        int jb = (int)floorf((segs[k].b - lo) / step + 0.5f);
+        int j0 = ja > 1 ? ja : 1, j1 = jb < n - 1 ? jb : n - 1;
+        for (int j = j0; j <= j1; j++) {
+            int m = ((j - ja) % ratio + ratio) % ratio;
+            if (m == 0)
+                continue;
+            int jlo = j - m, jhi = jlo + ratio;
+            if (jlo < 0)
+                jlo = 0;
+            if (jhi > n)
+                jhi = n;
+            float t = (float)(j - jlo) / (float)(jhi - jlo);
+            ry_vec3 A = R[first + jlo * stride], B = R[first + jhi * stride];
+            R[first + j * stride] = ry_add(A, ry_scale(ry_sub(B, A), t));
+        }
+    }
 }

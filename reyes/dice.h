@@ -63,4 +63,20 @@ void ry_prim_split(const ry_prim *p, ry_plan_kind how, ry_prim kids[2]);
 int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, int nv,
             uint32_t vars, ry_grid *g);
 
+/* Stitching (see render.c): a neighbour's grid edge along one edge line of
+ * a grid, parameters [a, b] along the line, diced at `step`. */
+typedef struct ry_edge_seg {
+    float a, b, step;
+} ry_edge_seg;
+
+/* Makes one edge of a grid meet coarser neighbours without T-junction
+ * cracks.  The edge's n+1 points are R[first + j*stride] at parameters
+ * lo + j*step along the line; segs are the neighbours' edges along it.
+ * Rates are powers of two on dyadic rectangles, so a coarser neighbour's
+ * points are a subset of this edge's: the points in between are moved onto
+ * the straight segments joining them (raster space, where the hider sees
+ * the neighbour's edge).  The edge's end points are never moved. */
+void ry_stitch_edge(ry_vec3 *R, int first, int stride, int n, float lo, float step,
+                    const ry_edge_seg *segs, int nsegs);
+
 #endif

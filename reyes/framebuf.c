@@ -223,6 +223,58 @@ static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int ma
     return n;
 }
 
+/* Rows of one display, converted as they are written. */
+typedef struct display_rows {
+    const ry_framebuf *fb;
+    const ry_options *opt;
+    const chan *ch;
+    int nch;
+    ry_pixtype type;
+    ry_quantize q;
+} display_rows;
+
+static int fill_rows(void *ud, int y0, int nrows, void *buf)
+{
+    const display_rows *d = ud;
+    const ry_framebuf *fb = d->fb;
+    const ry_options *opt = d->opt;
+    const chan *ch = d->ch;
+    int nch = d->nch;
+    ry_quantize q = d->q;
+    float gain = opt->exposure_gain, gamma = opt->exposure_gamma;
+    for (int y = y0; y < y0 + nrows; y++)
+        for (int x = 0; x < fb->w; x++) {
+            size_t i = (size_t)y * fb->w + x;
+            for (int c = 0; c < nch; c++) {
+                float v;
+                switch (ch[c].kind) {
+                case 0:
+                    v = fb->rgba[4 * i + ch[c].index];
+                    if (gain != 1 || gamma != 1)
+                        v = powf(fmaxf(0, gain * v), 1 / (gamma > 0 ? gamma : 1));
+                    break;
+                case 1: v = fb->rgba[4 * i + 3]; break;
+                case 2: v = fb->z[i] < INFINITY ? fb->z[i] : opt->far_clip; break;
+                default: v = fb->aov[i * fb->naov + ch[c].index]; break;
+                }
+                size_t o = ((size_t)(y - y0) * fb->w + x) * nch + c;
+                if (d->type == RY_PIX_FLOAT || d->type == RY_PIX_HALF) {
+                    ((float *)buf)[o] = v;
+                    continue;
+                }
+                float r = q.dither != 0 ? q.dither * dither_noise(fb->x0 + x, fb->y0 + y, c, opt->frame) : 0;
+                float qv = roundf(q.one * v + r);
+                if (qv < q.min) qv = q.min;
+                if (qv > q.max) qv = q.max;
+                if (d->type == RY_PIX_UINT8)
+                    ((uint8_t *)buf)[o] = (uint8_t)fminf(fmaxf(qv, 0), 255);
+                else
+                    ((uint16_t *)buf)[o] = (uint16_t)fminf(fmaxf(qv, 0), 65535);
+            }
+        }
+    return 0;
+}
+
 static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_display *d,
                          const char *name, const ry_img_meta *meta, int nmeta, ry_log *log,
                          ry_err *err)
@@ -257,42 +309,7 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         if (!strcmp(fmt, "jpeg"))
             type = RY_PIX_UINT8;
     }
-    size_t np = (size_t)fb->w * fb->h;
-    size_t esize = type == RY_PIX_UINT8 ? 1 : type == RY_PIX_UINT16 ? 2 : 4;
-    void *buf = malloc(np * nch * esize);
-    if (!buf)
-        return ry_errf(err, RY_ENOMEM, "%s: out of memory", name);
-    float gain = opt->exposure_gain, gamma = opt->exposure_gamma;
-    for (int y = 0; y < fb->h; y++)
-        for (int x = 0; x < fb->w; x++) {
-            size_t i = (size_t)y * fb->w + x;
-            for (int c = 0; c < nch; c++) {
-                float v;
-                switch (ch[c].kind) {
-                case 0:
-                    v = fb->rgba[4 * i + ch[c].index];
-                    if (gain != 1 || gamma != 1)
-                        v = powf(fmaxf(0, gain * v), 1 / (gamma > 0 ? gamma : 1));
-                    break;
-                case 1: v = fb->rgba[4 * i + 3]; break;
-                case 2: v = fb->z[i] < INFINITY ? fb->z[i] : opt->far_clip; break;
-                default: v = fb->aov[i * fb->naov + ch[c].index]; break;
-                }
-                size_t o = i * nch + c;
-                if (type == RY_PIX_FLOAT || type == RY_PIX_HALF) {
-                    ((float *)buf)[o] = v;
-                    continue;
-                }
-                float r = q.dither != 0 ? q.dither * dither_noise(fb->x0 + x, fb->y0 + y, c, opt->frame) : 0;
-                float qv = roundf(q.one * v + r);
-                if (qv < q.min) qv = q.min;
-                if (qv > q.max) qv = q.max;
-                if (type == RY_PIX_UINT8)
-                    ((uint8_t *)buf)[o] = (uint8_t)fminf(fmaxf(qv, 0), 255);
-                else
-                    ((uint16_t *)buf)[o] = (uint16_t)fminf(fmaxf(qv, 0), 65535);
-            }
-        }
+    display_rows dr = {fb, opt, ch, nch, type, q};
     const char *names[64];
     int alpha = -1, zc = -1;
     for (int c = 0; c < nch; c++) {
@@ -318,9 +335,7 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     spec.meta = meta;
     spec.nmeta = nmeta;
     spec.format = fmt;
-    int rc = ry_img_write(name, &spec, buf, err);
-    free(buf);
-    return rc;
+    return ry_img_write_strips(name, &spec, fill_rows, &dr, err);
 }
 
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,

@@ -69,7 +69,7 @@ static void load(void)
                  "run make", tried);
         return;
     }
-    shim.write = (ry_img_write_fn)dlsym(h, "ry_img_write_oiio");
+    shim.write = (ry_img_write_fn)dlsym(h, "ry_img_write_strips_oiio");
     shim.read = (ry_img_read_fn)dlsym(h, "ry_img_read_oiio");
     if (!shim.write || !shim.read)
         snprintf(shim.why, sizeof shim.why, "reyes_oiio.so lacks its entry points");
@@ -93,12 +93,32 @@ void ry_img_preload(void)
     pthread_attr_destroy(&a);
 }
 
-int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err)
+int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
+                        ry_err *err)
 {
     pthread_once(&once, load);
     if (!shim.write)
         return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
-    return shim.write(path, spec, pixels, err);
+    return shim.write(path, spec, fill, ud, err);
+}
+
+typedef struct whole {
+    const unsigned char *pixels;
+    size_t row;
+} whole;
+
+static int fill_whole(void *ud, int y0, int nrows, void *buf)
+{
+    const whole *w = ud;
+    memcpy(buf, w->pixels + (size_t)y0 * w->row, (size_t)nrows * w->row);
+    return 0;
+}
+
+int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err)
+{
+    size_t es = spec->type == RY_PIX_UINT8 ? 1 : spec->type == RY_PIX_UINT16 ? 2 : 4;
+    whole w = {pixels, (size_t)spec->width * spec->nchannels * es};
+    return ry_img_write_strips(path, spec, fill_whole, &w, err);
 }
 
 int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err)

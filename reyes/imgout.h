@@ -46,6 +46,14 @@ typedef struct ry_img_spec {
  * float for RY_PIX_HALF and RY_PIX_FLOAT. */
 int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err);
 
+/* Writes in strips of rows, so no copy of the whole image is ever held:
+ * fill(ud, y0, nrows, buf) fills rows y0 .. y0+nrows-1 into buf (packed, in
+ * the buffer type of ry_img_write) and returns 0.  Same temporary name and
+ * rename as ry_img_write. */
+typedef int (*ry_img_fill_fn)(void *ud, int y0, int nrows, void *buf);
+int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
+                        ry_err *err);
+
 /* Reads an image as float (normalised for integer files).  On success
  * *pixels is malloc'd [w*h*nch] and the caller frees it. */
 int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err);
@@ -54,7 +62,8 @@ int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_e
 void ry_img_preload(void);
 
 /* The shim's entry points, as the shared object exports them. */
-typedef int (*ry_img_write_fn)(const char *, const ry_img_spec *, const void *, ry_err *);
+typedef int (*ry_img_write_fn)(const char *, const ry_img_spec *, ry_img_fill_fn, void *,
+                               ry_err *);
 typedef int (*ry_img_read_fn)(const char *, int *, int *, int *, float **, ry_err *);
 
 #ifdef __cplusplus

@@ -443,12 +443,6 @@ static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
 
 /* --- stitching ------------------------------------------------------------------ */
 
-/* A run of a neighbour's grid edge along a line of the face: parameters
- * [a, b] along the line, diced at `step`. */
-typedef struct edge_seg {
-    float a, b, step;
-} edge_seg;
-
 #define MAX_SEGS 64
 
 /* The diced leaves of the face's split tree that touch the line (u = c if
@@ -456,7 +450,7 @@ typedef struct edge_seg {
  * [lo, hi] along it.  Nodes are pure functions of their rectangle, so the
  * walk may make nodes no bucket has reached yet. */
 static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, float lo, float hi,
-                        edge_seg *segs, int nseg)
+                        ry_edge_seg *segs, int nseg)
 {
     const ry_prim *r = &n->key;
     float a0 = vertical ? r->u0 : r->v0, a1 = vertical ? r->u1 : r->v1;
@@ -484,13 +478,9 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
 }
 
 /* Makes a grid's edges watertight against coarser neighbours in the same
- * face.  Dicing rates are powers of two on dyadic rectangles, so a coarser
- * neighbour's edge vertices are a subset of this grid's; the vertices in
- * between are moved onto the straight raster-space segments of the
- * neighbour's edge, which is where the hider sees that edge.  The finer
- * side always moves, so both sides of an edge end up with the same
- * effective rate.  Edges on the face boundary meet another face and are
- * left alone here. */
+ * face (ry_stitch_edge): the finer side of every shared edge moves, so
+ * both sides end up with the same effective rate.  Edges on the face
+ * boundary meet another face and are left alone here. */
 static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
 {
     frame *f = w->f;
@@ -510,32 +500,9 @@ static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
     for (int k = 0; k < 4; k++) {
         if (e[k].c <= 0.0f || e[k].c >= 1.0f)
             continue; /* the face's own boundary */
-        edge_seg segs[MAX_SEGS];
+        ry_edge_seg segs[MAX_SEGS];
         int ns = leaves_along(w, rn, e[k].vertical, e[k].c, e[k].side, e[k].lo, e[k].hi, segs, 0);
-        float own = e[k].step;
-        for (int sI = 0; sI < ns; sI++) {
-            float S = segs[sI].step;
-            if (!(S > 1.5f * own))
-                continue;
-            int ratio = (int)(S / own + 0.5f);
-            /* index of the segment's start on this edge (may be < 0) */
-            int ja = (int)floorf((segs[sI].a - e[k].lo) / own + 0.5f);
-            int jb = (int)floorf((segs[sI].b - e[k].lo) / own + 0.5f);
-            int j0 = ja > 1 ? ja : 1, j1 = jb < e[k].n - 1 ? jb : e[k].n - 1;
-            for (int j = j0; j <= j1; j++) {
-                int m = ((j - ja) % ratio + ratio) % ratio;
-                if (m == 0)
-                    continue;
-                int jlo = j - m, jhi = jlo + ratio;
-                if (jlo < 0)
-                    jlo = 0;
-                if (jhi > e[k].n)
-                    jhi = e[k].n;
-                float t = (float)(j - jlo) / (float)(jhi - jlo);
-                ry_vec3 A = R[e[k].first + jlo * e[k].stride], B = R[e[k].first + jhi * e[k].stride];
-                R[e[k].first + j * e[k].stride] = ry_add(A, ry_scale(ry_sub(B, A), t));
-            }
-        }
+        ry_stitch_edge(R, e[k].first, e[k].stride, e[k].n, e[k].lo, e[k].step, segs, ns);
     }
 }
 

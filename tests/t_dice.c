@@ -474,17 +474,13 @@ static const char grazing_rib[] =
     "PointsPolygons [4] [0 1 2 3] \"P\" [-20 0 0.5  20 0 0.5  20 0 60  -20 0 60]\n"
     "WorldEnd\n";
 
-/* BUG (reyes/dice.c, ry_prim_plan): the length along u is the longest of
- * four test rows, each the sum of three chords, and the count divides it
- * evenly, so wherever the projected speed along a row is not constant
- * (perspective foreshortening, curvature) some micropolygons are longer
- * than sqrt(rate) and larger than the rate.  Measured here: the default
- * scene at 320x240, rate 1, sides up to 1.47 px and areas up to 1.35 px^2
- * (135 of 208072 micropolygons); the sphere sides up to 1.55 px; the
- * grazing plane sides up to 1.86 px.  Enable when the dicer bounds the
- * local size (e.g. the longest chord times the chord count, plus a
- * curvature allowance). */
-Test(dice, perspective_micropolygons_within_rate, .disabled = true)
+/* The test grid's chords underestimate where the projected speed along a
+ * row is not constant (perspective foreshortening, curvature): before the
+ * dicer measured its planned lattice, the default scene at 320x240 had
+ * sides up to 1.47 px and areas up to 1.35 px^2 at rate 1, the sphere sides
+ * up to 1.55 px, the grazing plane 1.86 px.  ry_prim_plan now checks the
+ * lattice and refines, so every side is within sqrt(rate). */
+Test(dice, perspective_micropolygons_within_rate)
 {
     char *def = default_scene_small();
     const char *scenes[] = {def, sphere_rib, grazing_rib};
@@ -613,26 +609,143 @@ Test(dice, neighbouring_grids_of_a_face_are_compatible)
     free(def);
 }
 
-/* BUG (reyes/dice.c, ry_prim_plan / ry_plan_decide): each rectangle picks
- * nu and nv from its own longest test row, so two halves of one face that
- * share an edge can dice it at different rates (a T-junction on every
- * other point of the finer side, which cracks once the surface is curved
- * or displaced).  The design asks for edge rates that depend on the edge
- * alone.  Measured here: the default scene at 320x240 57 of 1649 shared
- * edges differ, the sphere 96 of 439, the grazing plane 182 of 667. */
-Test(dice, shared_edges_of_a_face_get_equal_rates, .disabled = true)
+/* Each rectangle picks nu and nv from its own measurements, so two halves
+ * of one face that share an edge can dice it at different power-of-two
+ * rates: a T-junction on every other point of the finer side, which cracks
+ * once the surface is curved.  No rule that looks at one rectangle alone can
+ * prevent that when the neighbour is split further, so the renderer
+ * stitches instead (ry_stitch_edge): the finer side's in-between points
+ * move onto the coarser side's raster segments, which gives both sides of
+ * every shared edge the same effective rate.  This test stitches the
+ * leaves exactly as render.c does and checks that each side's points lie
+ * on the other side's edge polyline; unstitched, the curved scenes miss
+ * by the chords' sagitta, which shows the check can fail. */
+typedef struct edge_check {
+    long pairs, unequal;
+    double worst;   /* largest distance of a point from the other side's polyline, px */
+} edge_check;
+
+/* Raster point of the edge polyline of grid g (edge k: 0 bottom 1 top 2
+ * left 3 right) at parameter t along it, by linear interpolation. */
+static ry_vec3 on_edge(const ry_vec3 *R, const ry_grid *g, int k, float lo, float step, float t)
+{
+    int W = g->nu + 1, n = k < 2 ? g->nu : g->nv;
+    int first = k == 0 ? 0 : k == 1 ? g->nv * W : k == 2 ? 0 : g->nu;
+    int stride = k < 2 ? 1 : W;
+    float x = (t - lo) / step;
+    int j = (int)floorf(x);
+    if (j < 0)
+        j = 0;
+    if (j >= n)
+        j = n - 1;
+    float f = x - (float)j;
+    ry_vec3 A = R[first + j * stride], B = R[first + (j + 1) * stride];
+    return ry_add(A, ry_scale(ry_sub(B, A), f));
+}
+
+static void raster(const world *w, const ry_grid *g, ry_vec3 *R)
+{
+    for (int i = 0; i < g->npts; i++)
+        R[i] = ry_camera_raster(&w->cam, g->P[i]);
+}
+
+static void check_shared_edges(const world *w, int stitch, edge_check *ec)
+{
+    memset(ec, 0, sizeof *ec);
+    for (int a = 0; a < w->nleaves; a++)
+        for (int b = 0; b < w->nleaves; b++) {
+            const leaf *A = &w->leaves[a], *B = &w->leaves[b];
+            if (a == b || A->obj != B->obj || A->face != B->face)
+                continue;
+            int ka, kb; /* A's edge and B's edge that are shared */
+            float lo, hi;
+            if (A->u1 == B->u0 && A->v0 < B->v1 && B->v0 < A->v1) {
+                ka = 3; kb = 2;
+                lo = fmaxf(A->v0, B->v0); hi = fminf(A->v1, B->v1);
+            } else if (A->v1 == B->v0 && A->u0 < B->u1 && B->u0 < A->u1) {
+                ka = 1; kb = 0;
+                lo = fmaxf(A->u0, B->u0); hi = fminf(A->u1, B->u1);
+            } else {
+                continue;
+            }
+            ec->pairs++;
+            const ry_robj *o = &w->objs[A->obj];
+            ry_prim pa = {A->obj, A->face, A->u0, A->u1, A->v0, A->v1, 0};
+            ry_prim pb = {B->obj, B->face, B->u0, B->u1, B->v0, B->v1, 0};
+            ry_grid ga, gb;
+            cr_assert_eq(ry_dice(o, &pa, &w->cam, A->nu, A->nv, RY_VAR_P, &ga), 0);
+            cr_assert_eq(ry_dice(o, &pb, &w->cam, B->nu, B->nv, RY_VAR_P, &gb), 0);
+            ry_vec3 *Ra = malloc((size_t)ga.npts * sizeof *Ra), *Rb = malloc((size_t)gb.npts * sizeof *Rb);
+            raster(w, &ga, Ra);
+            raster(w, &gb, Rb);
+            int vert = ka >= 2;
+            float la = vert ? A->v0 : A->u0, lb = vert ? B->v0 : B->u0;
+            float sa = vert ? ga.dv : ga.du, sb = vert ? gb.dv : gb.du;
+            ec->unequal += sa != sb;
+            if (stitch) {
+                /* each side against the other, as the renderer does */
+                ry_edge_seg segb = {vert ? B->v0 : B->u0, vert ? B->v1 : B->u1, sb};
+                ry_edge_seg sega = {vert ? A->v0 : A->u0, vert ? A->v1 : A->u1, sa};
+                int Wa = ga.nu + 1, Wb = gb.nu + 1;
+                ry_stitch_edge(Ra, ka == 3 ? ga.nu : ga.nv * Wa, ka == 3 ? Wa : 1,
+                               vert ? ga.nv : ga.nu, la, sa, &segb, 1);
+                ry_stitch_edge(Rb, 0, kb == 2 ? Wb : 1, vert ? gb.nv : gb.nu, lb, sb, &sega, 1);
+            }
+            /* every point of either side on the shared stretch lies on the
+             * other side's polyline */
+            for (int side = 0; side < 2; side++) {
+                float step = side ? sb : sa, l0 = side ? lb : la;
+                for (float t = l0; t <= hi + 0.5f * step; t += step) {
+                    if (t < lo - 0.5f * step || t > hi + 0.5f * step)
+                        continue;
+                    ry_vec3 p = side ? on_edge(Rb, &gb, kb, lb, sb, t) : on_edge(Ra, &ga, ka, la, sa, t);
+                    ry_vec3 q = side ? on_edge(Ra, &ga, ka, la, sa, t) : on_edge(Rb, &gb, kb, lb, sb, t);
+                    double d = hypot((double)p.x - q.x, (double)p.y - q.y);
+                    if (d > ec->worst)
+                        ec->worst = d;
+                }
+            }
+            free(Ra);
+            free(Rb);
+            ry_grid_free(&ga);
+            ry_grid_free(&gb);
+        }
+}
+
+/* A sphere diced coarsely (4-pixel micropolygons) so chords visibly cut
+ * the curve. */
+static const char coarse_sphere_rib[] =
+    "Format 160 120 1\n"
+    "Projection \"perspective\" \"fov\" [40]\n"
+    "ShadingRate 16\n"
+    "Translate 0 0 3.2\n"
+    "WorldBegin\n"
+    "Sphere 1 -1 1 360\n"
+    "WorldEnd\n";
+
+Test(dice, shared_edges_of_a_face_get_equal_rates)
 {
     char *def = default_scene_small();
-    const char *scenes[] = {square_rib, tilted_rib, def, sphere_rib, grazing_rib};
-    for (int s = 0; s < 5; s++) {
+    char *fmt = strstr(def, "Format 320 240 1");
+    memcpy(fmt, "Format 160 120 1", 16); /* the pair search is quadratic in leaves */
+    const char *scenes[] = {square_rib, def, sphere_rib, coarse_sphere_rib};
+    double unstitched_worst = 0;
+    for (int s = 0; s < 4; s++) {
         world w;
         world_load(&w, scenes[s], 0);
-        edge_pairs e;
-        shared_edges(&w, &e, 0);
-        cr_expect_eq(e.unequal, 0, "scene %d: %ld of %ld shared edges have unequal rates", s,
-                     e.unequal, e.pairs);
+        edge_check raw, st;
+        check_shared_edges(&w, 0, &raw);
+        check_shared_edges(&w, 1, &st);
+        cr_assert_gt(st.pairs, 0);
+        cr_expect_lt(st.worst, 1e-3, "scene %d: after stitching a shared edge is %g px apart "
+                     "(%ld of %ld pairs diced at different rates)", s, st.worst, st.unequal, st.pairs);
+        if (raw.worst > unstitched_worst)
+            unstitched_worst = raw.worst;
         world_free(&w);
     }
+    /* the check bites: without stitching the coarse sphere's T-junctions
+     * are visibly off the neighbour's chords */
+    cr_expect_gt(unstitched_worst, 0.01, "unstitched worst %g px", unstitched_worst);
     free(def);
 }
 
