@@ -273,7 +273,9 @@ static inline int inside(const tri_setup *t, float x, float y, float e[3])
 static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
                 int iconst, int opaque)
 {
-    float w0 = e[0] * t->inv, w1 = e[1] * t->inv, w2 = e[2] * t->inv;
+    /* normalised by their own sum, so constants interpolate exactly */
+    float inv = 1.0f / (e[0] + e[1] + e[2]);
+    float w0 = e[0] * inv, w1 = e[1] * inv, w2 = 1.0f - w0 - w1;
     const ry_vec3 *R = g->R;
     int a = t->v[0], b = t->v[1], c = t->v[2];
     float z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z;

@@ -32,12 +32,13 @@ static TypeDesc buffer_type(ry_pixtype t)
     return t == RY_PIX_HALF ? TypeDesc::FLOAT : oiio_type(t);
 }
 
-extern "C" int ry_img_write_oiio(const char *path, const ry_img_spec *spec, const void *pixels,
-                                 ry_err *err);
+extern "C" int ry_img_write_strips_oiio(const char *path, const ry_img_spec *spec,
+                                        ry_img_fill_fn fill, void *ud, ry_err *err);
 extern "C" int ry_img_read_oiio(const char *path, int *w, int *h, int *nch, float **pixels,
                                 ry_err *err);
 
-static int write_image(const char *path, const ry_img_spec *spec, const void *pixels, ry_err *err)
+static int write_image(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
+                       ry_err *err)
 {
     if (spec->width <= 0 || spec->height <= 0 || spec->nchannels <= 0)
         return ry_errf(err, RY_EINVAL, "%s: bad image size %dx%dx%d", path, spec->width,
@@ -73,7 +74,21 @@ static int write_image(const char *path, const ry_img_spec *spec, const void *pi
     if (!out->open(tmp, s))
         return ry_errf(err, RY_EIO, "%s: cannot open for writing: %s", path,
                        out->geterror().c_str());
-    bool ok = out->write_image(buffer_type(spec->type), pixels);
+    // Strips of rows: never a copy of the whole image, on our side or OIIO's.
+    const int strip = 64;
+    size_t es = buffer_type(spec->type).size();
+    size_t rowbytes = (size_t)spec->width * spec->nchannels * es;
+    std::unique_ptr<unsigned char[]> buf(new unsigned char[rowbytes * strip]);
+    bool ok = true;
+    for (int y0 = 0; ok && y0 < spec->height; y0 += strip) {
+        int n = spec->height - y0 < strip ? spec->height - y0 : strip;
+        if (fill(ud, y0, n, buf.get()) != 0) {
+            out->close();
+            unlink(tmp.c_str());
+            return ry_errf(err, RY_ENOMEM, "%s: could not prepare rows %d-%d", path, y0, y0 + n - 1);
+        }
+        ok = out->write_scanlines(s.y + y0, s.y + y0 + n, 0, buffer_type(spec->type), buf.get());
+    }
     std::string why = ok ? "" : out->geterror();
     ok = out->close() && ok;
     if (!ok) {
@@ -88,11 +103,11 @@ static int write_image(const char *path, const ry_img_spec *spec, const void *pi
     return 0;
 }
 
-extern "C" int ry_img_write_oiio(const char *path, const ry_img_spec *spec, const void *pixels,
-                            ry_err *err)
+extern "C" int ry_img_write_strips_oiio(const char *path, const ry_img_spec *spec,
+                                        ry_img_fill_fn fill, void *ud, ry_err *err)
 {
     try {
-        return write_image(path, spec, pixels, err);
+        return write_image(path, spec, fill, ud, err);
     } catch (const std::exception &e) {
         return ry_errf(err, RY_EINTERNAL, "%s: OpenImageIO: %s", path, e.what());
     } catch (...) {

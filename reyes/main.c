@@ -114,6 +114,8 @@ typedef struct run {
     int failed;
     int frames;
     const char *file;
+    double t_mark;   /* when reading of the current frame started */
+    int preloaded;
 } run;
 
 static int parse_int(const char *s, int lo, int hi, int *out)
@@ -199,6 +201,13 @@ static int on_frame(void *ud, ry_scene *scene)
     run *r = ud;
     cli *c = r->c;
     r->frames++;
+    double parse_time = ry_now() - r->t_mark;
+    if (!r->preloaded) {
+        /* a scene to render: start loading the image library now, so it
+         * overlaps the render (and failing runs never pay for it) */
+        ry_img_preload();
+        r->preloaded = 1;
+    }
     if (ensure_textures(r, scene) != 0) {
         r->failed = 1;
         ry_scene_free(scene);
@@ -227,6 +236,7 @@ static int on_frame(void *ud, ry_scene *scene)
     ry_stats st;
     ry_err err;
     int rc = ry_render_frame(scene, &ro, &r->env, &st, &err);
+    st.t[RY_T_PARSE] = parse_time;
     if (rc) {
         ry_log_error(r->env.log, r->file, 0, 0, "frame %d: %s", scene->opt.frame, err.msg);
         r->failed = 1;
@@ -244,6 +254,7 @@ static int on_frame(void *ud, ry_scene *scene)
         }
     }
     ry_scene_free(scene);
+    r->t_mark = ry_now();
     return 0;
 }
 
@@ -434,7 +445,6 @@ static int cmd_render(int argc, char **argv)
         fprintf(stderr, "reyes: no scene file given\n%s", usage_text);
         goto usage;
     }
-    ry_img_preload(); /* overlaps the image library's loading with the render */
     run r;
     memset(&r, 0, sizeof r);
     r.c = &c;
@@ -447,12 +457,14 @@ static int cmd_render(int argc, char **argv)
     for (int k = 0; k < nfiles; k++) {
         r.file = files[k];
         if (ends_with(files[k], ".obj")) {
+            r.t_mark = ry_now();
             if (render_obj(&r, files[k]) != 0)
                 r.failed = 1;
             continue;
         }
         ry_err err;
         int before = r.frames;
+        r.t_mark = ry_now();
         int rc = ry_rib_read_file(files[k], &c.rib, on_frame, &r, r.env.log, &err);
         if (rc < 0) {
             ry_log_error(r.env.log, NULL, 0, 0, "%s", err.msg);

@@ -309,9 +309,6 @@ static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const r
     w->st.t[RY_T_DICE] += t1 - t0;
     if (rc)
         return rc;
-    w->st.grids++;
-    w->st.micropolygons += (long)g.nu * g.nv;
-    w->st.shaded_points += g.npts;
     if (o->displacement) {
         ry_vec3 *before = malloc((size_t)g.npts * sizeof *before);
         if (!before) {
@@ -373,13 +370,9 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     double t0 = ry_now();
     int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
                           f->opt.eyesplits, &n->plan);
-    w->st.nodes++;
     if (rc) {
         n->plan.kind = RY_PLAN_CULL; /* cannot be evaluated: dropped */
     } else if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
-        w->st.splits++;
-        if (b->crosses_eye)
-            w->st.eyesplits++;
         ry_prim_split(p, n->plan.kind, n->kid);
         for (int k = 0; k < 2; k++) {
             if (b->crosses_eye)
@@ -395,11 +388,8 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                 kb->x0 = fmaxf(kb->x0, b->x0); kb->x1 = fminf(kb->x1, b->x1);
                 kb->y0 = fmaxf(kb->y0, b->y0); kb->y1 = fminf(kb->y1, b->y1);
             }
-            if (n->kidb[k].culled)
-                w->st.culled++;
         }
     } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
-        w->st.eye_dropped++;
         char key[64];
         snprintf(key, sizeof key, "eyesplit:%d", p->obj);
         const ry_object *ob = o->obj;
@@ -436,8 +426,21 @@ static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
         made = NULL;
     }
     pthread_mutex_unlock(mu);
-    if (made)
+    if (made) {
         node_free(f, made); /* another thread made the same node first */
+    } else {
+        /* counted once per node, by the thread whose copy was kept, so the
+         * statistics do not depend on the thread count */
+        w->st.nodes++;
+        if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
+            w->st.splits++;
+            if (b->crosses_eye)
+                w->st.eyesplits++;
+            w->st.culled += n->kidb[0].culled + n->kidb[1].culled;
+        } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
+            w->st.eye_dropped++;
+        }
+    }
     return n;
 }
 
@@ -546,6 +549,9 @@ static int make_grid(worker *w, gnode *n)
         free(tmp.mem); /* another thread made the same grid first */
         return 1;
     }
+    w->st.grids++;
+    w->st.micropolygons += (long)tmp.mp.nu * tmp.mp.nv;
+    w->st.shaded_points += (long)(tmp.mp.nu + 1) * (tmp.mp.nv + 1);
     size_t now = atomic_fetch_add(&f->grid_bytes, tmp.bytes) + tmp.bytes;
     size_t peak = atomic_load(&f->peak_bytes);
     while (now > peak && !atomic_compare_exchange_weak(&f->peak_bytes, &peak, now))
@@ -991,6 +997,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
             ry_progress_finish(&f->progress);
         ry_progress_destroy(&f->progress);
         for (int k = 0; ws && k < nt; k++) {
+            ws[k].st.texture_lookups += ws[k].ctx.texture_lookups;
             ry_stats_add(stats, &ws[k].st);
             worker_release(&ws[k]);
         }

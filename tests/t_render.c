@@ -525,7 +525,7 @@ Test(render, frame_filling_planes_have_no_holes)
  * default scene's PNG (make render) 247 pixels inside opaque surfaces
  * quantize to alpha 254.  A fix: w2 = 1 - w0 - w1, or divide by the
  * sum. */
-Test(render, smooth_constants_are_exact_on_large_frames, .disabled = true)
+Test(render, smooth_constants_are_exact_on_large_frames)
 {
     frames f;
     frames_begin(&f, "smooth");
@@ -1528,7 +1528,7 @@ Test(cli, stats_json_counts_texture_use)
  * (ry_shade_ctx.texture_lookups, shade_tex.c) but the workers never add
  * them to their ry_stats, so "texture_lookups" is always 0 even when the
  * cache above reports hundreds of hits. */
-Test(cli, stats_json_counts_texture_lookups, .disabled = true)
+Test(cli, stats_json_counts_texture_lookups)
 {
     char *dir = tu_tmpdir("texlookups");
     json_value *v = texture_stats(dir);
@@ -1540,7 +1540,7 @@ Test(cli, stats_json_counts_texture_lookups, .disabled = true)
 /* BUG (reyes/main.c / render.c): the "parse" stage time is never
  * measured (RY_T_PARSE is not set anywhere), so it reads 0 however long
  * the RIB took to read. */
-Test(cli, stats_json_times_the_parse, .disabled = true)
+Test(cli, stats_json_times_the_parse)
 {
     char *dir = tu_tmpdir("parsetime");
     /* 4 MB of comment lines: reading them takes measurable time (the
@@ -1575,7 +1575,7 @@ Test(cli, stats_json_times_the_parse, .disabled = true)
  * counted it, so rectangles, splits, grids, micropolygons and shaded
  * points come out larger, and different from run to run, with more than
  * one thread (seen: 64, 65 and 66 grids for this scene). */
-Test(cli, stats_counts_do_not_depend_on_threads, .disabled = true)
+Test(cli, stats_counts_do_not_depend_on_threads)
 {
     char *dir = tu_tmpdir("statsthreads");
     static const char *keys[] = {"rectangles", "splits", "grids", "micropolygons", "shaded_points",
