@@ -62,19 +62,40 @@ static uint64_t mix64(uint64_t x)
     return x;
 }
 
-void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy)
+/* A pixel's samples: a splitmix64 sequence seeded by a hash of (pixel,
+ * frame); sample k is the sequence's value k.  A function of the pixel
+ * alone, so every bucket that covers a pixel sees the same samples. */
+static uint64_t pixel_seed(int x, int y, int frame)
 {
-    /* the constant keeps (0,0,0,0) from hashing to 0: a sample exactly on
-     * the corner of pixel 0 */
-    uint64_t key = 0x2545f4914f6cdd1dull ^ (uint64_t)(uint32_t)x * 0x9e3779b97f4a7c15ull ^
-                   (uint64_t)(uint32_t)y * 0xc2b2ae3d27d4eb4full ^
-                   (uint64_t)(uint32_t)k * 0x165667b19e3779f9ull ^
-                   (uint64_t)(uint32_t)frame * 0xd6e8feb86659fd93ull;
-    uint64_t h = mix64(key);
+    /* the constant keeps pixel (0,0) of frame 0 off a zero seed */
+    return mix64(0x2545f4914f6cdd1dull ^ (uint64_t)(uint32_t)x * 0x9e3779b97f4a7c15ull ^
+                 (uint64_t)(uint32_t)y * 0xc2b2ae3d27d4eb4full ^
+                 (uint64_t)(uint32_t)frame * 0xd6e8feb86659fd93ull);
+}
+
+static inline uint64_t next_sample(uint64_t *state)
+{
+    uint64_t z = (*state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+static inline void jitter_of(uint64_t h, float *jx, float *jy)
+{
     /* 24 bits each: exactly representable floats in [0, 1). */
     *jx = (float)(h & 0xffffff) * (1.0f / 16777216.0f);
     *jy = (float)((h >> 24) & 0xffffff) * (1.0f / 16777216.0f);
 }
+
+void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy)
+{
+    uint64_t st = pixel_seed(x, y, frame), h = 0;
+    for (int i = 0; i <= k; i++)
+        h = next_sample(&st);
+    jitter_of(h, jx, jy);
+}
+
 
 /* Reconstruction weights are the filter's values at the centres of the
  * strata, not at the jittered sample positions: the jitter decides
@@ -166,28 +187,36 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
     s->x0 = x0; s->y0 = y0; s->w = w; s->h = h;
     s->sw = w * xs; s->sh = h * ys; s->n = n;
     s->npool = 0;
-    for (int gy = 0; gy < s->sh; gy++) {
-        int py = y0 + gy / ys, ky = gy % ys;
-        for (int gx = 0; gx < s->sw; gx++) {
-            int px = x0 + gx / xs, kx = gx % xs;
-            float jx = 0.5f, jy = 0.5f;
-            if (s->cfg.jitter)
-                ry_sample_jitter(px, py, ky * xs + kx, s->cfg.frame, &jx, &jy);
-            int i = gy * s->sw + gx;
-            s->sx[i] = (float)px + ((float)kx + jx) / (float)xs;
-            s->sy[i] = (float)py + ((float)ky + jy) / (float)ys;
+    float ix = 1.0f / (float)xs, iy = 1.0f / (float)ys;
+    for (int py = 0; py < h; py++)
+        for (int px = 0; px < w; px++) {
+            int X = x0 + px, Y = y0 + py;
+            uint64_t st = pixel_seed(X, Y, s->cfg.frame);
+            for (int ky = 0; ky < ys; ky++) {
+                int i = (py * ys + ky) * s->sw + px * xs;
+                for (int kx = 0; kx < xs; kx++, i++) {
+                    float jx = 0.5f, jy = 0.5f;
+                    if (s->cfg.jitter)
+                        jitter_of(next_sample(&st), &jx, &jy);
+                    s->sx[i] = (float)X + ((float)kx + jx) * ix;
+                    s->sy[i] = (float)Y + ((float)ky + jy) * iy;
+                }
+            }
         }
-    }
+    /* Only what is read before it is written: colour, opacity and matte
+     * of a sample are read only once its depth says it was hit. */
     for (int i = 0; i < n; i++) {
-        s->z[i] = s->z2[i] = INFINITY;
-        s->aovz[i] = INFINITY;
+        s->z[i] = INFINITY;
         s->head[i] = -1;
-        s->matte[i] = 0;
     }
-    memset(s->C, 0, (size_t)3 * n * sizeof *s->C);
-    memset(s->O, 0, (size_t)3 * n * sizeof *s->O);
-    if (s->cfg.naov)
+    if (s->cfg.depthfilter == RY_DEPTH_MIDPOINT)
+        for (int i = 0; i < n; i++)
+            s->z2[i] = INFINITY;
+    if (s->cfg.naov) {
+        for (int i = 0; i < n; i++)
+            s->aovz[i] = INFINITY;
         memset(s->aov, 0, (size_t)s->cfg.naov * n * sizeof *s->aov);
+    }
     return 0;
 }
 
@@ -270,6 +299,31 @@ static inline int inside(const tri_setup *t, float x, float y, float e[3])
 }
 
 /* Records a hit at sample i with weights e[] (unnormalised) over t->v. */
+/* The common case, inlined: an opaque micropolygon, smooth shading, no
+ * AOVs, no midpoint depth.  Same arithmetic as hit(). */
+static inline int hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t,
+                             const float *e)
+{
+    float inv = 1.0f / (e[0] + e[1] + e[2]);
+    float w0 = e[0] * inv, w1 = e[1] * inv, w2 = 1.0f - w0 - w1;
+    const ry_vec3 *R = g->R;
+    int a = t->v[0], b = t->v[1], c = t->v[2];
+    float z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z;
+    if (!(z < s->z[i]))
+        return 0;
+    s->z[i] = z;
+    const ry_vec3 *C = g->C, *O = g->O;
+    float *dc = &s->C[3 * i], *dO = &s->O[3 * i];
+    dc[0] = w0 * C[a].x + w1 * C[b].x + w2 * C[c].x;
+    dc[1] = w0 * C[a].y + w1 * C[b].y + w2 * C[c].y;
+    dc[2] = w0 * C[a].z + w1 * C[b].z + w2 * C[c].z;
+    dO[0] = w0 * O[a].x + w1 * O[b].x + w2 * O[c].x;
+    dO[1] = w0 * O[a].y + w1 * O[b].y + w2 * O[c].y;
+    dO[2] = w0 * O[a].z + w1 * O[b].z + w2 * O[c].z;
+    s->matte[i] = 0;
+    return 1;
+}
+
 static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
                 int iconst, int opaque)
 {
@@ -343,7 +397,7 @@ static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, co
 
 long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
 {
-    int w = g->nu + 1, xs = s->cfg.xs, ys = s->cfg.ys, sw = s->sw;
+    int w = g->nu + 1, xs = s->cfg.xs, ys = s->cfg.ys, sw = s->sw, na = s->cfg.naov;
     long hits = 0;
     float rx0 = (float)s->x0, ry0 = (float)s->y0;
     float rx1 = (float)(s->x0 + s->w), ry1 = (float)(s->y0 + s->h);
@@ -351,13 +405,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     const ry_vec3 *R = g->R;
     for (int j = 0; j < g->nv; j++) {
         /* skip rows of micropolygons wholly above or below the region */
-        float ylo = INFINITY, yhi = -INFINITY;
-        for (int i = 0; i < w; i++) {
-            float y0 = R[j * w + i].y, y1 = R[(j + 1) * w + i].y;
-            ylo = ry_minf(ylo, ry_minf(y0, y1));
-            yhi = ry_maxf(yhi, ry_maxf(y0, y1));
-        }
-        if (yhi < ry0 || ylo >= ry1)
+        if (g->row_y && (g->row_y[2 * j + 1] < ry0 || g->row_y[2 * j] >= ry1))
             continue;
         for (int i = 0; i < g->nu; i++) {
             int ia = j * w + i, ib = ia + 1, ic = ia + w + 1, id = ia + w;
@@ -393,17 +441,21 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                          O[ib].x >= thr && O[ib].y >= thr && O[ib].z >= thr &&
                          O[ic].x >= thr && O[ic].y >= thr && O[ic].z >= thr &&
                          O[id].x >= thr && O[id].y >= thr && O[id].z >= thr;
+            int fast = opaque && g->smooth && !na && s->cfg.depthfilter != RY_DEPTH_MIDPOINT;
             for (int gy = gy0; gy <= gy1; gy++)
                 for (int gx = gx0; gx <= gx1; gx++) {
                     int k = gy * sw + gx;
                     float px = s->sx[k], py = s->sy[k], e[3];
-                    if (t1.ok && inside(&t1, px, py, e)) {
-                        hit(s, g, k, &t1, e, ia, opaque);
-                        hits++;
-                    } else if (t2.ok && inside(&t2, px, py, e)) {
-                        hit(s, g, k, &t2, e, ia, opaque);
-                        hits++;
-                    }
+                    const tri_setup *t = t1.ok && inside(&t1, px, py, e)   ? &t1
+                                         : t2.ok && inside(&t2, px, py, e) ? &t2
+                                                                           : NULL;
+                    if (!t)
+                        continue;
+                    hits++;
+                    if (fast)
+                        hit_opaque(s, g, k, t, e);
+                    else
+                        hit(s, g, k, t, e, ia, opaque);
                 }
         }
     }
@@ -538,7 +590,7 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
                     else
                         zf = ry_minf(zf, z);
                     zsum += z;
-                    if (s->aovz[i] < s->aovz[nearest])
+                    if (na && s->aovz[i] < s->aovz[nearest])
                         nearest = i;
                 }
             if (s->cfg.depthfilter == RY_DEPTH_AVERAGE)

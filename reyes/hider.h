@@ -40,6 +40,7 @@ typedef struct ry_mpgrid {
     const ry_vec3 *R;
     const ry_vec3 *C, *O;
     const float *aov;         /* [npts * naov] or NULL */
+    const float *row_y;       /* [2 * nv]: raster y range of each row of micropolygons, or NULL */
     int smooth;               /* ShadingInterpolation smooth (else constant) */
     int matte;
     int cull_back;            /* Sides 1: drop micropolygons facing away */

@@ -84,6 +84,11 @@ static void *preload_main(void *arg)
 
 void ry_img_preload(void)
 {
+    /* profilers that cannot follow OpenImageIO's libraries can keep it
+     * from loading while the render runs */
+    const char *no = getenv("REYES_NO_PRELOAD");
+    if (no && *no && *no != '0')
+        return;
     pthread_t t;
     pthread_attr_t a;
     pthread_attr_init(&a);

@@ -232,18 +232,32 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
 {
     frame *f = w->f;
     int np = g->npts, na = f->fb.naov;
-    size_t bytes = (size_t)np * (3 * sizeof(ry_vec3) + (size_t)na * sizeof(float));
+    size_t bytes = (size_t)np * (3 * sizeof(ry_vec3) + (size_t)na * sizeof(float)) +
+                   (size_t)g->nv * 2 * sizeof(float);
     char *mem = malloc(bytes);
     if (!mem)
         return RY_ENOMEM;
     ry_vec3 *R = (ry_vec3 *)mem, *C = R + np, *O = C + np;
     float *aov = na ? (float *)(O + np) : NULL;
+    float *row_y = (float *)(O + np) + (size_t)np * na;
     for (int i = 0; i < np; i++) {
         R[i] = ry_camera_raster(&f->cam, g->P[i]);
         C[i] = g->Ci[i];
         O[i] = g->Oi[i];
     }
     stitch(w, p, g, R);
+    /* each row's raster y range, so buckets skip rows they cannot touch */
+    int W = g->nu + 1;
+    for (int j = 0; j < g->nv; j++) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (int i = 0; i < W; i++) {
+            float y0 = R[j * W + i].y, y1 = R[(j + 1) * W + i].y;
+            lo = ry_minf(lo, ry_minf(y0, y1));
+            hi = ry_maxf(hi, ry_maxf(y0, y1));
+        }
+        row_y[2 * j] = lo;
+        row_y[2 * j + 1] = hi;
+    }
     for (int s = 0; s < f->fb.nslots; s++) {
         const ry_aov_slot *sl = &f->fb.slot[s];
         for (int i = 0; i < np; i++) {
@@ -289,6 +303,7 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
     n->mp.C = C;
     n->mp.O = O;
     n->mp.aov = aov;
+    n->mp.row_y = row_y;
     n->mp.smooth = a->interp == RY_INTERP_SMOOTH;
     n->mp.matte = a->matte;
     n->mp.cull_back = a->sides == 1;
