@@ -103,7 +103,7 @@ render: all $(DEFAULT_TEX)
 # Tests find the binaries and shaders of this variant through the environment.
 TEST_ENV := REYES_BIN=$(REYES_EXE) PTEX_BIN=$(PTEX_EXE) REYES_SHADER_DIR=$(B)/shaders \
             REYES_BUILD=$(B) ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
-            LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
+            LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
             UBSAN_OPTIONS=print_stacktrace=1
 ifeq ($(VARIANT),tsan)
 # Criterion cannot start under ThreadSanitizer; a plain driver exercises the
