@@ -47,6 +47,13 @@ static inline float h2f(uint16_t h)
         const T *base = data;                                                              \
         float r[N > 0 ? N : PTXI_MAX_CHANNELS];                                            \
         const int n = N > 0 ? N : nch;                                                     \
+        /* Rows lie a face width apart, so each starts a cache miss; asking for all of   \
+         * them first lets the misses overlap instead of queueing row by row. */          \
+        for (int j = 0; j < vw; j++) {                                                     \
+            const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
+            __builtin_prefetch(p);                                                         \
+            __builtin_prefetch(p + (size_t)uw * ntx - 1);                                  \
+        }                                                                                  \
         for (int j = 0; j < vw; j++) {                                                     \
             const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
             for (int c = 0; c < n; c++)                                                    \

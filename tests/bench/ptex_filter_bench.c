@@ -13,7 +13,7 @@
  * pass.  The table shows the ratios and, beside them, the public Ptex
  * library's figures on the same benchmark from the issue and the targets.
  *
- *   ptex_filter_bench [--file PATH] [--queries N] [--passes P]
+ *   ptex_filter_bench [--file PATH] [--queries N] [--passes P] [--filter NAME]
  *       PATH: where to write the texture (default: a temporary file,
  *       removed at the end).
  *   ptex_filter_bench --compare N [--shared DIR] [FILE.ptx ...]
@@ -229,7 +229,7 @@ static double public_rate(ptx_filter_type t)
     }
 }
 
-static int bench(const char *file, long nq, int passes)
+static int bench(const char *file, long nq, int passes, int only)
 {
     char tmpl[] = "/tmp/ptex_filter_bench_XXXXXX";
     char path[1100];
@@ -275,6 +275,8 @@ static int bench(const char *file, long nq, int passes)
            "grid M/s", "fast/ref", "grid/ref", "public", "target", "fast/pub", "meets");
     int all_met = 1;
     for (int k = PTX_F_POINT; k <= PTX_F_MITCHELL; k++) {
+        if (only >= 0 && k != only)
+            continue;
         ptx_filter_opts o = {sizeof o, (ptx_filter_type)k, 0, 0, 0};
         ptx_filter *fr, *ff;
         if (ptx_filter_new(t, &o, PTX_IMPL_REFERENCE, &fr, &e) ||
@@ -467,7 +469,7 @@ int main(int argc, char **argv)
 {
     const char *file = NULL, *shared = "../shared";
     long nq = 100000, ncompare = 0;
-    int passes = 5;
+    int passes = 5, only = -1;
     strlist files = {0};
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--file") && i + 1 < argc)
@@ -476,19 +478,25 @@ int main(int argc, char **argv)
             nq = arg_long("--queries", argv[++i], 1, 100000000);
         else if (!strcmp(argv[i], "--passes") && i + 1 < argc)
             passes = (int)arg_long("--passes", argv[++i], 1, 64);
-        else if (!strcmp(argv[i], "--compare") && i + 1 < argc)
+        else if (!strcmp(argv[i], "--filter") && i + 1 < argc) {
+            only = ptx_filter_type_parse(argv[++i]);
+            if (only < 0) {
+                fprintf(stderr, "ptex_filter_bench: unknown filter '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (!strcmp(argv[i], "--compare") && i + 1 < argc)
             ncompare = arg_long("--compare", argv[++i], 1, 1000000000);
         else if (!strcmp(argv[i], "--shared") && i + 1 < argc)
             shared = argv[++i];
         else if (argv[i][0] != '-' && ncompare)
             sl_add(&files, argv[i]);
         else {
-            fprintf(stderr, "usage: ptex_filter_bench [--file PATH] [--queries N] [--passes P]\n"
+            fprintf(stderr, "usage: ptex_filter_bench [--file PATH] [--queries N] [--passes P] [--filter NAME]\n"
                             "       ptex_filter_bench --compare N [--shared DIR] [FILE.ptx ...]\n");
             return 2;
         }
     }
-    int rc = ncompare ? compare(ncompare, shared, &files) : bench(file, nq, passes);
+    int rc = ncompare ? compare(ncompare, shared, &files) : bench(file, nq, passes, only);
     for (int i = 0; i < files.n; i++)
         free(files.v[i]);
     free(files.v);
