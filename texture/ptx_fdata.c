@@ -2,7 +2,8 @@
  *
  * One entry holds one face at one resolution.  Packed data is interleaved
  * texels, rows of constant v; a tiled entry holds per tile either one
- * pixel (a constant tile) or the tile's packed texels.  `bytes` counts
+ * pixel (a constant tile) or the tile's packed texels.  Packed texels
+ * follow the entry's header in the same block (ptxi_fd_texels).  `bytes` counts
  * what the entry holds, for the cache's memory limit. */
 #include <stdlib.h>
 #include <string.h>
@@ -32,15 +33,10 @@ ptxi_fdata *ptxi_fd_const(int pixelsize, const void *pixel)
 ptxi_fdata *ptxi_fd_packed(int ulog2, int vlog2, int pixelsize)
 {
     size_t n = ((size_t)1 << ulog2) * ((size_t)1 << vlog2) * (size_t)pixelsize;
-    ptxi_fdata *fd = fd_new(0);
+    ptxi_fdata *fd = fd_new(n);
     if (!fd)
         return NULL;
-    fd->data = malloc(n ? n : 1);
-    if (!fd->data) {
-        free(fd);
-        return NULL;
-    }
-    fd->bytes += n;
+    fd->data = ptxi_fd_texels(fd);
     fd->kind = PTXI_FD_PACKED;
     fd->ulog2 = (int8_t)ulog2;
     fd->vlog2 = (int8_t)vlog2;
@@ -87,9 +83,7 @@ void ptxi_fd_free(ptxi_fdata *fd)
 {
     if (!fd)
         return;
-    if (fd->kind == PTXI_FD_PACKED)
-        free(fd->data);
-    else if (fd->kind == PTXI_FD_TILED)
+    if (fd->kind == PTXI_FD_TILED)
         for (int t = 0; t < fd->ntu * fd->ntv; t++)
             free(fd->tile[t]);
     free(fd);

@@ -142,7 +142,7 @@ static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
     apply_fn fn = pick(c->dt, c->nchan);
     size_t off = (size_t)c->firstchan * ptx_dtype_size(c->dt);
     if (fd->kind == PTXI_FD_PACKED) {
-        fn(fd->data + off, 1 << k->ulog2, c->ntxchan, c->nchan, k->u, k->v, k->uw, k->vw, k->ku,
+        fn(ptxi_fd_texels(fd) + off, 1 << k->ulog2, c->ntxchan, c->nchan, k->u, k->v, k->uw, k->vw, k->ku,
            k->kv, res);
     } else {
         int TU = 1 << fd->tulog2, TV = 1 << fd->tvlog2;

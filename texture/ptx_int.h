@@ -53,6 +53,12 @@ struct ptxi_fdata {
     ptxi_fdata *retired_next;
 };
 
+/* Where a packed entry's texels are: right after its header, in the same
+ * allocation.  The filters use this instead of loading `data`, so the
+ * texel addresses do not wait for the header's cache miss and the two
+ * misses overlap. */
+static inline uint8_t *ptxi_fd_texels(const ptxi_fdata *fd) { return (uint8_t *)(uintptr_t)(fd + 1); }
+
 /* A face's slots: resolution (u, v) for 0 <= u < nu, 0 <= v < nv at
  * u * nv + v, then one slot for the constant value and one shared by
  * requests for resolutions the face does not have (zeros). */
