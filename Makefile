@@ -213,6 +213,10 @@ $(B)/shaders/%.so: shaders/examples/%.c | deps
 	$(CC) -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) -MMD -MP -fPIC -shared -Ishaders -Ireyes -Itexture $< -o $@
 -include $(SHADER_SO:.so=.d)
 
+# Objects reached only through the pattern rules above are intermediate to
+# make, which would delete them after each run and rebuild them the next.
+.SECONDARY:
+
 $(B)/fuzz/%: $(B)/obj/tests/fuzz/%.o $(B)/obj/tests/fuzz/replay_main.o $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
