@@ -194,28 +194,10 @@ int ptx_filter_level(ptx_filter *f, int faceid, float uw, float vw, float width,
         *ulog2 = *vlog2 = 0;
         return 1;
     }
-    /* What ptxi_ref_eval and ptxi_fast_eval do before building, step for
-     * step; the kernel's position does not change its level, so any centre
-     * serves. */
-    const ptxk_filter *kf = f->scratch;
+    /* The kernel both filters would build; its position does not change
+     * its level, so any centre serves. */
     ptxk_kernel k;
-    uw = fabsf(uw);
-    vw = fabsf(vw);
-    if (fi->flags & PTX_FACE_SUBFACE) {
-        uw = uw * width + blur * 2.0f;
-        vw = vw * width + blur * 2.0f;
-        ptxk_build(kf, &k, 0.25f, 0.25f, uw * 0.5f, vw * 0.5f, fi->ulog2 + 1, fi->vlog2 + 1);
-        if (k.ulog2 == 0)
-            ptxk_upres_u(&k);
-        if (k.vlog2 == 0)
-            ptxk_upres_v(&k);
-        k.ulog2--;
-        k.vlog2--;
-    } else {
-        uw = uw * width + blur;
-        vw = vw * width + blur;
-        ptxk_build(kf, &k, 0.5f, 0.5f, uw, vw, fi->ulog2, fi->vlog2);
-    }
+    ptxk_lookup_kernel(f->scratch, fi, &k, 0.5f, 0.5f, fabsf(uw), fabsf(vw), width, blur);
     *ulog2 = k.ulog2;
     *vlog2 = k.vlog2;
     return 0;

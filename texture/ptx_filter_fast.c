@@ -226,22 +226,7 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
         return;
     }
     ptxk_kernel k;
-    if (fi->flags & PTX_FACE_SUBFACE) {
-        uw = uw * width + blur * 2.0f;
-        vw = vw * width + blur * 2.0f;
-        ptxk_build(kf, &k, u * 0.5f, v * 0.5f, uw * 0.5f, vw * 0.5f, fi->ulog2 + 1, fi->vlog2 + 1);
-        if (k.ulog2 == 0)
-            ptxk_upres_u(&k);
-        if (k.vlog2 == 0)
-            ptxk_upres_v(&k);
-        k.ulog2--;
-        k.vlog2--;
-    } else {
-        uw = uw * width + blur;
-        vw = vw * width + blur;
-        ptxk_build(kf, &k, u, v, uw, vw, fi->ulog2, fi->vlog2);
-    }
-    ptxk_strip_zeros(&k);
+    ptxk_lookup_kernel(kf, fi, &k, u, v, uw, vw, width, blur);
     if (k.uw <= 0 || k.vw <= 0)
         return;
     c.weight = ptxk_weight(&k);

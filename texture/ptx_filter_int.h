@@ -53,6 +53,11 @@ int ptxk_prepare(ptx_filter *flt, const ptxk_filter *kf, ptxk_ctx *c, float *res
 int ptxk_border_centre(const ptxk_ctx *c, float *u, float *v);
 void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, float v, float uw, float vw,
                 int fulog2, int fvlog2);
+/* The kernel of one lookup on face f (19.2-19.3): footprint widths uw, vw
+ * scaled by width and widened by blur, subfaces handled, zero taps
+ * stripped.  Both filters start here. */
+void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k, float u,
+                        float v, float uw, float vw, float width, float blur);
 void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int *reslog2, int *k0,
                       int *kw, float *ku);
 float ptxk_kfn(const ptxk_filter *f, float x);
@@ -61,11 +66,9 @@ void ptxk_cubic_coeffs(float sharpness, float c[7]);
 int ptxk_res_of(float w);
 float ptxk_recip_pow2(int n);
 float ptxk_weight(const ptxk_kernel *k);
-void ptxk_strip_zeros(ptxk_kernel *k);
 void ptxk_rotate(ptxk_kernel *k, int r);
 void ptxk_downres_u(ptxk_kernel *k);
 void ptxk_downres_v(ptxk_kernel *k);
 void ptxk_upres_u(ptxk_kernel *k);
-void ptxk_upres_v(ptxk_kernel *k);
 
 #endif

@@ -54,7 +54,6 @@ static void strip_zeros(ptxk_kernel *k)
         k->vw--;
 }
 
-void ptxk_strip_zeros(ptxk_kernel *k) { strip_zeros(k); }
 
 
 /* Merging folds the weights beyond an edge without a neighbour onto the
@@ -297,7 +296,6 @@ static void upres_v(ptxk_kernel *k)
 }
 
 void ptxk_upres_u(ptxk_kernel *k) { upres_u(k); }
-void ptxk_upres_v(ptxk_kernel *k) { upres_v(k); }
 
 /* 19.6 main -> sub for edge e: returns whether the piece lands on the
  * primary subface. */
@@ -921,22 +919,7 @@ void ptxi_ref_eval(ptx_filter *flt, float *result, int firstchan, int nchan, int
         return;
     }
     ptxk_kernel k;
-    if (f->flags & PTX_FACE_SUBFACE) {
-        uw = uw * width + blur * 2.0f;
-        vw = vw * width + blur * 2.0f;
-        ptxk_build(kf, &k, u * 0.5f, v * 0.5f, uw * 0.5f, vw * 0.5f, f->ulog2 + 1, f->vlog2 + 1);
-        if (k.ulog2 == 0)
-            upres_u(&k);
-        if (k.vlog2 == 0)
-            upres_v(&k);
-        k.ulog2--;
-        k.vlog2--;
-    } else {
-        uw = uw * width + blur;
-        vw = vw * width + blur;
-        ptxk_build(kf, &k, u, v, uw, vw, f->ulog2, f->vlog2);
-    }
-    strip_zeros(&k);
+    ptxk_lookup_kernel(kf, f, &k, u, v, uw, vw, width, blur);
     if (k.uw <= 0 || k.vw <= 0)
         return;
     c.weight = ptxk_weight(&k);
@@ -945,6 +928,29 @@ void ptxi_ref_eval(ptx_filter *flt, float *result, int firstchan, int nchan, int
     float scale = 1.0f / (c.weight * ptxi_one_value(c.dt));
     for (int ch = 0; ch < c.nchan; ch++)
         result[ch] = c.result[ch] * scale;
+}
+
+void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k, float u,
+                        float v, float uw, float vw, float width, float blur)
+{
+    if (f->flags & PTX_FACE_SUBFACE) {
+        /* a subface is filtered as half of its parent quad, at twice its
+         * resolution, then addressed back at its own */
+        uw = uw * width + blur * 2.0f;
+        vw = vw * width + blur * 2.0f;
+        ptxk_build(kf, k, u * 0.5f, v * 0.5f, uw * 0.5f, vw * 0.5f, f->ulog2 + 1, f->vlog2 + 1);
+        if (k->ulog2 == 0)
+            upres_u(k);
+        if (k->vlog2 == 0)
+            upres_v(k);
+        k->ulog2--;
+        k->vlog2--;
+    } else {
+        uw = uw * width + blur;
+        vw = vw * width + blur;
+        ptxk_build(kf, k, u, v, uw, vw, f->ulog2, f->vlog2);
+    }
+    strip_zeros(k);
 }
 
 int ptxk_border_centre(const ptxk_ctx *c, float *u, float *v)
