@@ -25,7 +25,6 @@
  * must equal the lookup at the same place on the face that is there. */
 #include <criterion/criterion.h>
 #include <criterion/logging.h>
-#include <dirent.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -40,68 +39,15 @@
 
 /* --- files -------------------------------------------------------------------- */
 
-typedef struct strlist {
-    char **v;
-    int n, cap;
-} strlist;
-
-static void sl_add(strlist *l, const char *s)
-{
-    if (l->n == l->cap) {
-        l->cap = l->cap ? 2 * l->cap : 16;
-        l->v = realloc(l->v, (size_t)l->cap * sizeof *l->v);
-    }
-    l->v[l->n++] = strdup(s);
-}
-
-static void sl_free(strlist *l)
-{
-    for (int i = 0; i < l->n; i++)
-        free(l->v[i]);
-    free(l->v);
-    memset(l, 0, sizeof *l);
-}
-
-static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-static int has_suffix(const char *s, const char *suf)
-{
-    size_t n = strlen(s), m = strlen(suf);
-    return n >= m && !strcmp(s + n - m, suf);
-}
-
-static void walk(const char *dir, const char *suffix, strlist *out)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *e;
-    while ((e = readdir(d))) {
-        if (e->d_name[0] == '.')
-            continue;
-        char p[2048];
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        struct stat st;
-        if (stat(p, &st) != 0)
-            continue;
-        if (S_ISDIR(st.st_mode))
-            walk(p, suffix, out);
-        else if (S_ISREG(st.st_mode) && has_suffix(e->d_name, suffix))
-            sl_add(out, p);
-    }
-    closedir(d);
-}
-
 /* Every *.filter.tsv of both shared sets, sorted; each set must have some. */
-static strlist filter_files(void)
+static tu_list filter_files(void)
 {
-    strlist l = {0};
-    walk(tu_shared("ptex-reference"), ".filter.tsv", &l);
+    tu_list l = {0};
+    tu_find_files(tu_shared("ptex-reference"), ".filter.tsv", &l);
     int nref = l.n;
-    walk(tu_shared("ptex-legacy"), ".filter.tsv", &l);
+    tu_find_files(tu_shared("ptex-legacy"), ".filter.tsv", &l);
     cr_assert(nref > 0, "no *.filter.tsv under %s", tu_shared("ptex-reference"));
     cr_assert(l.n > nref, "no *.filter.tsv under %s", tu_shared("ptex-legacy"));
-    qsort(l.v, (size_t)l.n, sizeof *l.v, cmp_str);
     return l;
 }
 
@@ -416,7 +362,7 @@ static void check_config_set(const char *path, const ftable *t, int has_alpha)
 
 Test(ptex_filter, reference_rows_c_api)
 {
-    strlist files = filter_files();
+    tu_list files = filter_files();
     long total = 0, inexact = 0;
     for (int fi = 0; fi < files.n; fi++) {
         const char *tsv = files.v[fi];
@@ -457,14 +403,14 @@ Test(ptex_filter, reference_rows_c_api)
     }
     cr_log_info("reference rows: %ld evaluations in %d files, %ld within 1e-5 but not bit-exact",
                 total, files.n, inexact);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* `ptex eval FILE --impl fast < TSV` writes the same rows with the values
  * the C API gives, as %.9g (which reads back to the same float). */
 Test(ptex_filter, reference_rows_cli)
 {
-    strlist files = filter_files();
+    tu_list files = filter_files();
     for (int fi = 0; fi < files.n; fi++) {
         const char *tsv = files.v[fi];
         char *ptx = ptx_of(tsv);
@@ -528,7 +474,7 @@ Test(ptex_filter, reference_rows_cli)
         free_table(&tab);
         free(ptx);
     }
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* --- fast vs reference on random queries ----------------------------------------- */
@@ -543,7 +489,7 @@ static long env_long(const char *name, long dflt)
 Test(ptex_filter, fast_equals_reference_random)
 {
     long nq = env_long("PTEX_FILTER_QUERIES", 10000);
-    strlist files = filter_files();
+    tu_list files = filter_files();
     double worst = 0;
     for (int fi = 0; fi < files.n; fi++) {
         char *ptx = ptx_of(files.v[fi]);
@@ -597,7 +543,7 @@ Test(ptex_filter, fast_equals_reference_random)
     }
     cr_log_info("fast vs reference: %ld queries per file and configuration, max |diff| %.3g", nq,
                 worst);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* --- the grid entry point --------------------------------------------------------- */
@@ -658,7 +604,7 @@ static void random_grid(ptx_texture *t, pq_rng *r, ptx_grid_query *g)
 Test(ptex_filter, grid_equals_points)
 {
     long ngrids = env_long("PTEX_FILTER_GRIDS", 240);
-    strlist files = filter_files();
+    tu_list files = filter_files();
     size_t cap = 33 * 33 * 8 + 16;
     float *out = malloc(cap * sizeof(float)), *pt = malloc(cap * sizeof(float));
     long points = 0;
@@ -720,7 +666,7 @@ Test(ptex_filter, grid_equals_points)
     cr_log_info("grids: %ld points compared", points);
     free(out);
     free(pt);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* --- written textures ------------------------------------------------------------ */
@@ -753,7 +699,7 @@ static float hash_unit(uint64_t x)
  * edges it crosses, the resolutions it meets and the level it reads. */
 Test(ptex_filter, uniform_channel_filters_to_itself)
 {
-    strlist files = filter_files();
+    tu_list files = filter_files();
     char *dir = tu_tmpdir("ptex_filter");
     cr_assert(dir);
     long nq = env_long("PTEX_FILTER_UNIFORM_QUERIES", 600);
@@ -853,7 +799,7 @@ Test(ptex_filter, uniform_channel_filters_to_itself)
     cr_log_info("uniform channel: largest deviation %.3g", worst);
     rmdir(dir);
     free(dir);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* Three faces in a row: face 0 at 32x32, faces 1 and 2 at 8x8, holding

@@ -10,7 +10,6 @@
  * the same rows through small memory and open-file limits and several
  * threads: the numbers must not change, and the limits must hold. */
 #include <criterion/criterion.h>
-#include <dirent.h>
 #include <limits.h>
 #include <math.h>
 #include <pthread.h>
@@ -27,69 +26,11 @@
 
 /* --- files ------------------------------------------------------------------ */
 
-typedef struct strlist {
-    char **v;
-    int n, cap;
-} strlist;
-
-static void sl_add(strlist *l, const char *s)
-{
-    if (l->n == l->cap) {
-        l->cap = l->cap ? 2 * l->cap : 16;
-        l->v = realloc(l->v, (size_t)l->cap * sizeof *l->v);
-    }
-    l->v[l->n++] = strdup(s);
-}
-
-static void sl_free(strlist *l)
-{
-    for (int i = 0; i < l->n; i++)
-        free(l->v[i]);
-    free(l->v);
-    l->v = NULL;
-    l->n = l->cap = 0;
-}
-
-static int cmp_str(const void *a, const void *b)
-{
-    return strcmp(*(char *const *)a, *(char *const *)b);
-}
-
-static int has_suffix(const char *s, const char *suf)
-{
-    size_t n = strlen(s), m = strlen(suf);
-    return n >= m && !strcmp(s + n - m, suf);
-}
-
-static void walk(const char *dir, strlist *out)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *e;
-    while ((e = readdir(d))) {
-        if (e->d_name[0] == '.')
-            continue;
-        char p[2048];
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        struct stat st;
-        if (stat(p, &st) != 0)
-            continue;
-        if (S_ISDIR(st.st_mode))
-            walk(p, out);
-        else if (S_ISREG(st.st_mode) && has_suffix(e->d_name, ".ptx"))
-            sl_add(out, p);
-    }
-    closedir(d);
-}
-
 /* Every .ptx under ../shared/<sub>, sorted. */
-static strlist find_ptx(const char *sub)
+static tu_list find_ptx(const char *sub)
 {
-    strlist l = {0};
-    walk(tu_shared(sub), &l);
-    if (l.n)
-        qsort(l.v, (size_t)l.n, sizeof *l.v, cmp_str);
+    tu_list l = {0};
+    tu_find_files(tu_shared(sub), ".ptx", &l);
     return l;
 }
 
@@ -325,14 +266,14 @@ static int check_row(ptx_texture *t, const char *path, const lvrow *r)
     return bad;
 }
 
-static strlist all_files(void)
+static tu_list all_files(void)
 {
-    strlist ref = find_ptx("ptex-reference"), leg = find_ptx("ptex-legacy");
+    tu_list ref = find_ptx("ptex-reference"), leg = find_ptx("ptex-legacy");
     cr_assert_gt(ref.n, 0, "no .ptx files in ../shared/ptex-reference");
     cr_assert_gt(leg.n, 0, "no .ptx files in ../shared/ptex-legacy");
     for (int i = 0; i < leg.n; i++)
-        sl_add(&ref, leg.v[i]);
-    sl_free(&leg);
+        tu_list_add(&ref, leg.v[i]);
+    tu_list_free(&leg);
     return ref;
 }
 
@@ -409,7 +350,7 @@ static int jcmp(const json_value *got, const json_value *want, const char *where
 
 Test(ptex_read, info_json_matches_the_reference_for_every_file, .timeout = 120)
 {
-    strlist files = all_files();
+    tu_list files = all_files();
     int bad = 0;
     for (int i = 0; i < files.n; i++) {
         const char *path = files.v[i];
@@ -442,12 +383,12 @@ Test(ptex_read, info_json_matches_the_reference_for_every_file, .timeout = 120)
         free(jpath);
     }
     cr_assert_eq(bad, 0, "%d of %d files differ from their info.json", bad, files.n);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 Test(ptex_read, every_levels_row_hashes_like_the_reference, .timeout = 120)
 {
-    strlist files = all_files();
+    tu_list files = all_files();
     int bad = 0, rows = 0;
     for (int i = 0; i < files.n; i++) {
         const char *path = files.v[i];
@@ -474,7 +415,7 @@ Test(ptex_read, every_levels_row_hashes_like_the_reference, .timeout = 120)
         free(lt.r);
     }
     cr_assert_eq(bad, 0, "%d of %d levels rows differ", bad, rows);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 static int row_key_cmp(const void *a, const void *b)
@@ -491,7 +432,7 @@ static int row_key_cmp(const void *a, const void *b)
 
 Test(ptex_read, ptex_levels_prints_the_reference_rows, .timeout = 120)
 {
-    strlist files = all_files();
+    tu_list files = all_files();
     for (int i = 0; i < files.n; i++) {
         const char *path = files.v[i];
         lvtable want = read_levels(path);
@@ -526,14 +467,14 @@ Test(ptex_read, ptex_levels_prints_the_reference_rows, .timeout = 120)
         free(out);
         free(errs);
     }
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* --- legacy files ------------------------------------------------------------------------ */
 
 Test(ptex_read, legacy_files_serve_every_face_at_every_resolution, .timeout = 120)
 {
-    strlist files = find_ptx("ptex-legacy");
+    tu_list files = find_ptx("ptex-legacy");
     cr_assert_gt(files.n, 0);
     for (int i = 0; i < files.n; i++) {
         const char *path = files.v[i];
@@ -609,15 +550,15 @@ Test(ptex_read, legacy_files_serve_every_face_at_every_resolution, .timeout = 12
             ptx_cache_free(c);
         }
     }
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* --- the cache ------------------------------------------------------------------------------ */
 
 /* Reference files by decreasing size. */
-static strlist by_size(void)
+static tu_list by_size(void)
 {
-    strlist l = find_ptx("ptex-reference");
+    tu_list l = find_ptx("ptex-reference");
     cr_assert_gt(l.n, 2);
     for (int i = 0; i < l.n; i++)
         for (int j = i + 1; j < l.n; j++)
@@ -645,7 +586,7 @@ static size_t full_face_bytes(ptx_texture *t)
 Test(ptex_read, memory_limit_holds_while_streaming_ten_times_over, .timeout = 120)
 {
     const size_t max = 256 * 1024, slack = 4096;
-    strlist files = by_size();
+    tu_list files = by_size();
     enum { NF = 3 };
     warnings w = {PTHREAD_MUTEX_INITIALIZER, 0, ""};
     ptx_cache *c = new_cache(0, max, 0, NULL, &w);
@@ -698,12 +639,12 @@ Test(ptex_read, memory_limit_holds_while_streaming_ten_times_over, .timeout = 12
         free(lt[i].r);
     }
     ptx_cache_free(c);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 Test(ptex_read, open_file_limit_closes_and_reopens, .timeout = 120)
 {
-    strlist files = find_ptx("ptex-reference");
+    tu_list files = find_ptx("ptex-reference");
     enum { NT = 5 };
     cr_assert_geq(files.n, NT);
     warnings w = {PTHREAD_MUTEX_INITIALIZER, 0, ""};
@@ -744,7 +685,7 @@ Test(ptex_read, open_file_limit_closes_and_reopens, .timeout = 120)
         free(lt[i].r);
     }
     ptx_cache_free(c);
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 /* Many threads on one cache. */
@@ -785,7 +726,7 @@ static void *run_job(void *arg)
 
 Test(ptex_read, threads_get_the_same_data_as_one_thread, .timeout = 180)
 {
-    strlist files = by_size();
+    tu_list files = by_size();
     /* the largest file and the largest triangle file, both with tiles */
     const char *names[2] = {files.v[0], NULL};
     for (int i = 1; i < files.n && !names[1]; i++)
@@ -845,7 +786,7 @@ Test(ptex_read, threads_get_the_same_data_as_one_thread, .timeout = 180)
             free(multi[k][f]);
         free(lt[f].r);
     }
-    sl_free(&files);
+    tu_list_free(&files);
 }
 
 Test(ptex_read, counters_move_as_documented)

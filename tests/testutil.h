@@ -26,4 +26,15 @@ int tu_write_file(const char *path, const void *data, size_t len);
 /* 1 if the file exists. */
 int tu_exists(const char *path);
 
+/* A growing list of malloc'd strings. */
+typedef struct tu_list {
+    char **v;
+    int n, cap;
+} tu_list;
+void tu_list_add(tu_list *l, const char *s);
+void tu_list_free(tu_list *l);
+/* Appends every regular file below dir (recursively, dot entries skipped)
+ * whose name ends in suffix, then sorts the whole list by path. */
+void tu_find_files(const char *dir, const char *suffix, tu_list *out);
+
 #endif
