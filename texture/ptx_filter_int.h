@@ -46,7 +46,9 @@ struct ptxk_ctx {
 void ptxk_split_and_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid);
 void ptxk_apply_ref(ptxk_ctx *c, ptxk_kernel *k, int faceid);
 void ptxk_filter_init(ptxk_filter *f, const ptx_filter_opts *o);
-/* Fills the lookup context; returns 0 when nothing is to be written. */
+/* Fills the lookup context; returns 0 when the lookup is already done:
+ * nothing to write, or a neighbourhood-constant face, whose value it
+ * writes to result. */
 int ptxk_prepare(ptx_filter *flt, const ptxk_filter *kf, ptxk_ctx *c, float *result, int firstchan,
                  int nchan, int faceid);
 /* 19.2 step 2 for the lookup centre; returns 1 for a black-border miss. */

@@ -895,8 +895,15 @@ int ptxk_prepare(ptx_filter *flt, const ptxk_filter *kf, ptxk_ctx *c, float *res
     c->tanvec = t->info.edgemode == PTX_EDGE_TANVEC;
     c->noedgeblend = kf->noedgeblend;
     c->result = c->acc;
-    (void)result;
-    return c->nchan > 0;
+    if (c->nchan <= 0)
+        return 0;
+    if (t->faces[faceid].flags & PTX_FACE_NBCONSTANT) {
+        /* the face and all its neighbours hold one value: any kernel gives it */
+        ptx_to_float(result, t->constdata + (size_t)faceid * t->pixelsize +
+                                 (size_t)firstchan * ptx_dtype_size(c->dt), c->dt, c->nchan);
+        return 0;
+    }
+    return 1;
 }
 
 void ptxi_ref_eval(ptx_filter *flt, float *result, int firstchan, int nchan, int faceid, float u,
@@ -906,13 +913,7 @@ void ptxi_ref_eval(ptx_filter *flt, float *result, int firstchan, int nchan, int
     ptxk_ctx c;
     if (!ptxk_prepare(flt, kf, &c, result, firstchan, nchan, faceid))
         return;
-    ptx_texture *t = flt->tex;
-    const ptx_faceinfo *f = &t->faces[faceid];
-    if (f->flags & PTX_FACE_NBCONSTANT) {
-        ptx_to_float(result, t->constdata + (size_t)faceid * t->pixelsize +
-                                 (size_t)firstchan * ptx_dtype_size(c.dt), c.dt, c.nchan);
-        return;
-    }
+    const ptx_faceinfo *f = &flt->tex->faces[faceid];
     float uw = fabsf(uw1) + fabsf(uw2), vw = fabsf(vw1) + fabsf(vw2);
     if (ptxk_border_centre(&c, &u, &v)) {
         memset(result, 0, (size_t)c.nchan * sizeof(float));

@@ -290,11 +290,6 @@ void ptxi_tri_eval(ptx_filter *flt, float *result, int firstchan, int nchan, int
         return;
     ptx_texture *t = flt->tex;
     const ptx_faceinfo *f = &t->faces[faceid];
-    if (f->flags & PTX_FACE_NBCONSTANT) {
-        ptx_to_float(result, t->constdata + (size_t)faceid * t->pixelsize +
-                                 (size_t)firstchan * ptx_dtype_size(c.dt), c.dt, c.nchan);
-        return;
-    }
     u = u < 0.0f ? 0.0f : u > 1.0f ? 1.0f : u;
     v = v < 0.0f ? 0.0f : v > 1.0f ? 1.0f : v;
     tkernel k;
