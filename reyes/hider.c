@@ -462,6 +462,32 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     return hits;
 }
 
+int ry_samples_occluded(const ry_samples *s, float x0, float x1, float y0, float y1, float zmin)
+{
+    if (s->cfg.depthfilter == RY_DEPTH_MIDPOINT || !(zmin == zmin))
+        return 0;
+    /* the lattice cells ry_hide_grid would visit for a box this size */
+    float rx0 = (float)s->x0, ry0 = (float)s->y0;
+    float fx0 = floorf((x0 - rx0) * (float)s->cfg.xs), fx1 = floorf((x1 - rx0) * (float)s->cfg.xs);
+    float fy0 = floorf((y0 - ry0) * (float)s->cfg.ys), fy1 = floorf((y1 - ry0) * (float)s->cfg.ys);
+    if (!(fx1 >= 0 && fy1 >= 0 && fx0 < (float)s->sw && fy0 < (float)s->sh))
+        return 1; /* misses the region: nothing to change (NaN boxes fail this and are kept) */
+    int gx0 = fx0 < 0 ? 0 : (int)fx0, gx1 = fx1 >= (float)s->sw ? s->sw - 1 : (int)fx1;
+    int gy0 = fy0 < 0 ? 0 : (int)fy0, gy1 = fy1 >= (float)s->sh ? s->sh - 1 : (int)fy1;
+    /* Interpolated depths stay within a few ulps of the corners' range;
+     * the margin keeps a sample whose depth ties the bound. */
+    float limit = zmin - 1e-5f * fabsf(zmin);
+    for (int gy = gy0; gy <= gy1; gy++) {
+        const float *z = &s->z[gy * s->sw];
+        float m = -INFINITY;
+        for (int gx = gx0; gx <= gx1; gx++)
+            m = z[gx] > m ? z[gx] : m;
+        if (!(m < limit))
+            return 0;
+    }
+    return 1;
+}
+
 /* --- resolve and filter --------------------------------------------------- */
 
 /* Composites sample i: transparent fragments nearer than the opaque hit,

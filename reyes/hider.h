@@ -60,6 +60,15 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h);
 /* Hides every micropolygon of the grid.  Returns the number of sample hits. */
 long ry_hide_grid(ry_samples *s, const ry_mpgrid *g);
 
+/* 1 if nothing at depth zmin or beyond, anywhere in the raster box
+ * [x0, x1] x [y0, y1], could change a sample: every sample the hider
+ * would test for a micropolygon inside the box already holds an opaque
+ * hit nearer than zmin (with a margin for the rounding of depth
+ * interpolation).  Exact culling, so a primitive may be skipped without
+ * changing the image; never 1 under depthfilter midpoint, which also
+ * records the hits behind the nearest. */
+int ry_samples_occluded(const ry_samples *s, float x0, float x1, float y0, float y1, float zmin);
+
 /* Pixels of a bucket, channel planes of w*h floats each. */
 typedef struct ry_pixels {
     int x0, y0, w, h;

@@ -70,6 +70,8 @@ static const char help_text[] =
     "    --stats               print render statistics after each frame\n"
     "    --stats-json FILE     write statistics as JSON ('#' = frame number)\n"
     "    --no-jitter           sample at stratum centres (debugging)\n"
+    "    --no-occlusion        hide every grid, even those wholly behind nearer\n"
+    "                          opaque surfaces (same image, slower; debugging)\n"
     "    -q, --quiet           errors only\n"
     "    -v, --verbose         more messages (-v -v: debug)\n"
     "    -h, --help            this text\n"
@@ -426,6 +428,8 @@ static int cmd_render(int argc, char **argv)
             c.stats_json = argv[++i];
         } else if (!strcmp(a, "--no-jitter")) {
             c.ro.no_jitter = 1;
+        } else if (!strcmp(a, "--no-occlusion")) {
+            c.ro.no_occlusion = 1;
         } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
             c.verbosity = RY_QUIET;
         } else if (!strcmp(a, "-v") || !strcmp(a, "--verbose")) {

@@ -12,8 +12,10 @@
  *
  * Determinism: a node's content is a pure function of the node (sample
  * positions, plans and shading never depend on which bucket or thread
- * made them), and within a bucket nodes are hidden in tree order, so the
- * image is the same for any thread count and any bucket order.  Two
+ * made them), and within a bucket diced nodes are hidden nearest first,
+ * ties in tree order, so the image is the same for any thread count and
+ * any bucket order.  Hiding nearest first lets a bucket skip a node that
+ * lies wholly behind what it already holds, before dicing or shading it.  Two
  * threads that race to make the same node both compute it and one copy is
  * dropped.
  *
@@ -94,6 +96,8 @@ typedef struct worker {
     ry_samples *samples;
     ry_pixels px;
     ry_stats st;
+    struct leaf *leaves;       /* the current bucket's diced nodes (hide_leaves) */
+    int nleaves, capleaves;
 } worker;
 
 static void fail(frame *f, int code, const char *msg)
@@ -574,7 +578,24 @@ static int make_grid(worker *w, gnode *n)
     return 1;
 }
 
-static void visit(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *b)
+/* A diced node that touches the bucket, waiting to be hidden. */
+typedef struct leaf {
+    gnode *n;
+    float zmin;  /* nearest camera depth of its bound */
+    int seq;     /* tree order, which breaks ties */
+} leaf;
+
+static int leaf_cmp(const void *pa, const void *pb)
+{
+    const leaf *a = pa, *b = pb;
+    if (a->zmin != b->zmin)
+        return a->zmin < b->zmin ? -1 : 1;
+    return (a->seq > b->seq) - (a->seq < b->seq);
+}
+
+/* Walks p's split tree within the bucket: split nodes are released on the
+ * way, diced nodes are queued (and released once hidden or culled). */
+static void collect(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *b)
 {
     frame *f = w->f;
     if (atomic_load(&f->failed))
@@ -582,16 +603,56 @@ static void visit(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *
     gnode *n = get_node(w, p, b);
     if (!n)
         return;
-    if (n->plan.kind == RY_PLAN_DICE && make_grid(w, n)) {
-        double t0 = ry_now();
-        w->st.sample_hits += ry_hide_grid(w->samples, &n->mp);
-        w->st.t[RY_T_HIDE] += ry_now() - t0;
-    } else if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
+    if (n->plan.kind == RY_PLAN_DICE) {
+        if (w->nleaves == w->capleaves) {
+            int nc = w->capleaves ? 2 * w->capleaves : 256;
+            leaf *nl = realloc(w->leaves, (size_t)nc * sizeof *nl);
+            if (!nl) {
+                fail(f, RY_ENOMEM, "out of memory for a bucket's primitive list");
+                cache_release(f, n);
+                return;
+            }
+            w->leaves = nl;
+            w->capleaves = nc;
+        }
+        w->leaves[w->nleaves] = (leaf){n, n->bound.cam.lo.z, w->nleaves};
+        w->nleaves++;
+        return;
+    }
+    if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
         for (int k = 0; k < 2; k++)
             if (bucket_touches(f, bx, by, &n->kidb[k]))
-                visit(w, bx, by, &n->kid[k], &n->kidb[k]);
+                collect(w, bx, by, &n->kid[k], &n->kidb[k]);
     }
     cache_release(f, n);
+}
+
+/* Hides the bucket's diced nodes nearest first, so that a node whose
+ * bound lies behind what the bucket already holds is skipped before it is
+ * diced or shaded (ry_samples_occluded: exact, the image is the same).
+ * The order is a pure function of the nodes, so it is the same for any
+ * thread count. */
+static void hide_leaves(worker *w)
+{
+    frame *f = w->f;
+    if (w->nleaves > 1)
+        qsort(w->leaves, (size_t)w->nleaves, sizeof *w->leaves, leaf_cmp);
+    for (int k = 0; k < w->nleaves; k++) {
+        gnode *n = w->leaves[k].n;
+        const ry_rbound *b = &n->bound;
+        if (atomic_load(&f->failed)) {
+            /* still released: the node's other buckets free it */
+        } else if (!f->ro->no_occlusion &&
+                   ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1, b->cam.lo.z)) {
+            w->st.occluded++;
+        } else if (make_grid(w, n)) {
+            double t0 = ry_now();
+            w->st.sample_hits += ry_hide_grid(w->samples, &n->mp);
+            w->st.t[RY_T_HIDE] += ry_now() - t0;
+        }
+        cache_release(f, n);
+    }
+    w->nleaves = 0;
 }
 
 static void render_bucket(worker *w, int b)
@@ -609,8 +670,11 @@ static void render_bucket(worker *w, int b)
     w->st.samples += (long)(x1 - x0) * (y1 - y0) * f->hcfg.xs * f->hcfg.ys;
     for (int k = 0; k < f->nbroots[b]; k++) {
         int r = f->broots[b][k];
-        visit(w, bx, by, &f->roots[r], &f->rootb[r]);
+        collect(w, bx, by, &f->roots[r], &f->rootb[r]);
     }
+    hide_leaves(w);
+    if (atomic_load(&f->failed))
+        return;
     double t0 = ry_now();
     w->px.x0 = x0;
     w->px.y0 = y0;
@@ -659,6 +723,7 @@ static void worker_release(worker *w)
 {
     ry_shade_ctx_release(&w->ctx);
     ry_samples_free(w->samples);
+    free(w->leaves);
     free(w->px.rgba);
     free(w->px.z);
     free(w->px.aov);

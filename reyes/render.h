@@ -28,6 +28,7 @@ typedef struct ry_render_opts {
     size_t texture_memory;  /* 0 = the scene's limit */
     int progress;
     int no_jitter;          /* debug: sample at stratum centres */
+    int no_occlusion;       /* debug: hide grids that lie behind nearer opaque hits too */
 } ry_render_opts;
 
 typedef struct ry_render_env {

@@ -27,6 +27,7 @@ void ry_stats_add(ry_stats *a, const ry_stats *b)
     a->micropolygons += b->micropolygons;
     a->shaded_points += b->shaded_points;
     a->sample_hits += b->sample_hits;
+    a->occluded += b->occluded;
     a->displace_exceeded += b->displace_exceeded;
     a->buckets += b->buckets;
     a->samples += b->samples;
@@ -67,6 +68,7 @@ void ry_stats_print(const ry_stats *s, FILE *out)
             s->micropolygons, s->shaded_points);
     fprintf(out, "  samples         %ld in %ld buckets, %ld hits\n", s->samples, s->buckets,
             s->sample_hits);
+    fprintf(out, "  occlusion       %ld grid visits skipped as hidden\n", s->occluded);
     if (s->displace_exceeded)
         fprintf(out, "  displacement    %ld points past the bound\n", s->displace_exceeded);
     if (s->t[RY_T_TOTAL] > 0)
@@ -89,12 +91,13 @@ int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char 
     fprintf(f, "  \"primitives\": %ld,\n  \"rectangles\": %ld,\n  \"splits\": %ld,\n"
                "  \"eyesplits\": %ld,\n  \"eye_dropped\": %ld,\n  \"culled\": %ld,\n"
                "  \"grids\": %ld,\n  \"micropolygons\": %ld,\n  \"shaded_points\": %ld,\n"
-               "  \"samples\": %ld,\n  \"sample_hits\": %ld,\n  \"buckets\": %ld,\n"
+               "  \"samples\": %ld,\n  \"sample_hits\": %ld,\n  \"occluded\": %ld,\n"
+               "  \"buckets\": %ld,\n"
                "  \"displacement_exceeded\": %ld,\n  \"texture_lookups\": %ld,\n"
                "  \"peak_grid_bytes\": %zu,\n  \"peak_rss_bytes\": %zu,\n",
             s->prims, s->nodes, s->splits, s->eyesplits, s->eye_dropped, s->culled, s->grids,
-            s->micropolygons, s->shaded_points, s->samples, s->sample_hits, s->buckets,
-            s->displace_exceeded, s->texture_lookups, s->peak_grid_bytes, peak_rss());
+            s->micropolygons, s->shaded_points, s->samples, s->sample_hits, s->occluded,
+            s->buckets, s->displace_exceeded, s->texture_lookups, s->peak_grid_bytes, peak_rss());
     fprintf(f, "  \"texture\": %s\n}\n", texture_json ? texture_json : "null");
     int bad = ferror(f);
     bad |= fclose(f) != 0;

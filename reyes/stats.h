@@ -19,6 +19,7 @@ typedef struct ry_stats {
     long nodes;          /* primitive rectangles bounded */
     long splits, eyesplits, eye_dropped, culled;
     long grids, micropolygons, shaded_points, sample_hits;
+    long occluded;       /* (diced node, bucket) pairs skipped as hidden behind nearer hits */
     long displace_exceeded; /* grid points displaced past the bound */
     long buckets;
     long samples;

@@ -1024,6 +1024,103 @@ Test(render, identical_for_any_threads_buckets_and_runs)
         free(dirs[r]);
 }
 
+/* Occlusion culling (a grid wholly behind what a bucket already holds is
+ * not diced, shaded or hidden there) must not change a single pixel: the
+ * determinism scene has displacement, a half-transparent sphere and AOVs,
+ * and is rendered with and without it. */
+Test(render, occlusion_culling_changes_no_pixel)
+{
+    char *dir[2];
+    three t[2];
+    double occluded[2];
+    for (int r = 0; r < 2; r++) {
+        dir[r] = tu_tmpdir("occl");
+        char *path, *js = cat(dir[r], "stats.json");
+        determinism_rib(dir[r], &path);
+        RENDER("-q --threads 2 --bucket 8x8 %s --stats-json %s %s", r ? "--no-occlusion" : "", js,
+               path);
+        char msg[256];
+        json_value *v = json_parse_file(js, msg, sizeof msg);
+        cr_assert_not_null(v, "%s: %s", js, msg);
+        occluded[r] = json_num(json_get(v, "occluded"), -1);
+        json_free(v);
+        load_three(dir[r], &t[r]);
+        free(path);
+        free(js);
+    }
+    /* the cube hides part of the floor, so culling had work to do */
+    cr_assert_gt(occluded[0], 0, "no grid visit was culled");
+    cr_assert_eq(occluded[1], 0, "--no-occlusion still culled %g grid visits", occluded[1]);
+    cr_assert(same_pixels(&t[0].a, &t[1].a), "rgbaz differs in %ld pixels",
+              differing_pixels(&t[0].a, &t[1].a));
+    cr_assert(same_pixels(&t[0].n, &t[1].n), "N differs in %ld pixels",
+              differing_pixels(&t[0].n, &t[1].n));
+    cr_assert(same_pixels(&t[0].id, &t[1].id), "faceid differs in %ld pixels",
+              differing_pixels(&t[0].id, &t[1].id));
+    for (int r = 0; r < 2; r++) {
+        free_three(&t[r]);
+        free(dir[r]);
+    }
+}
+
+/* A frame-filling opaque plane in front of another: every grid of the
+ * back plane is culled in every bucket, so only the front plane's grids
+ * are made: as many as for the front plane alone.  A half-transparent
+ * front plane, or the midpoint depth filter (which records hits behind
+ * the nearest), culls nothing. */
+static json_value *two_planes_stats(const char *dir, const char *front_opacity, const char *opts,
+                                    int back)
+{
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             FRAME_100 "PixelSamples 2 2\n%s\nWorldBegin\nSurface \"constant\"\n"
+             "AttributeBegin\nOpacity %s\nColor [1 0 0]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-1.5 -1.2 2  1.5 -1.2 2  1.5 1.2 2  -1.5 1.2 2]\n"
+             "AttributeEnd\n"
+             "%s"
+             "WorldEnd\n",
+             opts, front_opacity,
+             back ? "Color [0 0 1]\n"
+                    "PointsPolygons [4] [0 1 2 3] \"P\" [-4 -3 5  4 -3 5  4 3 5  -4 3 5]\n"
+                  : "");
+    char *path = put(dir, "planes.rib", rib);
+    char *js = cat(dir, "stats.json"), *out = cat(dir, "planes.exr");
+    RENDER("-q --threads 2 --stats-json %s -o %s %s", js, out, path);
+    char msg[256];
+    json_value *v = json_parse_file(js, msg, sizeof msg);
+    cr_assert_not_null(v, "%s: %s", js, msg);
+    free(path);
+    free(js);
+    free(out);
+    return v;
+}
+
+Test(render, a_plane_hidden_behind_an_opaque_one_is_never_diced)
+{
+    char *dir = tu_tmpdir("occl2");
+    json_value *front = two_planes_stats(dir, "[1 1 1]", "", 1);
+    json_value *alone = two_planes_stats(dir, "[1 1 1]", "", 0);
+    json_value *half = two_planes_stats(dir, "[0.5 0.5 0.5]", "", 1);
+    json_value *mid = two_planes_stats(dir, "[1 1 1]", "Hider \"hidden\" \"depthfilter\" \"midpoint\"", 1);
+    double g_front = json_num(json_get(front, "grids"), -1);
+    double g_alone = json_num(json_get(alone, "grids"), -1);
+    double g_half = json_num(json_get(half, "grids"), -1);
+    double g_mid = json_num(json_get(mid, "grids"), -1);
+    cr_assert_gt(json_num(json_get(front, "occluded"), -1), 0);
+    cr_assert_eq(json_num(json_get(half, "occluded"), -1), 0);
+    cr_assert_eq(json_num(json_get(mid, "occluded"), -1), 0);
+    /* behind the opaque plane the back one is never diced; when it can
+     * show through (or midpoint wants its depth) all of it is */
+    cr_assert_eq(g_front, g_alone, "%g grids with the back plane, %g without", g_front, g_alone);
+    cr_assert_gt(g_half, g_alone, "%g grids half-transparent, front alone %g", g_half, g_alone);
+    cr_assert_eq(g_half, g_mid, "%g grids half-transparent, %g with midpoint", g_half, g_mid);
+    json_free(alone);
+    json_free(front);
+    json_free(half);
+    json_free(mid);
+    free(dir);
+}
+
 Test(render, crop_equals_the_same_window_of_the_full_render)
 {
     /* --crop 0.2 0.65 0.25 0.8 on 120 x 90: pixels ceil(120 * 0.2) = 24 to
