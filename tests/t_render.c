@@ -1024,42 +1024,73 @@ Test(render, identical_for_any_threads_buckets_and_runs)
         free(dirs[r]);
 }
 
+/* Two planes that cross in an X seen from above, each spanning depths 3
+ * to 9, and a displaced sphere poking through them: grids of one plane lie
+ * partly in front of and partly behind the other's, the case a culling
+ * test that is not exact gets wrong. */
+static void crossing_rib(const char *dir, char **path)
+{
+    char rib[4096];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/a.exr\" \"file\" \"rgbaz\"\n"
+             "Display \"+%s/n.exr\" \"file\" \"N\"\n"
+             "Display \"+%s/id.exr\" \"file\" \"faceid\"\n"
+             "Format 120 90 1\nPixelSamples 3 3\nPixelFilter \"gaussian\" 2 2\n"
+             "Projection \"perspective\" \"fov\" [40]\n"
+             "WorldBegin\n"
+             "LightSource \"distantlight\" 1 \"intensity\" [0.9] \"from\" [-3 5 -4] \"to\" [0 0 0]\n"
+             "Surface \"matte\"\nColor [0.9 0.3 0.2]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-2 -1.5 3  2 -1.5 9  2 1.5 9  -2 1.5 3]\n"
+             "Color [0.2 0.8 0.3]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-2 -1.5 9  2 -1.5 3  2 1.5 3  -2 1.5 9]\n"
+             "AttributeBegin\nColor [0.3 0.5 0.9]\n"
+             "Attribute \"displacementbound\" \"sphere\" [0.1]\n"
+             "Displacement \"sinedisp\" \"amplitude\" [0.08] \"frequency\" [5]\n"
+             "Translate 0.4 0.2 6\nSphere 1 -1 1 360\nAttributeEnd\n"
+             "WorldEnd\n",
+             dir, dir, dir);
+    *path = put(dir, "crossing.rib", rib);
+}
+
 /* Occlusion culling (a grid wholly behind what a bucket already holds is
- * not diced, shaded or hidden there) must not change a single pixel: the
- * determinism scene has displacement, a half-transparent sphere and AOVs,
- * and is rendered with and without it. */
+ * not diced, shaded or hidden there) must not change a single pixel.
+ * Each scene is rendered with and without it: the determinism scene
+ * (displacement, a half-transparent sphere, AOVs) and the crossing one. */
 Test(render, occlusion_culling_changes_no_pixel)
 {
-    char *dir[2];
-    three t[2];
-    double occluded[2];
-    for (int r = 0; r < 2; r++) {
-        dir[r] = tu_tmpdir("occl");
-        char *path, *js = cat(dir[r], "stats.json");
-        determinism_rib(dir[r], &path);
-        RENDER("-q --threads 2 --bucket 8x8 %s --stats-json %s %s", r ? "--no-occlusion" : "", js,
-               path);
-        char msg[256];
-        json_value *v = json_parse_file(js, msg, sizeof msg);
-        cr_assert_not_null(v, "%s: %s", js, msg);
-        occluded[r] = json_num(json_get(v, "occluded"), -1);
-        json_free(v);
-        load_three(dir[r], &t[r]);
-        free(path);
-        free(js);
-    }
-    /* the cube hides part of the floor, so culling had work to do */
-    cr_assert_gt(occluded[0], 0, "no grid visit was culled");
-    cr_assert_eq(occluded[1], 0, "--no-occlusion still culled %g grid visits", occluded[1]);
-    cr_assert(same_pixels(&t[0].a, &t[1].a), "rgbaz differs in %ld pixels",
-              differing_pixels(&t[0].a, &t[1].a));
-    cr_assert(same_pixels(&t[0].n, &t[1].n), "N differs in %ld pixels",
-              differing_pixels(&t[0].n, &t[1].n));
-    cr_assert(same_pixels(&t[0].id, &t[1].id), "faceid differs in %ld pixels",
-              differing_pixels(&t[0].id, &t[1].id));
-    for (int r = 0; r < 2; r++) {
-        free_three(&t[r]);
-        free(dir[r]);
+    void (*scene[2])(const char *, char **) = {determinism_rib, crossing_rib};
+    for (int sc = 0; sc < 2; sc++) {
+        char *dir[2];
+        three t[2];
+        double occluded[2];
+        for (int r = 0; r < 2; r++) {
+            dir[r] = tu_tmpdir("occl");
+            char *path, *js = cat(dir[r], "stats.json");
+            scene[sc](dir[r], &path);
+            RENDER("-q --threads 2 --bucket 8x8 %s --stats-json %s %s", r ? "--no-occlusion" : "",
+                   js, path);
+            char msg[256];
+            json_value *v = json_parse_file(js, msg, sizeof msg);
+            cr_assert_not_null(v, "%s: %s", js, msg);
+            occluded[r] = json_num(json_get(v, "occluded"), -1);
+            json_free(v);
+            load_three(dir[r], &t[r]);
+            free(path);
+            free(js);
+        }
+        /* each scene hides some of itself, so culling had work to do */
+        cr_assert_gt(occluded[0], 0, "scene %d: no grid visit was culled", sc);
+        cr_assert_eq(occluded[1], 0, "--no-occlusion still culled %g grid visits", occluded[1]);
+        cr_assert(same_pixels(&t[0].a, &t[1].a), "scene %d: rgbaz differs in %ld pixels", sc,
+                  differing_pixels(&t[0].a, &t[1].a));
+        cr_assert(same_pixels(&t[0].n, &t[1].n), "scene %d: N differs in %ld pixels", sc,
+                  differing_pixels(&t[0].n, &t[1].n));
+        cr_assert(same_pixels(&t[0].id, &t[1].id), "scene %d: faceid differs in %ld pixels", sc,
+                  differing_pixels(&t[0].id, &t[1].id));
+        for (int r = 0; r < 2; r++) {
+            free_three(&t[r]);
+            free(dir[r]);
+        }
     }
 }
 
