@@ -100,10 +100,25 @@ int ry_prim_bound(const ry_robj *o, const ry_prim *p, const ry_camera *cam, floa
 
 #define TEST 4 /* test grid points per side */
 
-/* The longest micropolygon side along u and along v of the lattice the
- * plan would dice, in raster space. */
-static int lattice_sides(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, int nv,
-                         float *su, float *sv)
+/* What the lattice a plan would dice looks like in raster space: its
+ * longest side along u and along v and its largest micropolygon area, and
+ * the same for the lattice with half the rate along u (every other
+ * column; dyadic, so those are points of this lattice) and along v. */
+typedef struct lattice_sizes {
+    float su, sv, area;        /* this lattice */
+    float su2, area_u2;        /* half the rate along u: its u sides (v sides are sv) */
+    float sv2, area_v2;        /* half the rate along v */
+} lattice_sizes;
+
+static float quad_area(ry_vec3 a, ry_vec3 b, ry_vec3 c, ry_vec3 d)
+{
+    /* half the cross product of the diagonals: differences first, so the
+     * area of a small quad far from the raster origin keeps its digits */
+    return 0.5f * fabsf((c.x - a.x) * (d.y - b.y) - (c.y - a.y) * (d.x - b.x));
+}
+
+static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu,
+                           int nv, lattice_sizes *ls)
 {
     int w = nu + 1, np = w * (nv + 1);
     float *u = malloc((size_t)np * 2 * sizeof(float));
@@ -132,27 +147,39 @@ static int lattice_sides(const ry_robj *o, const ry_prim *p, const ry_camera *ca
     } else {
         rc = o->ops->eval(o, p->face, np, u, v, P, NULL, NULL);
     }
-    float mu = 0, mv = 0;
+    memset(ls, 0, sizeof *ls);
     if (!rc) {
         for (int k = 0; k < np; k++)
             P[k] = ry_camera_raster(cam, ry_xform_point(&o->to_camera, P[k]));
+#define AT(i, j) P[(j) * w + (i)]
+#define SIDE(a, b) hypotf((b).x - (a).x, (b).y - (a).y)
         for (int j = 0; j <= nv; j++)
             for (int i = 0; i <= nu; i++) {
-                ry_vec3 a = P[j * w + i];
-                if (i < nu) {
-                    ry_vec3 b = P[j * w + i + 1];
-                    mu = ry_maxf(mu, hypotf(b.x - a.x, b.y - a.y));
+                if (i < nu)
+                    ls->su = ry_maxf(ls->su, SIDE(AT(i, j), AT(i + 1, j)));
+                if (j < nv)
+                    ls->sv = ry_maxf(ls->sv, SIDE(AT(i, j), AT(i, j + 1)));
+                if (i < nu && j < nv)
+                    ls->area = ry_maxf(ls->area, quad_area(AT(i, j), AT(i + 1, j),
+                                                           AT(i + 1, j + 1), AT(i, j + 1)));
+                if (nu >= 2 && i % 2 == 0 && i < nu) {
+                    ls->su2 = ry_maxf(ls->su2, SIDE(AT(i, j), AT(i + 2, j)));
+                    if (j < nv)
+                        ls->area_u2 = ry_maxf(ls->area_u2, quad_area(AT(i, j), AT(i + 2, j),
+                                                                     AT(i + 2, j + 1), AT(i, j + 1)));
                 }
-                if (j < nv) {
-                    ry_vec3 c = P[(j + 1) * w + i];
-                    mv = ry_maxf(mv, hypotf(c.x - a.x, c.y - a.y));
+                if (nv >= 2 && j % 2 == 0 && j < nv) {
+                    ls->sv2 = ry_maxf(ls->sv2, SIDE(AT(i, j), AT(i, j + 2)));
+                    if (i < nu)
+                        ls->area_v2 = ry_maxf(ls->area_v2, quad_area(AT(i, j), AT(i + 1, j),
+                                                                     AT(i + 1, j + 2), AT(i, j + 2)));
                 }
             }
+#undef AT
+#undef SIDE
     }
     free(u);
     free(P);
-    *su = mu;
-    *sv = mv;
     return rc;
 }
 
@@ -160,21 +187,42 @@ static int lattice_sides(const ry_robj *o, const ry_prim *p, const ry_camera *ca
  * micropolygons longer than the average.  Measure the planned lattice
  * itself and double the rate along a direction whose longest side is too
  * long (splitting instead when the grid would outgrow the limit), so no
- * micropolygon side exceeds sqrt(rate) pixels before displacement.  Still
- * a pure function of the primitive. */
+ * micropolygon side exceeds sqrt(rate) pixels before displacement.
+ *
+ * ShadingRate is an area, though, and with power-of-two rates sides of at
+ * most sqrt(rate) leave micropolygons of a quarter to all of that area.
+ * So then halve the rate along the shorter direction if the lattice that
+ * gives still has no micropolygon larger than the rate and no side longer
+ * than sqrt(2 rate): areas end up between half and all of the rate, with
+ * about a third fewer micropolygons to shade and hide.  Still a pure
+ * function of the primitive. */
 static int verify_rates(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
                         float shading_rate, int gridsize, ry_plan *pl)
 {
-    float side = sqrtf(shading_rate > 1e-6f ? shading_rate : 1e-6f) * 1.00005f;
+    float rate = shading_rate > 1e-6f ? shading_rate : 1e-6f;
+    float side = sqrtf(rate) * 1.00005f, long_side = sqrtf(2 * rate) * 1.00005f;
+    float area = rate * 1.00005f;
     int gs = gridsize > 0 ? gridsize : 256;
     for (int round = 0; round < 8; round++) {
-        float su, sv;
-        int rc = lattice_sides(o, p, cam, pl->nu, pl->nv, &su, &sv);
+        lattice_sizes ls;
+        int rc = lattice_measure(o, p, cam, pl->nu, pl->nv, &ls);
         if (rc)
             return rc;
-        int nu = pl->nu * (su > side ? 2 : 1), nv = pl->nv * (sv > side ? 2 : 1);
-        if (nu == pl->nu && nv == pl->nv)
+        int nu = pl->nu * (ls.su > side ? 2 : 1), nv = pl->nv * (ls.sv > side ? 2 : 1);
+        if (nu == pl->nu && nv == pl->nv) {
+            int cu = pl->nu >= 2 && ls.area_u2 <= area && ls.su2 <= long_side;
+            int cv = pl->nv >= 2 && ls.area_v2 <= area && ls.sv2 <= long_side;
+            if (cu && cv) {
+                /* the one that keeps micropolygons squarer */
+                cu = ry_maxf(ls.su2, ls.sv) <= ry_maxf(ls.su, ls.sv2);
+                cv = !cu;
+            }
+            if (cu)
+                pl->nu /= 2;
+            else if (cv)
+                pl->nv /= 2;
             return 0;
+        }
         if ((long)nu * nv > gs) {
             pl->kind = nu > pl->nu && (nu >= nv || nv == pl->nv) ? RY_PLAN_SPLIT_U : RY_PLAN_SPLIT_V;
             pl->nu = pl->nv = 0;

@@ -38,6 +38,12 @@ struct ry_samples {
     float *aov;           /* naov per sample, of the nearest hit */
     float *aovz;          /* depth of the hit whose AOVs are held */
     int32_t *head;        /* transparent fragments in front, -1 = none */
+    /* per region pixel, the farthest depth among its samples, for
+     * ry_samples_occluded; recomputed when stale (a grid was hidden over
+     * the pixel since) */
+    float *pzmax;
+    uint8_t *pstale;
+    int capp;
     frag *pool;
     int npool, cappool;
     /* pixel filter: its taps, one per stratum within reach of a pixel,
@@ -157,7 +163,7 @@ void ry_samples_free(ry_samples *s)
         return;
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->O);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
-    free(s->res); free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
+    free(s->res); free(s->pzmax); free(s->pstale); free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s);
 }
 
@@ -184,6 +190,21 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
     int n = w * xs * h * ys;
     if (grow(s, n))
         return RY_ENOMEM;
+    if (w * h > s->capp) {
+        float *pz = realloc(s->pzmax, (size_t)w * h * sizeof *pz);
+        if (pz)
+            s->pzmax = pz;
+        uint8_t *ps = realloc(s->pstale, (size_t)w * h);
+        if (ps)
+            s->pstale = ps;
+        if (!pz || !ps)
+            return RY_ENOMEM;
+        s->capp = w * h;
+    }
+    for (int i = 0; i < w * h; i++) {
+        s->pzmax[i] = INFINITY;
+        s->pstale[i] = 0;
+    }
     s->x0 = x0; s->y0 = y0; s->w = w; s->h = h;
     s->sw = w * xs; s->sh = h * ys; s->n = n;
     s->npool = 0;
@@ -403,6 +424,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     float rx1 = (float)(s->x0 + s->w), ry1 = (float)(s->y0 + s->h);
     float thr = s->cfg.othreshold;
     const ry_vec3 *R = g->R;
+    int tx0 = sw, tx1 = -1, ty0 = s->sh, ty1 = -1; /* lattice cells tested */
     for (int j = 0; j < g->nv; j++) {
         /* skip rows of micropolygons wholly above or below the region */
         if (g->row_y && (g->row_y[2 * j + 1] < ry0 || g->row_y[2 * j] >= ry1))
@@ -436,6 +458,8 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             setup(&t2, R, ia, ic, id);
             if (!t1.ok && !t2.ok)
                 continue;
+            tx0 = gx0 < tx0 ? gx0 : tx0; tx1 = gx1 > tx1 ? gx1 : tx1;
+            ty0 = gy0 < ty0 ? gy0 : ty0; ty1 = gy1 > ty1 ? gy1 : ty1;
             const ry_vec3 *O = g->O;
             int opaque = !g->matte && O[ia].x >= thr && O[ia].y >= thr && O[ia].z >= thr &&
                          O[ib].x >= thr && O[ib].y >= thr && O[ib].z >= thr &&
@@ -459,10 +483,12 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                 }
         }
     }
+    for (int py = ty0 / ys; py <= ty1 / ys && ty1 >= 0; py++)
+        memset(&s->pstale[py * s->w + tx0 / xs], 1, (size_t)(tx1 / xs - tx0 / xs + 1));
     return hits;
 }
 
-int ry_samples_occluded(const ry_samples *s, float x0, float x1, float y0, float y1, float zmin)
+int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, float zmin)
 {
     if (s->cfg.depthfilter == RY_DEPTH_MIDPOINT || !(zmin == zmin))
         return 0;
@@ -475,16 +501,26 @@ int ry_samples_occluded(const ry_samples *s, float x0, float x1, float y0, float
     int gx0 = fx0 < 0 ? 0 : (int)fx0, gx1 = fx1 >= (float)s->sw ? s->sw - 1 : (int)fx1;
     int gy0 = fy0 < 0 ? 0 : (int)fy0, gy1 = fy1 >= (float)s->sh ? s->sh - 1 : (int)fy1;
     /* Interpolated depths stay within a few ulps of the corners' range;
-     * the margin keeps a sample whose depth ties the bound. */
+     * the margin keeps a sample whose depth ties the bound.  Whole pixels
+     * are tested: a superset of the cells, so still exact. */
     float limit = zmin - 1e-5f * fabsf(zmin);
-    for (int gy = gy0; gy <= gy1; gy++) {
-        const float *z = &s->z[gy * s->sw];
-        float m = -INFINITY;
-        for (int gx = gx0; gx <= gx1; gx++)
-            m = z[gx] > m ? z[gx] : m;
-        if (!(m < limit))
-            return 0;
-    }
+    int xs = s->cfg.xs, ys = s->cfg.ys;
+    for (int py = gy0 / ys; py <= gy1 / ys; py++)
+        for (int px = gx0 / xs; px <= gx1 / xs; px++) {
+            int p = py * s->w + px;
+            if (s->pstale[p]) {
+                float m = -INFINITY;
+                for (int ky = 0; ky < ys; ky++) {
+                    const float *z = &s->z[(py * ys + ky) * s->sw + px * xs];
+                    for (int kx = 0; kx < xs; kx++)
+                        m = z[kx] > m ? z[kx] : m;
+                }
+                s->pzmax[p] = m;
+                s->pstale[p] = 0;
+            }
+            if (!(s->pzmax[p] < limit))
+                return 0;
+        }
     return 1;
 }
 

@@ -67,7 +67,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g);
  * interpolation).  Exact culling, so a primitive may be skipped without
  * changing the image; never 1 under depthfilter midpoint, which also
  * records the hits behind the nearest. */
-int ry_samples_occluded(const ry_samples *s, float x0, float x1, float y0, float y1, float zmin);
+int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, float zmin);
 
 /* Pixels of a bucket, channel planes of w*h floats each. */
 typedef struct ry_pixels {

@@ -12,9 +12,10 @@
  * bucket loop would (the decisions are per node and do not depend on the
  * bucket), dice every leaf with ry_dice and measure the micropolygons in
  * raster space.  What a grid "should" be is the RenderMan meaning of
- * ShadingRate: a micropolygon covers at most that many pixels; the dicer
- * (dice.c) states the stronger rule it aims at, sides of at most
- * sqrt(rate) pixels along u and along v. */
+ * ShadingRate: a micropolygon covers at most that many pixels.  The dicer
+ * (dice.c) also keeps micropolygons near square: sides of at most
+ * sqrt(2 rate) pixels (sqrt(rate) before it halves the rate along the
+ * shorter direction, when the area allows). */
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdio.h>
@@ -340,7 +341,7 @@ static double dist2d(ry_vec3 a, ry_vec3 b)
 static void measure(world *w, float rate, mpstats *st)
 {
     memset(st, 0, sizeof *st);
-    double side = sqrt(rate);
+    double side = sqrt(2 * rate); /* the longest side the dicer allows */
     for (int k = 0; k < w->nleaves; k++) {
         const leaf *L = &w->leaves[k];
         const ry_robj *o = &w->objs[L->obj];
@@ -407,23 +408,32 @@ static const char tilted_rib[] =
 
 Test(dice, square_micropolygons_match_the_shading_rate)
 {
-    /* 100 px a side; sqrt(rate) px wanted; the count rounds up to a power
-     * of two: 100 -> 128, 50 -> 64, 200 -> 256, 70.7 -> 128 */
-    static const float rates[] = {1, 4, 0.25f, 2};
-    static const double expect_side[] = {100.0 / 128, 100.0 / 64, 100.0 / 256, 100.0 / 128};
-    for (int r = 0; r < 4; r++) {
+    /* 100 px a side.  Sides of at most sqrt(rate) px, the count rounded
+     * up to a power of two: 100 -> 128 (rate 1), 50 -> 64 (4), 200 -> 256
+     * (0.25), 70.7 -> 128 (2), 81.6 -> 128 (1.5).  Then one direction's
+     * rate is halved if the micropolygon twice as long is still within the
+     * area and within sqrt(2 rate) a side: 2 x 0.78125^2 = 1.22 px^2 is
+     * over 1 but within 2 and 1.5 (1.5625 px < sqrt(3), sqrt(4));
+     * 2 x 1.5625^2 = 4.88 > 4 and 2 x 0.390625^2 = 0.305 > 0.25. */
+    static const float rates[] = {1, 4, 0.25f, 2, 1.5f};
+    static const long expect_n[] = {128 * 128, 64 * 64, 256 * 256, 64 * 128, 64 * 128};
+    static const double expect_side[] = {100.0 / 128, 100.0 / 64, 100.0 / 256, 100.0 / 64,
+                                         100.0 / 64};
+    static const double expect_area[] = {1e4 / (128 * 128), 1e4 / (64 * 64), 1e4 / (256 * 256),
+                                         1e4 / (64 * 128), 1e4 / (64 * 128)};
+    for (int r = 0; r < 5; r++) {
         world w;
         world_load(&w, square_rib, rates[r]);
         mpstats st;
         measure(&w, rates[r], &st);
         cr_assert_eq(w.dropped, 0);
-        double n_side = 100.0 / expect_side[r];
-        cr_assert_eq(st.n, (long)(n_side * n_side), "rate %g: %ld micropolygons", rates[r], st.n);
+        cr_assert_eq(st.n, expect_n[r], "rate %g: %ld micropolygons", rates[r], st.n);
         cr_assert_float_eq(st.max_side, expect_side[r], 1e-4, "rate %g: side %g, expected %g",
                            rates[r], st.max_side, expect_side[r]);
+        cr_assert_float_eq(st.max_area, expect_area[r], 1e-4, "rate %g: area %g, expected %g",
+                           rates[r], st.max_area, expect_area[r]);
         cr_assert_eq(st.over_side, 0);
         cr_assert_eq(st.over_area, 0);
-        cr_assert_leq(st.max_area, rates[r] * 1.0001);
         world_free(&w);
     }
 }
@@ -431,7 +441,8 @@ Test(dice, square_micropolygons_match_the_shading_rate)
 Test(dice, affine_view_of_a_flat_face_never_exceeds_the_rate)
 {
     /* With an affine projection the dicer's length estimate is exact, so
-     * sides of at most sqrt(rate) must hold everywhere. */
+     * areas within the rate and sides within sqrt(2 rate) must hold
+     * everywhere. */
     static const float rates[] = {1, 4, 0.25f, 0.5f};
     for (int r = 0; r < 4; r++) {
         world w;
@@ -439,7 +450,7 @@ Test(dice, affine_view_of_a_flat_face_never_exceeds_the_rate)
         mpstats st;
         measure(&w, rates[r], &st);
         cr_assert_gt(st.n, 1000);
-        cr_assert_leq(st.max_side, sqrt(rates[r]) * 1.0001, "rate %g: side %g", rates[r],
+        cr_assert_leq(st.max_side, sqrt(2 * rates[r]) * 1.0001, "rate %g: side %g", rates[r],
                       st.max_side);
         cr_assert_leq(st.max_area, rates[r] * 1.0001, "rate %g: area %g", rates[r], st.max_area);
         world_free(&w);
@@ -479,7 +490,8 @@ static const char grazing_rib[] =
  * dicer measured its planned lattice, the default scene at 320x240 had
  * sides up to 1.47 px and areas up to 1.35 px^2 at rate 1, the sphere sides
  * up to 1.55 px, the grazing plane 1.86 px.  ry_prim_plan now checks the
- * lattice and refines, so every side is within sqrt(rate). */
+ * lattice and refines, so every area is within the rate and every side
+ * within sqrt(2 rate). */
 Test(dice, perspective_micropolygons_within_rate)
 {
     char *def = default_scene_small();
@@ -491,7 +503,7 @@ Test(dice, perspective_micropolygons_within_rate)
             world_load(&w, scenes[s], rates[r]);
             mpstats st;
             measure(&w, rates[r], &st);
-            cr_expect_leq(st.max_side, sqrt(rates[r]) * 1.0001,
+            cr_expect_leq(st.max_side, sqrt(2 * rates[r]) * 1.0001,
                           "scene %d rate %g: a side of %.3f px (%ld of %ld too long)", s,
                           rates[r], st.max_side, st.over_side, st.n);
             cr_expect_leq(st.max_area, rates[r] * 1.0001,
