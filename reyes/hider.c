@@ -345,8 +345,8 @@ static inline int hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri
     return 1;
 }
 
-static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
-                int iconst, int opaque)
+static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
+               int iconst, int opaque)
 {
     /* normalised by their own sum, so constants interpolate exactly */
     float inv = 1.0f / (e[0] + e[1] + e[2]);
@@ -358,7 +358,7 @@ static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, co
     if (opaque && !(z < s->z[i])) {
         if (mid && z < s->z2[i])
             s->z2[i] = z;
-        return;
+        return 0;
     }
     float C[3], O[3];
     if (g->smooth) {
@@ -379,7 +379,7 @@ static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, co
         if (!(z < s->z[i])) {
             if (mid && z < s->z2[i])
                 s->z2[i] = z;
-            return;
+            return 0;
         }
         if (mid)
             s->z2[i] = s->z[i];
@@ -390,10 +390,10 @@ static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, co
         s->matte[i] = (uint8_t)g->matte;
     } else {
         if (!(z < s->z[i]))
-            return;
+            return 0;
         int f = push_frag(s);
         if (f < 0)
-            return; /* out of memory: the transparent hit is lost, nothing worse */
+            return 0; /* out of memory: the transparent hit is lost, nothing worse */
         frag *fr = &s->pool[f];
         fr->z = z;
         memcpy(fr->C, C, sizeof C);
@@ -414,6 +414,7 @@ static void hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, co
                                            w1 * g->aov[(size_t)b * na + k] +
                                            w2 * g->aov[(size_t)c * na + k];
     }
+    return 1;
 }
 
 long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
@@ -475,11 +476,10 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                                                                            : NULL;
                     if (!t)
                         continue;
-                    hits++;
                     if (fast)
-                        hit_opaque(s, g, k, t, e);
+                        hits += hit_opaque(s, g, k, t, e);
                     else
-                        hit(s, g, k, t, e, ia, opaque);
+                        hits += hit(s, g, k, t, e, ia, opaque);
                 }
         }
     }

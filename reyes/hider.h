@@ -41,6 +41,8 @@ typedef struct ry_mpgrid {
     const ry_vec3 *C, *O;
     const float *aov;         /* [npts * naov] or NULL */
     const float *row_y;       /* [2 * nv]: raster y range of each row of micropolygons, or NULL */
+    float x0, x1, y0, y1;     /* raster box of the points (for ry_samples_occluded) */
+    float zmin;               /* nearest depth of the points */
     int smooth;               /* ShadingInterpolation smooth (else constant) */
     int matte;
     int cull_back;            /* Sides 1: drop micropolygons facing away */
@@ -57,7 +59,10 @@ void ry_samples_free(ry_samples *s);
  * places its samples.  Returns 0 or RY_ENOMEM. */
 int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h);
 
-/* Hides every micropolygon of the grid.  Returns the number of sample hits. */
+/* Hides every micropolygon of the grid.  Returns the number of sample
+ * hits it recorded: samples where it came nearer than what the sample
+ * held (opaque or as a transparent fragment).  Grids that ry_samples_occluded
+ * culls would record none, so the count does not depend on culling. */
 long ry_hide_grid(ry_samples *s, const ry_mpgrid *g);
 
 /* 1 if nothing at depth zmin or beyond, anywhere in the raster box

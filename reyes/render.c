@@ -252,6 +252,12 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
     stitch(w, p, g, R);
     /* each row's raster y range, so buckets skip rows they cannot touch */
     int W = g->nu + 1;
+    float gx0 = INFINITY, gx1 = -INFINITY, gy0 = INFINITY, gy1 = -INFINITY, gz0 = INFINITY;
+    for (int i = 0; i < np; i++) {
+        gx0 = ry_minf(gx0, R[i].x); gx1 = ry_maxf(gx1, R[i].x);
+        gy0 = ry_minf(gy0, R[i].y); gy1 = ry_maxf(gy1, R[i].y);
+        gz0 = ry_minf(gz0, R[i].z);
+    }
     for (int j = 0; j < g->nv; j++) {
         float lo = INFINITY, hi = -INFINITY;
         for (int i = 0; i < W; i++) {
@@ -308,6 +314,8 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
     n->mp.O = O;
     n->mp.aov = aov;
     n->mp.row_y = row_y;
+    n->mp.x0 = gx0; n->mp.x1 = gx1; n->mp.y0 = gy0; n->mp.y1 = gy1;
+    n->mp.zmin = gz0;
     n->mp.smooth = a->interp == RY_INTERP_SMOOTH;
     n->mp.matte = a->matte;
     n->mp.cull_back = a->sides == 1;
@@ -631,23 +639,31 @@ static void collect(worker *w, int bx, int by, const ry_prim *p, const ry_rbound
  * bound lies behind what the bucket already holds is skipped before it is
  * diced or shaded (ry_samples_occluded: exact, the image is the same).
  * The order is a pure function of the nodes, so it is the same for any
- * thread count. */
+ * thread count.
+ *
+ * A node's bound holds the displacement bound, often much wider than the
+ * grid itself; once the grid is made, its own raster box and nearest
+ * depth are tested too.  Whether that second test runs depends on no
+ * timing (the grid exists by then) and, being exact, it changes nothing
+ * counted: hits are samples a micropolygon won. */
 static void hide_leaves(worker *w)
 {
     frame *f = w->f;
     if (w->nleaves > 1)
         qsort(w->leaves, (size_t)w->nleaves, sizeof *w->leaves, leaf_cmp);
+    int cull = !f->ro->no_occlusion;
     for (int k = 0; k < w->nleaves; k++) {
         gnode *n = w->leaves[k].n;
         const ry_rbound *b = &n->bound;
         if (atomic_load(&f->failed)) {
             /* still released: the node's other buckets free it */
-        } else if (!f->ro->no_occlusion &&
-                   ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1, b->cam.lo.z)) {
+        } else if (cull && ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1, b->cam.lo.z)) {
             w->st.occluded++;
         } else if (make_grid(w, n)) {
+            const ry_mpgrid *mp = &n->mp;
             double t0 = ry_now();
-            w->st.sample_hits += ry_hide_grid(w->samples, &n->mp);
+            if (!cull || !ry_samples_occluded(w->samples, mp->x0, mp->x1, mp->y0, mp->y1, mp->zmin))
+                w->st.sample_hits += ry_hide_grid(w->samples, mp);
             w->st.t[RY_T_HIDE] += ry_now() - t0;
         }
         cache_release(f, n);
