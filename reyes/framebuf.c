@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 static const struct { const char *name; ry_aov_source src; int n; int nearest; } known[] = {
     {"N", RY_AOV_N, 3, 0},         {"Ng", RY_AOV_NG, 3, 0},   {"P", RY_AOV_P, 3, 0},
@@ -76,6 +77,24 @@ static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
     return 0;
 }
 
+/* A pixel plane: tens of megabytes for a film frame, first touched bucket
+ * by bucket.  Huge pages, where the kernel gives them on request, turn
+ * thousands of page faults into a few dozen. */
+static void *plane_alloc(size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+    if (bytes >= ((size_t)4 << 20)) {
+        void *p = NULL;
+        size_t huge = (size_t)2 << 20;
+        if (posix_memalign(&p, huge, (bytes + huge - 1) / huge * huge) != 0)
+            return NULL;
+        madvise(p, bytes, MADV_HUGEPAGE); /* advice only: fine if refused */
+        return p;
+    }
+#endif
+    return malloc(bytes);
+}
+
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, ry_log *log,
                      ry_err *err)
 {
@@ -91,15 +110,25 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
         if (!is_rgbaz(mode))
             add_slot(fb, mode, log);
     }
+    int want_z = 0;
+    for (int d = 0; d < opt->ndisplays; d++) {
+        const char *mode = opt->displays[d].mode ? opt->displays[d].mode : "rgba";
+        want_z |= is_rgbaz(mode) && strchr(mode, 'z') != NULL;
+    }
     size_t np = (size_t)fb->w * fb->h;
-    fb->rgba = calloc(np * 4, sizeof *fb->rgba);
-    fb->z = malloc(np * sizeof *fb->z);
-    fb->aov = fb->naov ? calloc(np * fb->naov, sizeof *fb->aov) : NULL;
-    if (!fb->rgba || !fb->z || (fb->naov && !fb->aov)) {
+    fb->rgba = plane_alloc(np * 4 * sizeof *fb->rgba);
+    fb->z = want_z ? plane_alloc(np * sizeof *fb->z) : NULL;
+    fb->aov = fb->naov ? plane_alloc(np * fb->naov * sizeof *fb->aov) : NULL;
+    if (!fb->rgba || (want_z && !fb->z) || (fb->naov && !fb->aov)) {
         ry_framebuf_free(fb);
         return ry_errf(err, RY_ENOMEM, "out of memory for a %dx%d frame buffer", fb->w, fb->h);
     }
-    for (size_t i = 0; i < np; i++)
+    /* every pixel is written by its bucket; cleared anyway so that a
+     * failed render never shows stale memory */
+    memset(fb->rgba, 0, np * 4 * sizeof *fb->rgba);
+    if (fb->aov)
+        memset(fb->aov, 0, np * fb->naov * sizeof *fb->aov);
+    for (size_t i = 0; fb->z && i < np; i++)
         fb->z[i] = INFINITY;
     return 0;
 }
@@ -124,7 +153,8 @@ void ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px)
                 continue;
             size_t di = (size_t)fy * fb->w + fx, si = (size_t)y * px->w + x;
             memcpy(&fb->rgba[4 * di], &px->rgba[4 * si], 4 * sizeof(float));
-            fb->z[di] = px->z[si];
+            if (fb->z)
+                fb->z[di] = px->z[si];
             if (fb->naov)
                 memcpy(&fb->aov[di * fb->naov], &px->aov[si * fb->naov],
                        (size_t)fb->naov * sizeof(float));

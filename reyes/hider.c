@@ -639,6 +639,8 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
             float *dst = &out->rgba[4 * (py * out->w + px)];
             for (int c = 0; c < 4; c++)
                 dst[c] = acc[c] * inv;
+            if (!out->z && !(na && out->aov))
+                continue;
             /* Depth and nearest-sample AOVs from the pixel's own samples. */
             float zf = s->cfg.depthfilter == RY_DEPTH_MAX ? -INFINITY : INFINITY;
             double zsum = 0;

@@ -78,7 +78,7 @@ int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, f
 typedef struct ry_pixels {
     int x0, y0, w, h;
     float *rgba;   /* [4 * w * h], premultiplied colour and alpha */
-    float *z;      /* [w * h], per the depth filter; +inf where nothing was hit */
+    float *z;      /* [w * h], per the depth filter; +inf where nothing was hit; NULL: not wanted */
     float *aov;    /* [naov * w * h], interleaved per pixel */
 } ry_pixels;
 

@@ -728,9 +728,9 @@ static int worker_init(frame *f, worker *w)
     w->samples = ry_samples_new(&f->hcfg);
     int bw = f->bw, bh = f->bh, na = f->fb.naov;
     w->px.rgba = malloc((size_t)bw * bh * 4 * sizeof(float));
-    w->px.z = malloc((size_t)bw * bh * sizeof(float));
+    w->px.z = f->fb.z ? malloc((size_t)bw * bh * sizeof(float)) : NULL;
     w->px.aov = na ? malloc((size_t)bw * bh * na * sizeof(float)) : NULL;
-    if (!w->samples || !w->px.rgba || !w->px.z || (na && !w->px.aov))
+    if (!w->samples || !w->px.rgba || (f->fb.z && !w->px.z) || (na && !w->px.aov))
         return RY_ENOMEM;
     return 0;
 }
