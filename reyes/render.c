@@ -47,10 +47,11 @@ typedef struct gnode {
     uint64_t hash;
     ry_prim key;
     ry_rbound bound;
-    int refs;           /* buckets still to visit; the grid goes at 0 */
+    atomic_int refs;    /* buckets still to visit; the grid goes at 0 */
     ry_plan plan;
     ry_prim kid[2];     /* split nodes: the halves and their bounds */
     ry_rbound kidb[2];
+    _Atomic(struct gnode *) kidn[2]; /* the halves' nodes once found (kid_node) */
     ry_mpgrid mp;       /* diced nodes: what the hider needs, once made */
     void *mem;          /* one block holding mp's arrays; NULL until made */
     size_t bytes;
@@ -69,6 +70,7 @@ typedef struct frame {
     ry_shader_inst *default_surface;
     ry_prim *roots;
     ry_rbound *rootb;
+    _Atomic(struct gnode *) *rootn; /* the roots' nodes once found (root_node) */
     int nroots;
     int **root_of;             /* [obj][face]: index into roots, -1 if culled */
     int bw, bh, nbx, nby, margin;
@@ -204,16 +206,14 @@ static void node_free(frame *f, gnode *n)
  * for its dicing rates when they stitch their edges. */
 static void cache_release(frame *f, gnode *n)
 {
+    if (atomic_fetch_sub(&n->refs, 1) > 1)
+        return;
     pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS];
     pthread_mutex_lock(mu);
-    void *mem = NULL;
-    size_t bytes = 0;
-    if (--n->refs <= 0 && n->mem) {
-        mem = n->mem;
-        bytes = n->bytes;
-        n->mem = NULL;
-        n->bytes = 0;
-    }
+    void *mem = n->mem;
+    size_t bytes = n->bytes;
+    n->mem = NULL;
+    n->bytes = 0;
     pthread_mutex_unlock(mu);
     if (mem) {
         atomic_fetch_sub(&f->grid_bytes, bytes);
@@ -393,7 +393,9 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     }
     n->key = *p;
     n->bound = *b;
-    n->refs = bucket_count(f, b);
+    atomic_init(&n->refs, bucket_count(f, b));
+    atomic_init(&n->kidn[0], NULL);
+    atomic_init(&n->kidn[1], NULL);
     double t0 = ry_now();
     int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
                           f->opt.eyesplits, &n->plan);
@@ -471,6 +473,32 @@ static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
     return n;
 }
 
+/* A split node's half k, found through the cache once and then through
+ * the pointer kept in the parent (nodes stay for the frame; racing
+ * threads store the same node). */
+static gnode *kid_node(worker *w, gnode *n, int k)
+{
+    gnode *kid = atomic_load_explicit(&n->kidn[k], memory_order_acquire);
+    if (!kid) {
+        kid = get_node(w, &n->kid[k], &n->kidb[k]);
+        if (kid)
+            atomic_store_explicit(&n->kidn[k], kid, memory_order_release);
+    }
+    return kid;
+}
+
+static gnode *root_node(worker *w, int r)
+{
+    frame *f = w->f;
+    gnode *n = atomic_load_explicit(&f->rootn[r], memory_order_acquire);
+    if (!n) {
+        n = get_node(w, &f->roots[r], &f->rootb[r]);
+        if (n)
+            atomic_store_explicit(&f->rootn[r], n, memory_order_release);
+    }
+    return n;
+}
+
 /* --- stitching ------------------------------------------------------------------ */
 
 #define MAX_SEGS 64
@@ -500,7 +528,7 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
     for (int k = 0; k < 2; k++) {
         if (n->kidb[k].culled)
             continue;
-        gnode *kid = get_node(w, &n->kid[k], &n->kidb[k]);
+        gnode *kid = kid_node(w, n, k);
         if (kid)
             nseg = leaves_along(w, kid, vertical, c, side, lo, hi, segs, nseg);
     }
@@ -517,7 +545,7 @@ static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
     int root = f->root_of[p->obj][p->face];
     if (root < 0)
         return;
-    gnode *rn = get_node(w, &f->roots[root], &f->rootb[root]);
+    gnode *rn = root_node(w, root);
     if (!rn)
         return;
     int W = g->nu + 1;
@@ -601,15 +629,13 @@ static int leaf_cmp(const void *pa, const void *pb)
     return (a->seq > b->seq) - (a->seq < b->seq);
 }
 
-/* Walks p's split tree within the bucket: split nodes are released on the
- * way, diced nodes are queued (and released once hidden or culled). */
-static void collect(worker *w, int bx, int by, const ry_prim *p, const ry_rbound *b)
+/* Walks n's split tree within the bucket: diced nodes are queued (and
+ * released once hidden or culled).  Split nodes hold no grid, so their
+ * visits are not counted. */
+static void collect(worker *w, int bx, int by, gnode *n)
 {
     frame *f = w->f;
     if (atomic_load(&f->failed))
-        return;
-    gnode *n = get_node(w, p, b);
-    if (!n)
         return;
     if (n->plan.kind == RY_PLAN_DICE) {
         if (w->nleaves == w->capleaves) {
@@ -628,11 +654,14 @@ static void collect(worker *w, int bx, int by, const ry_prim *p, const ry_rbound
         return;
     }
     if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
-        for (int k = 0; k < 2; k++)
-            if (bucket_touches(f, bx, by, &n->kidb[k]))
-                collect(w, bx, by, &n->kid[k], &n->kidb[k]);
+        for (int k = 0; k < 2; k++) {
+            if (!bucket_touches(f, bx, by, &n->kidb[k]))
+                continue;
+            gnode *kid = kid_node(w, n, k);
+            if (kid)
+                collect(w, bx, by, kid);
+        }
     }
-    cache_release(f, n);
 }
 
 /* Hides the bucket's diced nodes nearest first, so that a node whose
@@ -685,8 +714,9 @@ static void render_bucket(worker *w, int b)
     }
     w->st.samples += (long)(x1 - x0) * (y1 - y0) * f->hcfg.xs * f->hcfg.ys;
     for (int k = 0; k < f->nbroots[b]; k++) {
-        int r = f->broots[b][k];
-        collect(w, bx, by, &f->roots[r], &f->rootb[r]);
+        gnode *n = root_node(w, f->broots[b][k]);
+        if (n)
+            collect(w, bx, by, n);
     }
     hide_leaves(w);
     if (atomic_load(&f->failed))
@@ -866,11 +896,14 @@ static int setup_roots(frame *f, ry_err *err)
         return ry_errf(err, RY_EINVAL, "%ld faces is more than this renderer takes", n);
     f->roots = calloc((size_t)(n ? n : 1), sizeof *f->roots);
     f->rootb = calloc((size_t)(n ? n : 1), sizeof *f->rootb);
+    f->rootn = malloc((size_t)(n ? n : 1) * sizeof *f->rootn);
+    for (long r = 0; f->rootn && r < n; r++)
+        atomic_init(&f->rootn[r], NULL);
     int nb = f->nbx * f->nby;
     f->nbroots = calloc((size_t)nb, sizeof *f->nbroots);
     f->broots = calloc((size_t)nb, sizeof *f->broots);
     int *cap = calloc((size_t)nb, sizeof *cap);
-    if (!f->roots || !f->rootb || !f->nbroots || !f->broots || !cap) {
+    if (!f->roots || !f->rootb || !f->rootn || !f->nbroots || !f->broots || !cap) {
         free(cap);
         return ry_errf(err, RY_ENOMEM, "out of memory for %ld primitives", n);
     }
@@ -952,6 +985,7 @@ static void frame_release(frame *f)
     }
     free(f->roots);
     free(f->rootb);
+    free(f->rootn);
     if (f->objs) {
         for (int k = 0; k < f->nobjs; k++) {
             ry_robj_release(&f->objs[k]);
