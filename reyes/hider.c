@@ -33,7 +33,9 @@ struct ry_samples {
     int x0, y0, w, h, sw, sh, n, cap;
     float *sx, *sy;       /* sample positions, raster */
     float *z, *z2;        /* nearest opaque depth; second nearest (midpoint filter) */
-    float *C, *O;         /* nearest opaque colour and opacity, 3 per sample */
+    float *C;             /* nearest opaque colour, 3 per sample */
+    float *A;             /* its alpha, the mean of its opacity (all compositing needs
+                           * of the hit nothing lies behind) */
     uint8_t *matte;
     float *aov;           /* naov per sample, of the nearest hit */
     float *aovz;          /* depth of the hit whose AOVs are held */
@@ -161,7 +163,7 @@ void ry_samples_free(ry_samples *s)
 {
     if (!s)
         return;
-    free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->O);
+    free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->A);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
     free(s->res); free(s->pzmax); free(s->pstale); free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s);
@@ -173,7 +175,7 @@ static int grow(ry_samples *s, int n)
         return 0;
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
-    RE(s->sx, n); RE(s->sy, n); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->O, 3 * n);
+    RE(s->sx, n); RE(s->sy, n); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
     RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);
@@ -319,14 +321,15 @@ static inline int inside(const tri_setup *t, float x, float y, float e[3])
     return 1;
 }
 
-/* Records a hit at sample i with weights e[] (unnormalised) over t->v. */
+/* Records a hit at sample i with weights e[] (unnormalised) over t->v:
+ * their sum is twice the triangle's area, whose inverse setup() keeps. */
 /* The common case, inlined: an opaque micropolygon, smooth shading, no
- * AOVs, no midpoint depth.  Same arithmetic as hit(). */
+ * AOVs, no midpoint depth.  Same arithmetic as hit(); `unit` says every
+ * corner's opacity is exactly 1, so the alpha is too. */
 static inline int hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t,
-                             const float *e)
+                             const float *e, int unit)
 {
-    float inv = 1.0f / (e[0] + e[1] + e[2]);
-    float w0 = e[0] * inv, w1 = e[1] * inv, w2 = 1.0f - w0 - w1;
+    float w0 = e[0] * t->inv, w1 = e[1] * t->inv, w2 = 1.0f - w0 - w1;
     const ry_vec3 *R = g->R;
     int a = t->v[0], b = t->v[1], c = t->v[2];
     float z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z;
@@ -334,13 +337,18 @@ static inline int hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri
         return 0;
     s->z[i] = z;
     const ry_vec3 *C = g->C, *O = g->O;
-    float *dc = &s->C[3 * i], *dO = &s->O[3 * i];
+    float *dc = &s->C[3 * i];
     dc[0] = w0 * C[a].x + w1 * C[b].x + w2 * C[c].x;
     dc[1] = w0 * C[a].y + w1 * C[b].y + w2 * C[c].y;
     dc[2] = w0 * C[a].z + w1 * C[b].z + w2 * C[c].z;
-    dO[0] = w0 * O[a].x + w1 * O[b].x + w2 * O[c].x;
-    dO[1] = w0 * O[a].y + w1 * O[b].y + w2 * O[c].y;
-    dO[2] = w0 * O[a].z + w1 * O[b].z + w2 * O[c].z;
+    if (unit) {
+        s->A[i] = 1;
+    } else {
+        float o0 = w0 * O[a].x + w1 * O[b].x + w2 * O[c].x;
+        float o1 = w0 * O[a].y + w1 * O[b].y + w2 * O[c].y;
+        float o2 = w0 * O[a].z + w1 * O[b].z + w2 * O[c].z;
+        s->A[i] = (o0 + o1 + o2) * (1.0f / 3);
+    }
     s->matte[i] = 0;
     return 1;
 }
@@ -348,9 +356,7 @@ static inline int hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri
 static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
                int iconst, int opaque)
 {
-    /* normalised by their own sum, so constants interpolate exactly */
-    float inv = 1.0f / (e[0] + e[1] + e[2]);
-    float w0 = e[0] * inv, w1 = e[1] * inv, w2 = 1.0f - w0 - w1;
+    float w0 = e[0] * t->inv, w1 = e[1] * t->inv, w2 = 1.0f - w0 - w1;
     const ry_vec3 *R = g->R;
     int a = t->v[0], b = t->v[1], c = t->v[2];
     float z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z;
@@ -384,9 +390,9 @@ static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, con
         if (mid)
             s->z2[i] = s->z[i];
         s->z[i] = z;
-        float *dc = &s->C[3 * i], *dO = &s->O[3 * i];
+        float *dc = &s->C[3 * i];
         dc[0] = C[0]; dc[1] = C[1]; dc[2] = C[2];
-        dO[0] = O[0]; dO[1] = O[1]; dO[2] = O[2];
+        s->A[i] = (O[0] + O[1] + O[2]) * (1.0f / 3);
         s->matte[i] = (uint8_t)g->matte;
     } else {
         if (!(z < s->z[i]))
@@ -467,6 +473,9 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                          O[ic].x >= thr && O[ic].y >= thr && O[ic].z >= thr &&
                          O[id].x >= thr && O[id].y >= thr && O[id].z >= thr;
             int fast = opaque && g->smooth && !na && s->cfg.depthfilter != RY_DEPTH_MIDPOINT;
+            int unit = O[ia].x == 1 && O[ia].y == 1 && O[ia].z == 1 && O[ib].x == 1 &&
+                       O[ib].y == 1 && O[ib].z == 1 && O[ic].x == 1 && O[ic].y == 1 &&
+                       O[ic].z == 1 && O[id].x == 1 && O[id].y == 1 && O[id].z == 1;
             for (int gy = gy0; gy <= gy1; gy++)
                 for (int gx = gx0; gx <= gx1; gx++) {
                     int k = gy * sw + gx;
@@ -477,7 +486,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                     if (!t)
                         continue;
                     if (fast)
-                        hits += hit_opaque(s, g, k, t, e);
+                        hits += hit_opaque(s, g, k, t, e, unit);
                     else
                         hits += hit(s, g, k, t, e, ia, opaque);
                 }
@@ -534,11 +543,11 @@ static void composite(const ry_samples *s, int i, float out[4])
     if (s->head[i] < 0) {
         /* the common case: at most one opaque hit */
         if (s->z[i] < INFINITY && !s->matte[i]) {
-            const float *c = &s->C[3 * i], *o = &s->O[3 * i];
+            const float *c = &s->C[3 * i];
             out[0] = c[0];
             out[1] = c[1];
             out[2] = c[2];
-            out[3] = (o[0] + o[1] + o[2]) * (1.0f / 3);
+            out[3] = s->A[i];
         } else {
             out[0] = out[1] = out[2] = out[3] = 0;
         }
@@ -567,19 +576,12 @@ static void composite(const ry_samples *s, int i, float out[4])
         list[b + 1] = x;
     }
     float thr = s->cfg.othreshold;
-    for (int k = 0; k <= nf; k++) {
-        const float *fc, *fo;
-        int matte;
-        if (k < nf) {
-            fc = list[k]->C; fo = list[k]->O; matte = list[k]->matte;
-        } else if (s->z[i] < INFINITY) {
-            fc = &s->C[3 * i]; fo = &s->O[3 * i]; matte = s->matte[i];
-        } else {
-            break;
-        }
+    int k = 0;
+    for (; k < nf; k++) {
+        const float *fc = list[k]->C, *fo = list[k]->O;
         float o = (fo[0] + fo[1] + fo[2]) * (1.0f / 3);
         float tbar = (T[0] + T[1] + T[2]) * (1.0f / 3);
-        if (!matte) {
+        if (!list[k]->matte) {
             for (int c = 0; c < 3; c++)
                 C[c] += T[c] * fc[c];
             A += tbar * o;
@@ -588,6 +590,14 @@ static void composite(const ry_samples *s, int i, float out[4])
             T[c] *= 1 - fo[c];
         if (1 - T[0] >= thr && 1 - T[1] >= thr && 1 - T[2] >= thr)
             break;
+    }
+    /* the opaque hit behind them, unless they already add up to opaque */
+    if (k == nf && s->z[i] < INFINITY && !s->matte[i]) {
+        const float *fc = &s->C[3 * i];
+        float tbar = (T[0] + T[1] + T[2]) * (1.0f / 3);
+        for (int c = 0; c < 3; c++)
+            C[c] += T[c] * fc[c];
+        A += tbar * s->A[i];
     }
     out[0] = C[0];
     out[1] = C[1];
