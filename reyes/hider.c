@@ -175,7 +175,7 @@ static int grow(ry_samples *s, int n)
         return 0;
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
-    RE(s->sx, n); RE(s->sy, n); RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
+    RE(s->sx, n + 4); RE(s->sy, n + 4); /* + 4: ry_hide_grid reads four at a time */ RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
     RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);
@@ -226,6 +226,8 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
                 }
             }
         }
+    for (int i = n; i < n + 4; i++)
+        s->sx[i] = s->sy[i] = 0; /* the padding ry_hide_grid reads */
     /* Only what is read before it is written: colour, opacity and matte
      * of a sample are read only once its depth says it was hit. */
     for (int i = 0; i < n; i++) {
@@ -299,6 +301,32 @@ static void setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
         t->C[k] = sgn * C;
         t->tie[k] = sgn * dy > 0 || (dy == 0 && sgn * dx < 0);
     }
+}
+
+typedef int v4i __attribute__((vector_size(16)));
+
+/* inside() for four samples at once, as a 4-bit mask: the same
+ * arithmetic lane by lane (no fused multiply-adds, -ffp-contract=off),
+ * so the same answers.  Edge values are finite, so no NaN case. */
+static inline unsigned covers4(const tri_setup *t, v4 x, v4 y)
+{
+    v4i in = {-1, -1, -1, -1};
+    for (int k = 0; k < 3; k++) {
+        v4 e = t->A[k] * x + t->B[k] * y + t->C[k];
+        v4i ok = e > 0;
+        if (t->tie[k])
+            ok |= e == 0;
+        in &= ok;
+    }
+    return (unsigned)(in[0] & 1) | (unsigned)(in[1] & 2) | (unsigned)(in[2] & 4) |
+           (unsigned)(in[3] & 8);
+}
+
+static inline void edges(const tri_setup *t, float x, float y, float e[3])
+{
+    e[0] = t->A[0] * x + t->B[0] * y + t->C[0];
+    e[1] = t->A[1] * x + t->B[1] * y + t->C[1];
+    e[2] = t->A[2] * x + t->B[2] * y + t->C[2];
 }
 
 static inline int inside(const tri_setup *t, float x, float y, float e[3])
@@ -476,6 +504,41 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             int unit = O[ia].x == 1 && O[ia].y == 1 && O[ia].z == 1 && O[ib].x == 1 &&
                        O[ib].y == 1 && O[ib].z == 1 && O[ic].x == 1 && O[ic].y == 1 &&
                        O[ic].z == 1 && O[id].x == 1 && O[id].y == 1 && O[id].z == 1;
+            int ncol = gx1 - gx0 + 1;
+            if (ncol <= 16 && ncol * (gy1 - gy0 + 1) <= 64) {
+                /* The usual micropolygon, a few cells a side: which
+                 * triangle covers each cell, four cells at a time into
+                 * bit masks, then only the hits.  Whether a sample is hit
+                 * is a coin toss no branch predictor learns; this way
+                 * there is a branch per hit, not per cell.  The sample
+                 * rows are padded (grow), so reading past gx1 is safe. */
+                uint64_t in1 = 0, in2 = 0;
+                for (int gy = gy0, bit = 0; gy <= gy1; gy++, bit += ncol) {
+                    const float *sx = &s->sx[gy * sw], *sy = &s->sy[gy * sw];
+                    for (int col = 0; col < ncol; col += 4) {
+                        v4 x, y;
+                        memcpy(&x, &sx[gx0 + col], sizeof x);
+                        memcpy(&y, &sy[gx0 + col], sizeof y);
+                        unsigned lanes = ncol - col >= 4 ? 15u : (1u << (ncol - col)) - 1;
+                        unsigned c1 = t1.ok ? covers4(&t1, x, y) & lanes : 0;
+                        unsigned c2 = t2.ok ? covers4(&t2, x, y) & lanes & ~c1 : 0;
+                        in1 |= (uint64_t)c1 << (bit + col);
+                        in2 |= (uint64_t)c2 << (bit + col);
+                    }
+                }
+                for (uint64_t any = in1 | in2; any; any &= any - 1) {
+                    int cell = __builtin_ctzll(any);
+                    int k = (gy0 + cell / ncol) * sw + gx0 + cell % ncol;
+                    const tri_setup *t = (in1 >> cell) & 1 ? &t1 : &t2;
+                    float e[3];
+                    edges(t, s->sx[k], s->sy[k], e);
+                    if (fast)
+                        hits += hit_opaque(s, g, k, t, e, unit);
+                    else
+                        hits += hit(s, g, k, t, e, ia, opaque);
+                }
+                continue;
+            }
             for (int gy = gy0; gy <= gy1; gy++)
                 for (int gx = gx0; gx <= gx1; gx++) {
                     int k = gy * sw + gx;

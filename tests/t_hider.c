@@ -354,6 +354,58 @@ Test(hider, shared_edges_hit_each_sample_once)
     done(&S);
 }
 
+/* A curved-looking grid: interior points moved by up to a quarter of the
+ * spacing, edge points only along their edge, so the outline stays the
+ * rectangle [1.3, 14.7] x [1.2, 13.8].  Half transparent, so every cover
+ * of a sample is recorded (as a fragment) and counted.  Tiling means each
+ * sample strictly inside is covered exactly once and none outside: the
+ * count must equal the samples inside, worked out from the documented
+ * sample positions.  Micropolygons of 0.8 px take the hider's four-cells-
+ * at-a-time path, of 4.5 px the cell-by-cell one. */
+static void perturbed_cover(int n)
+{
+    setup S;
+    begin(&S, 4, 4, 1, RY_PF_BOX, 1, 16, 16);
+    start(&S);
+    const float x0 = 1.3f, x1 = 14.7f, y0 = 1.2f, y1 = 13.8f;
+    tgrid *t = plane(n, n, x0, y0, x1, y1, 1, ry_v3(1, 1, 1), ry_v3(0.5f, 0.5f, 0.5f));
+    uint32_t r = 12345;
+    float hx = (x1 - x0) / n * 0.25f, hy = (y1 - y0) / n * 0.25f;
+    for (int j = 0; j <= n; j++)
+        for (int i = 0; i <= n; i++) {
+            r = r * 1664525u + 1013904223u;
+            float dx = ((float)(r >> 8) / 16777216.0f - 0.5f) * 2 * hx;
+            r = r * 1664525u + 1013904223u;
+            float dy = ((float)(r >> 8) / 16777216.0f - 0.5f) * 2 * hy;
+            ry_vec3 *p = &t->R[j * (n + 1) + i];
+            if (i > 0 && i < n)
+                p->x += dx;
+            if (j > 0 && j < n)
+                p->y += dy;
+        }
+    long hits = ry_hide_grid(S.s, &t->g);
+    long inside = 0;
+    for (int Y = -1; Y < 17; Y++)
+        for (int X = -1; X < 17; X++)
+            for (int k = 0; k < 16; k++) {
+                float jx, jy;
+                ry_sample_jitter(X, Y, k, 0, &jx, &jy);
+                float sx = (float)X + ((float)(k % 4) + jx) * 0.25f;
+                float sy = (float)Y + ((float)(k / 4) + jy) * 0.25f;
+                inside += sx > x0 && sx < x1 && sy > y0 && sy < y1;
+            }
+    cr_assert_eq(hits, inside, "%d x %d grid: %ld covers for %ld samples inside", n, n, hits,
+                 inside);
+    tgrid_free(t);
+    done(&S);
+}
+
+Test(hider, perturbed_grids_cover_each_sample_once)
+{
+    perturbed_cover(16); /* 0.84 px micropolygons */
+    perturbed_cover(3);  /* 4.5 px */
+}
+
 Test(hider, edge_coverage_within_the_stratification_bound)
 {
     /* 8 x 8 jittered samples, box filter: a micropolygon that covers x < f
