@@ -152,7 +152,8 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
         for (int k = 0; k < np; k++)
             P[k] = ry_camera_raster(cam, ry_xform_point(&o->to_camera, P[k]));
 #define AT(i, j) P[(j) * w + (i)]
-#define SIDE(a, b) hypotf((b).x - (a).x, (b).y - (a).y)
+/* raster lengths of a pixel or so: no overflow for hypotf to guard against */
+#define SIDE(a, b) sqrtf(((b).x - (a).x) * ((b).x - (a).x) + ((b).y - (a).y) * ((b).y - (a).y))
         for (int j = 0; j <= nv; j++)
             for (int i = 0; i <= nu; i++) {
                 if (i < nu)

@@ -55,6 +55,12 @@ struct ry_samples {
     int *tap_dx, *tap_dy; /* lattice offsets from the pixel's first sample */
     int *tap_off;         /* the same as array offsets for the current region */
     float *tap_w, tap_sum;
+    /* the same weights as the product they are: along x (offsets gx0 ..
+     * gx0 + nwx - 1 from the pixel's first sample) and along y */
+    float *wx, *wy;
+    int gx0, gy0, nwx, nwy;
+    v4 *hrow;             /* [sh * w]: the x pass, per sample row and pixel column */
+    int caph;
     float *res;           /* [4 * n] composited rgba */
     int capf;
 };
@@ -122,6 +128,20 @@ static int make_taps(ry_samples *s)
         return RY_ENOMEM;
     s->ntaps = 0;
     s->tap_sum = 0;
+    s->gx0 = -mx * xs;
+    s->gy0 = -my * ys;
+    s->nwx = (2 * mx + 1) * xs;
+    s->nwy = (2 * my + 1) * ys;
+    s->wx = malloc((size_t)s->nwx * sizeof *s->wx);
+    s->wy = malloc((size_t)s->nwy * sizeof *s->wy);
+    if (!s->wx || !s->wy)
+        return RY_ENOMEM;
+    for (int i = 0; i < s->nwx; i++)
+        s->wx[i] = ry_pixfilter_1d(s->cfg.filter, ((float)(s->gx0 + i) + 0.5f) / (float)xs - 0.5f,
+                                   s->cfg.xwidth);
+    for (int j = 0; j < s->nwy; j++)
+        s->wy[j] = ry_pixfilter_1d(s->cfg.filter, ((float)(s->gy0 + j) + 0.5f) / (float)ys - 0.5f,
+                                   s->cfg.ywidth);
     for (int gy = -my * ys; gy < (my + 1) * ys; gy++) {
         float y = ((float)gy + 0.5f) / (float)ys - 0.5f; /* from the pixel centre */
         float wy = ry_pixfilter_1d(s->cfg.filter, y, s->cfg.ywidth);
@@ -166,6 +186,7 @@ void ry_samples_free(ry_samples *s)
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->A);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
     free(s->res); free(s->pzmax); free(s->pstale); free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
+    free(s->wx); free(s->wy); free(s->hrow);
     free(s);
 }
 
@@ -695,23 +716,46 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
     const v4 *res4 = (const v4 *)(const void *)s->res;
     float inv = s->tap_sum != 0 ? 1.0f / s->tap_sum : 0;
     float acc_aov[64];
+    /* Colour and alpha in two passes, the weights being a product: along
+     * x for every sample row the pixels reach, then along y. */
+    int W = out->w, rx0 = out->x0 - s->x0, ry0 = out->y0 - s->y0;
+    int r0 = ry0 * ys + s->gy0, r1 = (ry0 + out->h - 1) * ys + s->gy0 + s->nwy; /* rows [r0, r1) */
+    if ((size_t)(r1 - r0) * W > (size_t)s->caph) {
+        v4 *h = realloc(s->hrow, (size_t)(r1 - r0) * W * sizeof *h);
+        if (!h)
+            return RY_ENOMEM;
+        s->hrow = h;
+        s->caph = (r1 - r0) * W;
+    }
+    for (int r = r0; r < r1; r++)
+        for (int px = 0; px < W; px++) {
+            const v4 *src = &res4[r * s->sw + (rx0 + px) * xs + s->gx0];
+            v4 acc = {0, 0, 0, 0};
+            for (int i = 0; i < s->nwx; i++)
+                acc += src[i] * s->wx[i];
+            s->hrow[(r - r0) * W + px] = acc;
+        }
+    for (int py = 0; py < out->h; py++)
+        for (int px = 0; px < W; px++) {
+            const v4 *src = &s->hrow[((ry0 + py) * ys + s->gy0 - r0) * W + px];
+            v4 acc = {0, 0, 0, 0};
+            for (int j = 0; j < s->nwy; j++)
+                acc += src[(size_t)j * W] * s->wy[j];
+            float *dst = &out->rgba[4 * (py * W + px)];
+            for (int c = 0; c < 4; c++)
+                dst[c] = acc[c] * inv;
+        }
     for (int py = 0; py < out->h; py++) {
         int Y = out->y0 + py, ry = Y - s->y0;
         for (int px = 0; px < out->w; px++) {
             int X = out->x0 + px, rx = X - s->x0;
             int own0 = ry * ys * s->sw + rx * xs;
-            v4 acc = {0, 0, 0, 0};
-            for (int t = 0; t < s->ntaps; t++)
-                acc += res4[own0 + tap[t]] * s->tap_w[t];
             for (int c = 0; c < na && c < 64; c++) {
                 float a = 0;
                 for (int t = 0; t < s->ntaps; t++)
                     a += s->tap_w[t] * s->aov[(size_t)(own0 + tap[t]) * na + c];
                 acc_aov[c] = a;
             }
-            float *dst = &out->rgba[4 * (py * out->w + px)];
-            for (int c = 0; c < 4; c++)
-                dst[c] = acc[c] * inv;
             if (!out->z && !(na && out->aov))
                 continue;
             /* Depth and nearest-sample AOVs from the pixel's own samples. */
