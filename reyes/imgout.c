@@ -9,6 +9,7 @@
 #include <dlfcn.h>
 #include <limits.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -84,6 +85,9 @@ static void *preload_main(void *arg)
 
 void ry_img_preload(void)
 {
+    static atomic_int started;
+    if (atomic_exchange(&started, 1))
+        return; /* loading or loaded */
     /* profilers that cannot follow OpenImageIO's libraries can keep it
      * from loading while the render runs */
     const char *no = getenv("REYES_NO_PRELOAD");

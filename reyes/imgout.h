@@ -58,7 +58,8 @@ int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_f
  * *pixels is malloc'd [w*h*nch] and the caller frees it. */
 int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_err *err);
 
-/* Starts loading the shim in the background (returns at once). */
+/* Starts loading the shim in the background (returns at once); later
+ * calls do nothing.  The render calls it once its shaders are loaded. */
 void ry_img_preload(void);
 
 /* The shim's entry points, as the shared object exports them. */

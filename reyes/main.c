@@ -117,7 +117,6 @@ typedef struct run {
     int frames;
     const char *file;
     double t_mark;   /* when reading of the current frame started */
-    int preloaded;
 } run;
 
 static int parse_int(const char *s, int lo, int hi, int *out)
@@ -204,12 +203,6 @@ static int on_frame(void *ud, ry_scene *scene)
     cli *c = r->c;
     r->frames++;
     double parse_time = ry_now() - r->t_mark;
-    if (!r->preloaded) {
-        /* a scene to render: start loading the image library now, so it
-         * overlaps the render (and failing runs never pay for it) */
-        ry_img_preload();
-        r->preloaded = 1;
-    }
     if (ensure_textures(r, scene) != 0) {
         r->failed = 1;
         ry_scene_free(scene);

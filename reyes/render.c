@@ -1090,6 +1090,11 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     ry_shade_ctx_init(&setup_ctx, &f->sframe);
     rc = setup_objects(f, &setup_ctx, spath, err);
     ry_shade_ctx_release(&setup_ctx);
+    /* The image library loads while the frame renders.  Only now: its
+     * loading holds the dynamic loader's lock for a few tenths of a second,
+     * which the shaders' dlopen above would otherwise have waited for. */
+    if (!rc)
+        ry_img_preload();
     size_t tsize = 1u << 18; /* nodes stay for the frame */
     f->table = calloc(tsize, sizeof *f->table);
     f->tmask = tsize - 1;
