@@ -1100,7 +1100,7 @@ Test(render, occlusion_culling_changes_no_pixel)
  * front plane, or the midpoint depth filter (which records hits behind
  * the nearest), culls nothing. */
 static json_value *two_planes_stats(const char *dir, const char *front_opacity, const char *opts,
-                                    int back)
+                                    int back, int threads)
 {
     char rib[2048];
     snprintf(rib, sizeof rib,
@@ -1116,7 +1116,7 @@ static json_value *two_planes_stats(const char *dir, const char *front_opacity, 
                   : "");
     char *path = put(dir, "planes.rib", rib);
     char *js = cat(dir, "stats.json"), *out = cat(dir, "planes.exr");
-    RENDER("-q --threads 2 --stats-json %s -o %s %s", js, out, path);
+    RENDER("-q --threads %d --bucket 8x8 --stats-json %s -o %s %s", threads, js, out, path);
     char msg[256];
     json_value *v = json_parse_file(js, msg, sizeof msg);
     cr_assert_not_null(v, "%s: %s", js, msg);
@@ -1129,10 +1129,19 @@ static json_value *two_planes_stats(const char *dir, const char *front_opacity, 
 Test(render, a_plane_hidden_behind_an_opaque_one_is_never_diced)
 {
     char *dir = tu_tmpdir("occl2");
-    json_value *front = two_planes_stats(dir, "[1 1 1]", "", 1);
-    json_value *alone = two_planes_stats(dir, "[1 1 1]", "", 0);
-    json_value *half = two_planes_stats(dir, "[0.5 0.5 0.5]", "", 1);
-    json_value *mid = two_planes_stats(dir, "[1 1 1]", "Hider \"hidden\" \"depthfilter\" \"midpoint\"", 1);
+    json_value *front = two_planes_stats(dir, "[1 1 1]", "", 1, 2);
+    json_value *front1 = two_planes_stats(dir, "[1 1 1]", "", 1, 1);
+    json_value *alone = two_planes_stats(dir, "[1 1 1]", "", 0, 2);
+    json_value *half = two_planes_stats(dir, "[0.5 0.5 0.5]", "", 1, 2);
+    json_value *mid = two_planes_stats(dir, "[1 1 1]", "Hider \"hidden\" \"depthfilter\" \"midpoint\"", 1, 2);
+    /* what culling skips is decided by each bucket alone: the same on
+     * one thread as on two */
+    static const char *same[] = {"occluded", "grids", "sample_hits", "shaded_points"};
+    for (int k = 0; k < 4; k++)
+        cr_assert_eq(json_num(json_get(front, same[k]), -1), json_num(json_get(front1, same[k]), -2),
+                     "%s: %g on two threads, %g on one", same[k], json_num(json_get(front, same[k]), -1),
+                     json_num(json_get(front1, same[k]), -2));
+    json_free(front1);
     double g_front = json_num(json_get(front, "grids"), -1);
     double g_alone = json_num(json_get(alone, "grids"), -1);
     double g_half = json_num(json_get(half, "grids"), -1);
