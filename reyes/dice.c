@@ -101,11 +101,11 @@ int ry_prim_bound(const ry_robj *o, const ry_prim *p, const ry_camera *cam, floa
 #define TEST 4 /* test grid points per side */
 
 /* What the lattice a plan would dice looks like in raster space: its
- * longest side along u and along v and its largest micropolygon area, and
- * the same for the lattice with half the rate along u (every other
- * column; dyadic, so those are points of this lattice) and along v. */
+ * longest side along u and along v, and the longest side and largest
+ * micropolygon area of the lattice with half the rate along u (every
+ * other column; dyadic, so those are points of this lattice) and along v. */
 typedef struct lattice_sizes {
-    float su, sv, area;        /* this lattice */
+    float su, sv;              /* this lattice */
     float su2, area_u2;        /* half the rate along u: its u sides (v sides are sv) */
     float sv2, area_v2;        /* half the rate along v */
 } lattice_sizes;
@@ -152,7 +152,7 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
         for (int k = 0; k < np; k++)
             P[k] = ry_camera_raster(cam, ry_xform_point(&o->to_camera, P[k]));
 #define AT(i, j) P[(j) * w + (i)]
-/* raster lengths of a pixel or so: no overflow for hypotf to guard against */
+/* raster lengths: their squares are far from float overflow, so no hypotf */
 #define SIDE(a, b) sqrtf(((b).x - (a).x) * ((b).x - (a).x) + ((b).y - (a).y) * ((b).y - (a).y))
         for (int j = 0; j <= nv; j++)
             for (int i = 0; i <= nu; i++) {
@@ -160,20 +160,19 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
                     ls->su = ry_maxf(ls->su, SIDE(AT(i, j), AT(i + 1, j)));
                 if (j < nv)
                     ls->sv = ry_maxf(ls->sv, SIDE(AT(i, j), AT(i, j + 1)));
-                if (i < nu && j < nv)
-                    ls->area = ry_maxf(ls->area, quad_area(AT(i, j), AT(i + 1, j),
-                                                           AT(i + 1, j + 1), AT(i, j + 1)));
                 if (nu >= 2 && i % 2 == 0 && i < nu) {
                     ls->su2 = ry_maxf(ls->su2, SIDE(AT(i, j), AT(i + 2, j)));
-                    if (j < nv)
-                        ls->area_u2 = ry_maxf(ls->area_u2, quad_area(AT(i, j), AT(i + 2, j),
-                                                                     AT(i + 2, j + 1), AT(i, j + 1)));
+                    if (j < nv) {
+                        float a = quad_area(AT(i, j), AT(i + 2, j), AT(i + 2, j + 1), AT(i, j + 1));
+                        ls->area_u2 = ry_maxf(ls->area_u2, a);
+                    }
                 }
                 if (nv >= 2 && j % 2 == 0 && j < nv) {
                     ls->sv2 = ry_maxf(ls->sv2, SIDE(AT(i, j), AT(i, j + 2)));
-                    if (i < nu)
-                        ls->area_v2 = ry_maxf(ls->area_v2, quad_area(AT(i, j), AT(i + 1, j),
-                                                                     AT(i + 1, j + 2), AT(i, j + 2)));
+                    if (i < nu) {
+                        float a = quad_area(AT(i, j), AT(i + 1, j), AT(i + 1, j + 2), AT(i, j + 2));
+                        ls->area_v2 = ry_maxf(ls->area_v2, a);
+                    }
                 }
             }
 #undef AT

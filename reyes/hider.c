@@ -185,7 +185,8 @@ void ry_samples_free(ry_samples *s)
         return;
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->A);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
-    free(s->res); free(s->pzmax); free(s->pstale); free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
+    free(s->res); free(s->pzmax); free(s->pstale);
+    free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s->wx); free(s->wy); free(s->hrow);
     free(s);
 }
@@ -196,7 +197,8 @@ static int grow(ry_samples *s, int n)
         return 0;
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
-    RE(s->sx, n + 4); RE(s->sy, n + 4); /* + 4: ry_hide_grid reads four at a time */ RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
+    RE(s->sx, n + 4); RE(s->sy, n + 4); /* + 4: ry_hide_grid reads four at a time */
+    RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
     RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);

@@ -4,20 +4,21 @@
  * root is a Ptex face.  Nodes live in a shared cache, keyed by (object,
  * face, rectangle): the first bucket that needs a node bounds it, decides
  * split or dice, and for a diced node dices, displaces and shades the grid
- * and projects it to raster space.  Later buckets reuse the node.  Each
- * node knows how many buckets its raster bound touches (`refs`); every
- * bucket that touches it releases it once, and the last one frees it, so
- * memory holds only the grids of buckets still to come near the ones
- * being rendered.
+ * and projects it to raster space.  Later buckets reuse the node, and a
+ * split node keeps pointers to its halves so they are found without the
+ * cache.  Each diced node knows how many buckets its raster bound touches
+ * (`refs`); every bucket that touches it releases it once, and the last
+ * one frees its grid, so memory holds only the grids of buckets still to
+ * come near the ones being rendered.
  *
  * Determinism: a node's content is a pure function of the node (sample
  * positions, plans and shading never depend on which bucket or thread
  * made them), and within a bucket diced nodes are hidden nearest first,
  * ties in tree order, so the image is the same for any thread count and
  * any bucket order.  Hiding nearest first lets a bucket skip a node that
- * lies wholly behind what it already holds, before dicing or shading it.  Two
- * threads that race to make the same node both compute it and one copy is
- * dropped.
+ * lies wholly behind what it already holds, before dicing or shading it
+ * (hide_leaves).  Two threads that race to make the same node both
+ * compute it and one copy is dropped.
  *
  * A bucket hides into the samples of its pixels plus a margin as wide as
  * the pixel filter's radius, so the filter reads across bucket borders. */
@@ -686,7 +687,8 @@ static void hide_leaves(worker *w)
         const ry_rbound *b = &n->bound;
         if (atomic_load(&f->failed)) {
             /* still released: the node's other buckets free it */
-        } else if (cull && ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1, b->cam.lo.z)) {
+        } else if (cull &&
+                   ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1, b->cam.lo.z)) {
             w->st.occluded++;
         } else if (make_grid(w, n)) {
             const ry_mpgrid *mp = &n->mp;
