@@ -200,6 +200,47 @@ static void ctx_init(ptxk_ctx *c, ptx_filter *f, int firstchan, int nchan)
     memset(c->acc, 0, (size_t)nchan * sizeof(float));
 }
 
+/* The resolution ptxk_build picks for a filter width w on a face side of
+ * 2^L texels (every kernel type: w below one texel takes the face's own,
+ * at or above a quarter of the face the kernels go to levels 2, 1, 0). */
+static int level_for(float w, int L)
+{
+    int r = ptxk_res_of(fmaxf(w, ptxk_recip_pow2(L)));
+    return r < 0 ? 0 : r > L ? L : r;
+}
+
+/* A lookup spends a few hundred cycles building its kernel before it
+ * touches the face data, which is a chain of cache misses (slot table,
+ * entry, texel rows) on a texture larger than the cache.  Starting that
+ * chain first lets the misses run while the weights are computed.  Only
+ * loads and prefetches: a guess that turns out wrong costs nothing but
+ * bandwidth.  (Subfaces pick their level differently and are left out.) */
+static void warm_up(ptx_texture *t, const ptx_faceinfo *fi, int faceid, float u, float v,
+                    float wu, float wv)
+{
+    const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
+    if (!sl || (fi->flags & PTX_FACE_CONSTANT))
+        return;
+    int lu = level_for(wu, fi->ulog2), lv = level_for(wv, fi->vlog2);
+    const ptxi_fdata *fd =
+        atomic_load_explicit(&sl->slot[ptxi_slot_of(sl, lu, lv)], memory_order_acquire);
+    if (!fd)
+        return;
+    __builtin_prefetch(fd);
+    /* the rows around the lookup's centre, as if the entry were packed */
+    size_t es = ptx_dtype_size(t->info.datatype), px = (size_t)t->info.nchannels * es;
+    int W = 1 << lu, H = 1 << lv;
+    int uc = (int)(u * (float)W), vc = (int)(v * (float)H);
+    int u0 = uc - 2 < 0 ? 0 : uc - 2, u1 = uc + 2 >= W ? W - 1 : uc + 2;
+    const uint8_t *base = ptxi_fd_texels(fd);
+    for (int j = vc - 2; j <= vc + 2; j++) {
+        if (j < 0 || j >= H)
+            continue;
+        __builtin_prefetch(base + ((size_t)j * W + u0) * px);
+        __builtin_prefetch(base + ((size_t)j * W + u1) * px + px - 1);
+    }
+}
+
 void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                     float v, float uw1, float vw1, float uw2, float vw2, float width, float blur)
 {
@@ -225,6 +266,8 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
         memset(result, 0, (size_t)nchan * sizeof(float));
         return;
     }
+    if (!(fi->flags & PTX_FACE_SUBFACE))
+        warm_up(t, fi, faceid, u, v, uw * width + blur, vw * width + blur);
     ptxk_kernel k;
     ptxk_lookup_kernel(kf, fi, &k, u, v, uw, vw, width, blur);
     if (k.uw <= 0 || k.vw <= 0)
