@@ -103,7 +103,9 @@ static void get_pixel(ptx_filter *f, int faceid, int ui, int vi, float *result, 
     if (fd->kind == PTXI_FD_CONST) {
         p = fd->data;
     } else if (fd->kind == PTXI_FD_PACKED) {
-        p = fd->data + ((size_t)vi * ((size_t)1 << fd->ulog2) + (size_t)ui) * ps;
+        /* addressed from the entry and the face, not from the entry's
+         * fields: the texel's cache miss need not wait for the header's */
+        p = ptxi_fd_texels(fd) + ((size_t)vi * ((size_t)1 << fi->ulog2) + (size_t)ui) * ps;
     } else {
         int tw = 1 << fd->tulog2, th = 1 << fd->tvlog2, ti = (vi / th) * fd->ntu + ui / tw;
         p = fd->tile_const[ti] ? fd->tile[ti]
