@@ -31,6 +31,9 @@ typedef struct frag {
 struct ry_samples {
     ry_hider_cfg cfg;
     int x0, y0, w, h, sw, sh, n, cap;
+    /* the lattice cells [ux0, ux1] x [uy0, uy1] anything reads: all of
+     * them, or for ry_samples_begin_for only those the filter weighs */
+    int ux0, ux1, uy0, uy1;
     float *sx, *sy;       /* sample positions, raster */
     float *z, *z2;        /* nearest opaque depth; second nearest (midpoint filter) */
     float *C;             /* nearest opaque colour, 3 per sample */
@@ -51,6 +54,7 @@ struct ry_samples {
     /* pixel filter: its taps, one per stratum within reach of a pixel,
      * weighted by the filter at the stratum's centre (see ry_samples_new) */
     int mx, my;           /* pixels of margin the filter reaches */
+    int tx_lo, tx_hi, ty_lo, ty_hi; /* nonzero taps' offsets from a pixel's first stratum */
     int ntaps;
     int *tap_dx, *tap_dy; /* lattice offsets from the pixel's first sample */
     int *tap_off;         /* the same as array offsets for the current region */
@@ -150,6 +154,10 @@ static int make_taps(ry_samples *s)
             float w = ry_pixfilter_1d(s->cfg.filter, x, s->cfg.xwidth) * wy;
             if (w == 0)
                 continue;
+            if (s->ntaps == 0 || gx < s->tx_lo) s->tx_lo = gx;
+            if (s->ntaps == 0 || gx > s->tx_hi) s->tx_hi = gx;
+            if (s->ntaps == 0 || gy < s->ty_lo) s->ty_lo = gy;
+            if (s->ntaps == 0 || gy > s->ty_hi) s->ty_hi = gy;
             s->tap_dx[s->ntaps] = gx;
             s->tap_dy[s->ntaps] = gy;
             s->tap_w[s->ntaps] = w;
@@ -232,6 +240,8 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
     }
     s->x0 = x0; s->y0 = y0; s->w = w; s->h = h;
     s->sw = w * xs; s->sh = h * ys; s->n = n;
+    s->ux0 = 0; s->ux1 = s->sw - 1;
+    s->uy0 = 0; s->uy1 = s->sh - 1;
     s->npool = 0;
     float ix = 1.0f / (float)xs, iy = 1.0f / (float)ys;
     for (int py = 0; py < h; py++)
@@ -265,6 +275,30 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
             s->aovz[i] = INFINITY;
         memset(s->aov, 0, (size_t)s->cfg.naov * n * sizeof *s->aov);
     }
+    return 0;
+}
+
+int ry_samples_begin_for(ry_samples *s, int x0, int y0, int w, int h)
+{
+    int rc = ry_samples_begin(s, x0 - s->mx, y0 - s->my, w + 2 * s->mx, h + 2 * s->my);
+    if (rc || s->ntaps == 0)
+        return rc;
+    /* Of the margin pixels only the strata within the filter's reach of
+     * the pixels count (for gaussian 2 2 at 4 x 4, half of each): hiding
+     * into the others would be work nothing reads. */
+    int xs = s->cfg.xs, ys = s->cfg.ys;
+    /* the pixels' own cells always (depth and nearest AOVs read them) */
+    int lo = s->tx_lo < 0 ? s->tx_lo : 0, hi = s->tx_hi > xs - 1 ? s->tx_hi : xs - 1;
+    s->ux0 = s->mx * xs + lo;
+    s->ux1 = (s->mx + w - 1) * xs + hi;
+    lo = s->ty_lo < 0 ? s->ty_lo : 0;
+    hi = s->ty_hi > ys - 1 ? s->ty_hi : ys - 1;
+    s->uy0 = s->my * ys + lo;
+    s->uy1 = (s->my + h - 1) * ys + hi;
+    if (s->ux0 < 0) s->ux0 = 0;
+    if (s->uy0 < 0) s->uy0 = 0;
+    if (s->ux1 > s->sw - 1) s->ux1 = s->sw - 1;
+    if (s->uy1 > s->sh - 1) s->uy1 = s->sh - 1;
     return 0;
 }
 
@@ -479,13 +513,15 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     int w = g->nu + 1, xs = s->cfg.xs, ys = s->cfg.ys, sw = s->sw, na = s->cfg.naov;
     long hits = 0;
     float rx0 = (float)s->x0, ry0 = (float)s->y0;
-    float rx1 = (float)(s->x0 + s->w), ry1 = (float)(s->y0 + s->h);
+    /* the raster box of the cells anything reads */
+    float bx0 = rx0 + (float)s->ux0 / (float)xs, bx1 = rx0 + (float)(s->ux1 + 1) / (float)xs;
+    float by0 = ry0 + (float)s->uy0 / (float)ys, by1 = ry0 + (float)(s->uy1 + 1) / (float)ys;
     float thr = s->cfg.othreshold;
     const ry_vec3 *R = g->R;
     int tx0 = sw, tx1 = -1, ty0 = s->sh, ty1 = -1; /* lattice cells tested */
     for (int j = 0; j < g->nv; j++) {
         /* skip rows of micropolygons wholly above or below the region */
-        if (g->row_y && (g->row_y[2 * j + 1] < ry0 || g->row_y[2 * j] >= ry1))
+        if (g->row_y && (g->row_y[2 * j + 1] < by0 || g->row_y[2 * j] >= by1))
             continue;
         for (int i = 0; i < g->nu; i++) {
             int ia = j * w + i, ib = ia + 1, ic = ia + w + 1, id = ia + w;
@@ -494,7 +530,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             float xmax = ry_maxf(ry_maxf(a.x, b.x), ry_maxf(c.x, d.x));
             float ymin = ry_minf(ry_minf(a.y, b.y), ry_minf(c.y, d.y));
             float ymax = ry_maxf(ry_maxf(a.y, b.y), ry_maxf(c.y, d.y));
-            if (!(xmax >= rx0 && xmin < rx1 && ymax >= ry0 && ymin < ry1))
+            if (!(xmax >= bx0 && xmin < bx1 && ymax >= by0 && ymin < by1))
                 continue;
             float zmin = ry_minf(ry_minf(a.z, b.z), ry_minf(c.z, d.z));
             float zmax = ry_maxf(ry_maxf(a.z, b.z), ry_maxf(c.z, d.z));
@@ -507,10 +543,12 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             }
             int gx0 = (int)floorf((xmin - rx0) * (float)xs), gx1 = (int)floorf((xmax - rx0) * (float)xs);
             int gy0 = (int)floorf((ymin - ry0) * (float)ys), gy1 = (int)floorf((ymax - ry0) * (float)ys);
-            if (gx0 < 0) gx0 = 0;
-            if (gy0 < 0) gy0 = 0;
-            if (gx1 >= sw) gx1 = sw - 1;
-            if (gy1 >= s->sh) gy1 = s->sh - 1;
+            if (gx0 < s->ux0) gx0 = s->ux0;
+            if (gy0 < s->uy0) gy0 = s->uy0;
+            if (gx1 > s->ux1) gx1 = s->ux1;
+            if (gy1 > s->uy1) gy1 = s->uy1;
+            if (gx0 > gx1 || gy0 > gy1)
+                continue;
             tri_setup t1, t2;
             setup(&t1, R, ia, ib, ic);
             setup(&t2, R, ia, ic, id);
@@ -591,10 +629,11 @@ int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, f
     float rx0 = (float)s->x0, ry0 = (float)s->y0;
     float fx0 = floorf((x0 - rx0) * (float)s->cfg.xs), fx1 = floorf((x1 - rx0) * (float)s->cfg.xs);
     float fy0 = floorf((y0 - ry0) * (float)s->cfg.ys), fy1 = floorf((y1 - ry0) * (float)s->cfg.ys);
-    if (!(fx1 >= 0 && fy1 >= 0 && fx0 < (float)s->sw && fy0 < (float)s->sh))
-        return 1; /* misses the region: nothing to change (NaN boxes fail this and are kept) */
-    int gx0 = fx0 < 0 ? 0 : (int)fx0, gx1 = fx1 >= (float)s->sw ? s->sw - 1 : (int)fx1;
-    int gy0 = fy0 < 0 ? 0 : (int)fy0, gy1 = fy1 >= (float)s->sh ? s->sh - 1 : (int)fy1;
+    if (!(fx1 >= (float)s->ux0 && fy1 >= (float)s->uy0 && fx0 <= (float)s->ux1 &&
+          fy0 <= (float)s->uy1))
+        return 2; /* misses the cells read: nothing to change (NaN boxes fail this and are kept) */
+    int gx0 = fx0 < (float)s->ux0 ? s->ux0 : (int)fx0, gx1 = fx1 > (float)s->ux1 ? s->ux1 : (int)fx1;
+    int gy0 = fy0 < (float)s->uy0 ? s->uy0 : (int)fy0, gy1 = fy1 > (float)s->uy1 ? s->uy1 : (int)fy1;
     /* Interpolated depths stay within a few ulps of the corners' range;
      * the margin keeps a sample whose depth ties the bound.  Whole pixels
      * are tested: a superset of the cells, so still exact. */
@@ -604,11 +643,17 @@ int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, f
         for (int px = gx0 / xs; px <= gx1 / xs; px++) {
             int p = py * s->w + px;
             if (s->pstale[p]) {
+                /* over the pixel's cells that are read (a margin pixel's
+                 * others are never hidden into) */
+                int c0 = px * xs < s->ux0 ? s->ux0 : px * xs;
+                int c1 = px * xs + xs - 1 > s->ux1 ? s->ux1 : px * xs + xs - 1;
+                int r0 = py * ys < s->uy0 ? s->uy0 : py * ys;
+                int r1 = py * ys + ys - 1 > s->uy1 ? s->uy1 : py * ys + ys - 1;
                 float m = -INFINITY;
-                for (int ky = 0; ky < ys; ky++) {
-                    const float *z = &s->z[(py * ys + ky) * s->sw + px * xs];
-                    for (int kx = 0; kx < xs; kx++)
-                        m = z[kx] > m ? z[kx] : m;
+                for (int r = r0; r <= r1; r++) {
+                    const float *z = &s->z[r * s->sw];
+                    for (int c = c0; c <= c1; c++)
+                        m = z[c] > m ? z[c] : m;
                 }
                 s->pzmax[p] = m;
                 s->pstale[p] = 0;

@@ -59,19 +59,26 @@ void ry_samples_free(ry_samples *s);
  * places its samples.  Returns 0 or RY_ENOMEM. */
 int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h);
 
+/* The same for the samples the pixels [x0, x0+w) x [y0, y0+h) are
+ * filtered from: the region grows by the filter's reach, and only the
+ * lattice cells the filter weighs are hidden into (the pixels' own, and
+ * the part of each margin pixel within reach).  What a bucket uses. */
+int ry_samples_begin_for(ry_samples *s, int x0, int y0, int w, int h);
+
 /* Hides every micropolygon of the grid.  Returns the number of sample
  * hits it recorded: samples where it came nearer than what the sample
  * held (opaque or as a transparent fragment).  Grids that ry_samples_occluded
  * culls would record none, so the count does not depend on culling. */
 long ry_hide_grid(ry_samples *s, const ry_mpgrid *g);
 
-/* 1 if nothing at depth zmin or beyond, anywhere in the raster box
- * [x0, x1] x [y0, y1], could change a sample: every sample the hider
- * would test for a micropolygon inside the box already holds an opaque
- * hit nearer than zmin (with a margin for the rounding of depth
- * interpolation).  Exact culling, so a primitive may be skipped without
- * changing the image; never 1 under depthfilter midpoint, which also
- * records the hits behind the nearest. */
+/* Nonzero if nothing at depth zmin or beyond, anywhere in the raster box
+ * [x0, x1] x [y0, y1], could change a sample: 1 when every sample the
+ * hider would test for a micropolygon inside the box already holds an
+ * opaque hit nearer than zmin (with a margin for the rounding of depth
+ * interpolation), 2 when the box holds no sample the hider tests at all.
+ * Exact culling, so a primitive may be skipped without changing the
+ * image; never 1 under depthfilter midpoint, which also records the hits
+ * behind the nearest. */
 int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, float zmin);
 
 /* Pixels of a bucket, channel planes of w*h floats each. */

@@ -681,15 +681,15 @@ static void hide_leaves(worker *w)
     frame *f = w->f;
     if (w->nleaves > 1)
         qsort(w->leaves, (size_t)w->nleaves, sizeof *w->leaves, leaf_cmp);
-    int cull = !f->ro->no_occlusion;
+    int cull = !f->ro->no_occlusion, hidden;
     for (int k = 0; k < w->nleaves; k++) {
         gnode *n = w->leaves[k].n;
         const ry_rbound *b = &n->bound;
         if (atomic_load(&f->failed)) {
             /* still released: the node's other buckets free it */
-        } else if (cull &&
-                   ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1, b->cam.lo.z)) {
-            w->st.occluded++;
+        } else if (cull && (hidden = ry_samples_occluded(w->samples, b->x0, b->x1, b->y0, b->y1,
+                                                         b->cam.lo.z)) != 0) {
+            w->st.occluded += hidden == 1; /* not when it only misses the bucket's samples */
         } else if (make_grid(w, n)) {
             const ry_mpgrid *mp = &n->mp;
             double t0 = ry_now();
@@ -709,8 +709,7 @@ static void render_bucket(worker *w, int b)
     int x0 = f->cam.x0 + bx * f->bw, y0 = f->cam.y0 + by * f->bh;
     int x1 = x0 + f->bw < f->cam.x1 ? x0 + f->bw : f->cam.x1;
     int y1 = y0 + f->bh < f->cam.y1 ? y0 + f->bh : f->cam.y1;
-    int m = f->margin;
-    if (ry_samples_begin(w->samples, x0 - m, y0 - m, x1 - x0 + 2 * m, y1 - y0 + 2 * m)) {
+    if (ry_samples_begin_for(w->samples, x0, y0, x1 - x0, y1 - y0)) {
         fail(f, RY_ENOMEM, "out of memory for bucket samples");
         return;
     }

@@ -406,6 +406,55 @@ Test(hider, perturbed_grids_cover_each_sample_once)
     perturbed_cover(3);  /* 4.5 px */
 }
 
+/* ry_samples_begin_for hides only into the cells the filter weighs; the
+ * pixels must come out exactly as from the whole margin, for filters
+ * whose reach ends inside a margin pixel (the usual case: gaussian 2,
+ * catmull-rom 3, box 3), while the first records fewer hits. */
+Test(hider, begin_for_filters_the_same_pixels)
+{
+    static const struct { ry_pixfilter_kind f; float w; } cases[] = {
+        {RY_PF_GAUSSIAN, 2}, {RY_PF_CATMULLROM, 3}, {RY_PF_BOX, 3}};
+    for (int c = 0; c < 3; c++) {
+        long hits[2];
+        float *rgba[2], *z[2];
+        for (int r = 0; r < 2; r++) {
+            setup S;
+            begin(&S, 4, 4, 1, cases[c].f, cases[c].w, 10, 9);
+            S.s = ry_samples_new(&S.cfg);
+            cr_assert_not_null(S.s);
+            int rc = r ? ry_samples_begin_for(S.s, 0, 0, 10, 9)
+                       : ry_samples_begin(S.s, -S.m, -S.m, 10 + 2 * S.m, 9 + 2 * S.m);
+            cr_assert_eq(rc, 0);
+            S.px.rgba = calloc(4 * 10 * 9, sizeof(float));
+            S.px.z = calloc(10 * 9, sizeof(float));
+            /* two overlapping planes with a slope across the margins */
+            tgrid *a = plane(13, 11, -2.3f, -1.7f, 12.4f, 10.9f, 2, ry_v3(0.9f, 0.2f, 0.1f),
+                             ry_v3(1, 1, 1));
+            tgrid *b = plane(7, 9, 3.1f, -3.2f, 9.8f, 11.6f, 1.5f, ry_v3(0.1f, 0.3f, 0.8f),
+                             ry_v3(1, 1, 1));
+            for (int k = 0; k < 14 * 12; k++)
+                a->R[k].z += 0.01f * a->R[k].x;
+            hits[r] = ry_hide_grid(S.s, &a->g) + ry_hide_grid(S.s, &b->g);
+            finish(&S, NULL);
+            rgba[r] = S.px.rgba;
+            z[r] = S.px.z;
+            S.px.rgba = S.px.z = NULL;
+            tgrid_free(a);
+            tgrid_free(b);
+            done(&S);
+        }
+        cr_assert_eq(memcmp(rgba[0], rgba[1], 4 * 10 * 9 * sizeof(float)), 0,
+                     "case %d: colours differ", c);
+        cr_assert_eq(memcmp(z[0], z[1], 10 * 9 * sizeof(float)), 0, "case %d: depths differ", c);
+        cr_assert_lt(hits[1], hits[0], "case %d: %ld hits, %ld with the whole margin", c, hits[1],
+                     hits[0]);
+        for (int r = 0; r < 2; r++) {
+            free(rgba[r]);
+            free(z[r]);
+        }
+    }
+}
+
 Test(hider, edge_coverage_within_the_stratification_bound)
 {
     /* 8 x 8 jittered samples, box filter: a micropolygon that covers x < f

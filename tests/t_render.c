@@ -1572,23 +1572,26 @@ Test(cli, stats_json_has_the_documented_keys_and_counts)
         cr_assert_eq(x->num, counts[k].want, "%s = %g, expected %g", counts[k].key, x->num,
                      counts[k].want);
     }
-    /* Sample hits are counted per bucket over the bucket and its filter
-     * margin (1 px for gaussian 2 2), so a covered sample counts once for
-     * every 18 x 18 region that holds it.  The square covers raster
-     * [62.34, 162.34] x [19.33, 119.33]: expected hits = 16 x the sum over
-     * pixels of (area covered) x (regions holding the pixel), up to the
-     * estimate's error (0.1 %) and shared-edge ties. */
+    /* Sample hits are counted per bucket over the samples it filters
+     * from: its own and, around it, those within the filter's reach
+     * (gaussian 2 2 at 4 x 4 weighs strata whose centres lie within 1 px
+     * of the pixel centre: 2 of the 4 strata columns, and rows, of each
+     * margin pixel), so a covered sample counts once for every bucket
+     * that reads it.  The square covers raster [62.34, 162.34] x
+     * [19.33, 119.33]; with one sample per stratum, expected hits = sum
+     * over strata of (fraction covered) x (buckets reading it), up to the
+     * jitter's error (0.1 %) and shared-edge ties. */
     double want = 0;
-    for (int y = 0; y < 150; y++)
-        for (int x = 0; x < 200; x++) {
-            double fx = fmax(0, fmin(x + 1, 162.34) - fmax(x, 62.34));
-            double fy = fmax(0, fmin(y + 1, 119.33) - fmax(y, 19.33));
+    for (int sy = 0; sy < 600; sy++)
+        for (int sx = 0; sx < 800; sx++) {
+            double fx = 4 * fmax(0, fmin((sx + 1) / 4.0, 162.34) - fmax(sx / 4.0, 62.34));
+            double fy = 4 * fmax(0, fmin((sy + 1) / 4.0, 119.33) - fmax(sy / 4.0, 19.33));
             int mx = 0, my = 0;
             for (int b = 0; b < 13; b++)
-                mx += x >= 16 * b - 1 && x < 16 * b + 17;
+                mx += sx >= 64 * b - 2 && sx <= 64 * b + 63 + 2;
             for (int b = 0; b < 10; b++)
-                my += y >= 16 * b - 1 && y < 16 * b + 17;
-            want += 16 * fx * fy * mx * my;
+                my += sy >= 64 * b - 2 && sy <= 64 * b + 63 + 2;
+            want += fx * fy * mx * my;
         }
     double hits = json_num(json_get(v, "sample_hits"), -1);
     cr_assert(fabs(hits - want) <= 0.002 * want, "sample_hits %g, expected %g", hits, want);
