@@ -766,8 +766,11 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
     /* Colour and alpha in two passes, the weights being a product: along
      * x for every sample row the pixels reach, then along y. */
     int W = out->w, rx0 = out->x0 - s->x0, ry0 = out->y0 - s->y0;
-    int r0 = ry0 * ys + s->gy0, r1 = (ry0 + out->h - 1) * ys + s->gy0 + s->nwy; /* rows [r0, r1) */
-    if ((size_t)(r1 - r0) * W > (size_t)s->caph) {
+    /* only the taps that weigh anything: [tx_lo, tx_hi] x [ty_lo, ty_hi] */
+    int nx = s->ntaps ? s->tx_hi - s->tx_lo + 1 : 0, ny = s->ntaps ? s->ty_hi - s->ty_lo + 1 : 0;
+    const float *wx = s->wx + (s->tx_lo - s->gx0), *wy = s->wy + (s->ty_lo - s->gy0);
+    int r0 = ry0 * ys + s->ty_lo, r1 = (ry0 + out->h - 1) * ys + s->ty_lo + ny; /* rows [r0, r1) */
+    if (r1 > r0 && (size_t)(r1 - r0) * W > (size_t)s->caph) {
         v4 *h = realloc(s->hrow, (size_t)(r1 - r0) * W * sizeof *h);
         if (!h)
             return RY_ENOMEM;
@@ -776,18 +779,18 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
     }
     for (int r = r0; r < r1; r++)
         for (int px = 0; px < W; px++) {
-            const v4 *src = &res4[r * s->sw + (rx0 + px) * xs + s->gx0];
+            const v4 *src = &res4[r * s->sw + (rx0 + px) * xs + s->tx_lo];
             v4 acc = {0, 0, 0, 0};
-            for (int i = 0; i < s->nwx; i++)
-                acc += src[i] * s->wx[i];
+            for (int i = 0; i < nx; i++)
+                acc += src[i] * wx[i];
             s->hrow[(r - r0) * W + px] = acc;
         }
     for (int py = 0; py < out->h; py++)
         for (int px = 0; px < W; px++) {
-            const v4 *src = &s->hrow[((ry0 + py) * ys + s->gy0 - r0) * W + px];
+            const v4 *src = &s->hrow[(size_t)(py * ys) * W + px];
             v4 acc = {0, 0, 0, 0};
-            for (int j = 0; j < s->nwy; j++)
-                acc += src[(size_t)j * W] * s->wy[j];
+            for (int j = 0; j < ny; j++)
+                acc += src[(size_t)j * W] * wy[j];
             float *dst = &out->rgba[4 * (py * W + px)];
             for (int c = 0; c < 4; c++)
                 dst[c] = acc[c] * inv;
