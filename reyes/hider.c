@@ -331,7 +331,8 @@ typedef struct tri_setup {
  * micropolygons) that share an edge then get exactly opposite values for
  * every sample, so a sample on or near it is claimed by exactly one of
  * them (the top-left rule settles exact zeros). */
-static void setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
+static inline __attribute__((always_inline)) void
+setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
 {
     ry_vec3 a = R[ia], b = R[ib], c = R[ic];
     float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
@@ -406,13 +407,15 @@ static inline int inside(const tri_setup *t, float x, float y, float e[3])
     return 1;
 }
 
-/* Records a hit at sample i with weights e[] (unnormalised) over t->v:
- * their sum is twice the triangle's area, whose inverse setup() keeps. */
-/* The common case, inlined: an opaque micropolygon, smooth shading, no
- * AOVs, no midpoint depth.  Same arithmetic as hit(); `unit` says every
- * corner's opacity is exactly 1, so the alpha is too. */
-static inline int hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t,
-                             const float *e, int unit)
+/* The common case of hit(): an opaque micropolygon, smooth shading, no
+ * AOVs, no midpoint depth, with the same arithmetic.  A hit at sample i
+ * has weights e[] over t->v, unnormalised: their sum is twice the
+ * triangle's area, whose inverse setup() keeps.  `unit` says every
+ * corner's opacity is exactly 1, so the alpha is too.  Inlining is
+ * forced (as for setup): called from two loops, the compiler kept an
+ * out-of-line copy and paid a call per hit (hide stage about 7% slower). */
+static inline __attribute__((always_inline)) int
+hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e, int unit)
 {
     float w0 = e[0] * t->inv, w1 = e[1] * t->inv, w2 = 1.0f - w0 - w1;
     const ry_vec3 *R = g->R;
