@@ -152,8 +152,10 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
         for (int k = 0; k < np; k++)
             P[k] = ry_camera_raster(cam, ry_xform_point(&o->to_camera, P[k]));
 #define AT(i, j) P[(j) * w + (i)]
-/* raster lengths: their squares are far from float overflow, so no hypotf */
-#define SIDE(a, b) sqrtf(((b).x - (a).x) * ((b).x - (a).x) + ((b).y - (a).y) * ((b).y - (a).y))
+/* Squared raster lengths (far from float overflow, so no hypotf); the
+ * maxima are taken squared and rooted once, which gives the same floats
+ * as rooting each (sqrtf is monotonic and correctly rounded). */
+#define SIDE(a, b) (((b).x - (a).x) * ((b).x - (a).x) + ((b).y - (a).y) * ((b).y - (a).y))
         for (int j = 0; j <= nv; j++)
             for (int i = 0; i <= nu; i++) {
                 if (i < nu)
@@ -177,6 +179,10 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
             }
 #undef AT
 #undef SIDE
+        ls->su = sqrtf(ls->su);
+        ls->sv = sqrtf(ls->sv);
+        ls->su2 = sqrtf(ls->su2);
+        ls->sv2 = sqrtf(ls->sv2);
     }
     free(u);
     free(P);
