@@ -1560,12 +1560,13 @@ Test(cli, stats_json_has_the_documented_keys_and_counts)
      * 1 wants 100 micropolygons a side, 128 as a power of two; grids of
      * at most 256 are 16 x 16, so 8 x 8 = 64 grids from a binary split
      * tree of 127 rectangles (63 splits); (16+1)^2 points each; samples
-     * 200 x 150 pixels x 4 x 4. */
+     * 200 x 150 pixels x 4 x 4.  One flat square hides nothing behind it. */
     struct { const char *key; double want; } counts[] = {
         {"threads", 1}, {"primitives", 1}, {"rectangles", 127}, {"splits", 63},
         {"grids", 64}, {"micropolygons", 16384}, {"shaded_points", 64 * 17 * 17},
         {"samples", 200 * 150 * 16}, {"buckets", 13 * 10}, {"eyesplits", 0},
-        {"eye_dropped", 0}, {"displacement_exceeded", 0}, {"texture_lookups", 0}};
+        {"eye_dropped", 0}, {"displacement_exceeded", 0}, {"texture_lookups", 0},
+        {"occluded", 0}};
     for (size_t k = 0; k < sizeof counts / sizeof *counts; k++) {
         const json_value *x = json_get(v, counts[k].key);
         cr_assert_not_null(x, "%s missing", counts[k].key);
