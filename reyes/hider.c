@@ -21,6 +21,8 @@
 
 typedef float v4 __attribute__((vector_size(16)));
 
+#define BLOCK 4 /* pixels a side of the occlusion test's coarse level */
+
 typedef struct frag {
     float z;
     float C[3], O[3];
@@ -49,6 +51,12 @@ struct ry_samples {
     float *pzmax;
     uint8_t *pstale;
     int capp;
+    /* the same per block of BLOCK x BLOCK pixels (bw x bh of them), so a
+     * box that lies behind the bucket's near surface is settled a block
+     * at a time */
+    float *bzmax;
+    uint8_t *bstale;
+    int bw, bh, capb;
     frag *pool;
     int npool, cappool;
     /* pixel filter: its taps, one per stratum within reach of a pixel,
@@ -193,7 +201,7 @@ void ry_samples_free(ry_samples *s)
         return;
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->A);
     free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
-    free(s->res); free(s->pzmax); free(s->pstale);
+    free(s->res); free(s->pzmax); free(s->pstale); free(s->bzmax); free(s->bstale);
     free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s->wx); free(s->wy); free(s->hrow);
     free(s);
@@ -237,6 +245,23 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
     for (int i = 0; i < w * h; i++) {
         s->pzmax[i] = INFINITY;
         s->pstale[i] = 0;
+    }
+    s->bw = (w + BLOCK - 1) / BLOCK;
+    s->bh = (h + BLOCK - 1) / BLOCK;
+    if (s->bw * s->bh > s->capb) {
+        float *bz = realloc(s->bzmax, (size_t)s->bw * s->bh * sizeof *bz);
+        if (bz)
+            s->bzmax = bz;
+        uint8_t *bs = realloc(s->bstale, (size_t)s->bw * s->bh);
+        if (bs)
+            s->bstale = bs;
+        if (!bz || !bs)
+            return RY_ENOMEM;
+        s->capb = s->bw * s->bh;
+    }
+    for (int i = 0; i < s->bw * s->bh; i++) {
+        s->bzmax[i] = INFINITY;
+        s->bstale[i] = 0;
     }
     s->x0 = x0; s->y0 = y0; s->w = w; s->h = h;
     s->sw = w * xs; s->sh = h * ys; s->n = n;
@@ -621,7 +646,33 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     }
     for (int py = ty0 / ys; py <= ty1 / ys && ty1 >= 0; py++)
         memset(&s->pstale[py * s->w + tx0 / xs], 1, (size_t)(tx1 / xs - tx0 / xs + 1));
+    for (int by = ty0 / ys / BLOCK; by <= ty1 / ys / BLOCK && ty1 >= 0; by++)
+        memset(&s->bstale[by * s->bw + tx0 / xs / BLOCK], 1,
+               (size_t)(tx1 / xs / BLOCK - tx0 / xs / BLOCK + 1));
     return hits;
+}
+
+/* The farthest depth among pixel (px, py)'s cells that are read (a
+ * margin pixel's others are never hidden into), recomputed if stale. */
+static float pixel_zmax(ry_samples *s, int px, int py)
+{
+    int p = py * s->w + px;
+    if (s->pstale[p]) {
+        int xs = s->cfg.xs, ys = s->cfg.ys;
+        int c0 = px * xs < s->ux0 ? s->ux0 : px * xs;
+        int c1 = px * xs + xs - 1 > s->ux1 ? s->ux1 : px * xs + xs - 1;
+        int r0 = py * ys < s->uy0 ? s->uy0 : py * ys;
+        int r1 = py * ys + ys - 1 > s->uy1 ? s->uy1 : py * ys + ys - 1;
+        float m = -INFINITY;
+        for (int r = r0; r <= r1; r++) {
+            const float *z = &s->z[r * s->sw];
+            for (int c = c0; c <= c1; c++)
+                m = z[c] > m ? z[c] : m;
+        }
+        s->pzmax[p] = m;
+        s->pstale[p] = 0;
+    }
+    return s->pzmax[p];
 }
 
 int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, float zmin)
@@ -635,34 +686,39 @@ int ry_samples_occluded(ry_samples *s, float x0, float x1, float y0, float y1, f
     if (!(fx1 >= (float)s->ux0 && fy1 >= (float)s->uy0 && fx0 <= (float)s->ux1 &&
           fy0 <= (float)s->uy1))
         return 2; /* misses the cells read: nothing to change (NaN boxes fail this and are kept) */
-    int gx0 = fx0 < (float)s->ux0 ? s->ux0 : (int)fx0, gx1 = fx1 > (float)s->ux1 ? s->ux1 : (int)fx1;
-    int gy0 = fy0 < (float)s->uy0 ? s->uy0 : (int)fy0, gy1 = fy1 > (float)s->uy1 ? s->uy1 : (int)fy1;
+    int gx0 = fx0 < (float)s->ux0 ? s->ux0 : (int)fx0;
+    int gx1 = fx1 > (float)s->ux1 ? s->ux1 : (int)fx1;
+    int gy0 = fy0 < (float)s->uy0 ? s->uy0 : (int)fy0;
+    int gy1 = fy1 > (float)s->uy1 ? s->uy1 : (int)fy1;
     /* Interpolated depths stay within a few ulps of the corners' range;
      * the margin keeps a sample whose depth ties the bound.  Whole pixels
      * are tested: a superset of the cells, so still exact. */
     float limit = zmin - 1e-5f * fabsf(zmin);
     int xs = s->cfg.xs, ys = s->cfg.ys;
-    for (int py = gy0 / ys; py <= gy1 / ys; py++)
-        for (int px = gx0 / xs; px <= gx1 / xs; px++) {
-            int p = py * s->w + px;
-            if (s->pstale[p]) {
-                /* over the pixel's cells that are read (a margin pixel's
-                 * others are never hidden into) */
-                int c0 = px * xs < s->ux0 ? s->ux0 : px * xs;
-                int c1 = px * xs + xs - 1 > s->ux1 ? s->ux1 : px * xs + xs - 1;
-                int r0 = py * ys < s->uy0 ? s->uy0 : py * ys;
-                int r1 = py * ys + ys - 1 > s->uy1 ? s->uy1 : py * ys + ys - 1;
+    int px0 = gx0 / xs, px1 = gx1 / xs, py0 = gy0 / ys, py1 = gy1 / ys;
+    for (int by = py0 / BLOCK; by <= py1 / BLOCK; by++)
+        for (int bx = px0 / BLOCK; bx <= px1 / BLOCK; bx++) {
+            /* a block's farthest depth bounds that of its pixels in the box */
+            int b = by * s->bw + bx;
+            if (s->bstale[b]) {
                 float m = -INFINITY;
-                for (int r = r0; r <= r1; r++) {
-                    const float *z = &s->z[r * s->sw];
-                    for (int c = c0; c <= c1; c++)
-                        m = z[c] > m ? z[c] : m;
-                }
-                s->pzmax[p] = m;
-                s->pstale[p] = 0;
+                for (int py = by * BLOCK; py < by * BLOCK + BLOCK && py < s->h; py++)
+                    for (int px = bx * BLOCK; px < bx * BLOCK + BLOCK && px < s->w; px++)
+                        m = ry_maxf(m, pixel_zmax(s, px, py));
+                s->bzmax[b] = m;
+                s->bstale[b] = 0;
             }
-            if (!(s->pzmax[p] < limit))
-                return 0;
+            if (s->bzmax[b] < limit)
+                continue;
+            /* else its pixels that the box covers, one by one */
+            int qy0 = by * BLOCK > py0 ? by * BLOCK : py0;
+            int qy1 = by * BLOCK + BLOCK - 1 < py1 ? by * BLOCK + BLOCK - 1 : py1;
+            int qx0 = bx * BLOCK > px0 ? bx * BLOCK : px0;
+            int qx1 = bx * BLOCK + BLOCK - 1 < px1 ? bx * BLOCK + BLOCK - 1 : px1;
+            for (int py = qy0; py <= qy1; py++)
+                for (int px = qx0; px <= qx1; px++)
+                    if (!(pixel_zmax(s, px, py) < limit))
+                        return 0;
         }
     return 1;
 }
