@@ -96,6 +96,35 @@ static int reyes(char **err, const char *fmt, ...)
         free(e_);                                                                        \
     } while (0)
 
+/* The statistics JSON a render wrote. */
+static json_value *load_stats(const char *path)
+{
+    char msg[256];
+    json_value *v = json_parse_file(path, msg, sizeof msg);
+    cr_assert_not_null(v, "%s: %s", path, msg);
+    return v;
+}
+
+/* Writes rib to dir/NAME.rib, renders it with opts (to dir/NAME.exr) and
+ * returns its statistics (dir/NAME.json). */
+static json_value *render_stats(const char *dir, const char *name, const char *rib,
+                                const char *opts)
+{
+    char file[64];
+    snprintf(file, sizeof file, "%s.rib", name);
+    char *path = put(dir, file, rib);
+    snprintf(file, sizeof file, "%s.json", name);
+    char *js = cat(dir, file);
+    snprintf(file, sizeof file, "%s.exr", name);
+    char *out = cat(dir, file);
+    RENDER("-q %s --stats-json %s -o %s %s", opts, js, out, path);
+    json_value *v = load_stats(js);
+    free(path);
+    free(js);
+    free(out);
+    return v;
+}
+
 static int same_pixels(const img *a, const img *b)
 {
     return a->w == b->w && a->h == b->h && a->nch == b->nch &&
@@ -1069,9 +1098,7 @@ Test(render, occlusion_culling_changes_no_pixel)
             scene[sc](dir[r], &path);
             RENDER("-q --threads 2 --bucket 8x8 %s --stats-json %s %s", r ? "--no-occlusion" : "",
                    js, path);
-            char msg[256];
-            json_value *v = json_parse_file(js, msg, sizeof msg);
-            cr_assert_not_null(v, "%s: %s", js, msg);
+            json_value *v = load_stats(js);
             occluded[r] = json_num(json_get(v, "occluded"), -1);
             json_free(v);
             load_three(dir[r], &t[r]);
@@ -1114,16 +1141,9 @@ static json_value *two_planes_stats(const char *dir, const char *front_opacity, 
              back ? "Color [0 0 1]\n"
                     "PointsPolygons [4] [0 1 2 3] \"P\" [-4 -3 5  4 -3 5  4 3 5  -4 3 5]\n"
                   : "");
-    char *path = put(dir, "planes.rib", rib);
-    char *js = cat(dir, "stats.json"), *out = cat(dir, "planes.exr");
-    RENDER("-q --threads %d --bucket 8x8 --stats-json %s -o %s %s", threads, js, out, path);
-    char msg[256];
-    json_value *v = json_parse_file(js, msg, sizeof msg);
-    cr_assert_not_null(v, "%s: %s", js, msg);
-    free(path);
-    free(js);
-    free(out);
-    return v;
+    char cli[64];
+    snprintf(cli, sizeof cli, "--threads %d --bucket 8x8", threads);
+    return render_stats(dir, "planes", rib, cli);
 }
 
 Test(render, a_plane_hidden_behind_an_opaque_one_is_never_diced)
@@ -1523,16 +1543,7 @@ static json_value *square_stats(const char *dir, const char *extra)
              FRAME_100 "PixelSamples 4 4\nWorldBegin\nSurface \"constant\"\n"
              "PointsPolygons [4] [0 1 2 3] \"P\" [-0.3766 -0.4433 1  0.6234 -0.4433 1  "
              "0.6234 0.5567 1  -0.3766 0.5567 1]\nWorldEnd\n");
-    char *path = put(dir, "sq.rib", rib);
-    char *js = cat(dir, "stats.json"), *out = cat(dir, "sq.exr");
-    RENDER("-q %s --stats-json %s -o %s %s", extra, js, out, path);
-    char msg[256];
-    json_value *v = json_parse_file(js, msg, sizeof msg);
-    cr_assert_not_null(v, "%s: %s", js, msg);
-    free(path);
-    free(js);
-    free(out);
-    return v;
+    return render_stats(dir, "sq", rib, extra);
 }
 
 Test(cli, stats_json_has_the_documented_keys_and_counts)
@@ -1638,16 +1649,7 @@ static json_value *texture_stats(const char *dir)
              "[0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  0 4 6 2  1 3 7 5] [] [] [] [] "
              "\"P\" [0 0 0  1 0 0  0 1 0  1 1 0  0 0 1  1 0 1  0 1 1  1 1 1]\nWorldEnd\n",
              tu_shared("ptex-reference/cube_u8_rgb_mip.ptx"));
-    char *path = put(dir, "tex.rib", rib);
-    char *js = cat(dir, "stats.json"), *out = cat(dir, "tex.exr");
-    RENDER("-q --threads 1 --stats-json %s -o %s %s", js, out, path);
-    char msg[256];
-    json_value *v = json_parse_file(js, msg, sizeof msg);
-    cr_assert_not_null(v, "%s: %s", js, msg);
-    free(path);
-    free(js);
-    free(out);
-    return v;
+    return render_stats(dir, "tex", rib, "--threads 1");
 }
 
 Test(cli, stats_json_counts_texture_use)
@@ -1696,18 +1698,10 @@ Test(cli, stats_json_times_the_parse)
         len += sizeof pad - 1;
     }
     strcpy(text + len, "WorldBegin\nWorldEnd\n");
-    char *path = put(dir, "big.rib", text);
+    json_value *v = render_stats(dir, "big", text, "");
     free(text);
-    char *js = cat(dir, "s.json"), *out = cat(dir, "o.exr");
-    RENDER("-q --stats-json %s -o %s %s", js, out, path);
-    char msg[256];
-    json_value *v = json_parse_file(js, msg, sizeof msg);
-    cr_assert_not_null(v, "%s", msg);
     cr_assert_gt(json_num(json_get(json_get(v, "times"), "parse"), -1), 0);
     json_free(v);
-    free(js);
-    free(out);
-    free(path);
     free(dir);
 }
 
