@@ -105,15 +105,13 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
     fb->h = cam->y1 - cam->y0;
     fb->xres = cam->xres;
     fb->yres = cam->yres;
+    int want_z = 0;
     for (int d = 0; d < opt->ndisplays; d++) {
         const char *mode = opt->displays[d].mode ? opt->displays[d].mode : "rgba";
         if (!is_rgbaz(mode))
             add_slot(fb, mode, log);
-    }
-    int want_z = 0;
-    for (int d = 0; d < opt->ndisplays; d++) {
-        const char *mode = opt->displays[d].mode ? opt->displays[d].mode : "rgba";
-        want_z |= is_rgbaz(mode) && strchr(mode, 'z') != NULL;
+        else
+            want_z |= strchr(mode, 'z') != NULL;
     }
     size_t np = (size_t)fb->w * fb->h;
     fb->rgba = plane_alloc(np * 4 * sizeof *fb->rgba);

@@ -414,21 +414,16 @@ static inline void edges(const tri_setup *t, float x, float y, float e[3])
 
 static inline int inside(const tri_setup *t, float x, float y, float e[3])
 {
-    float e0 = t->A[0] * x + t->B[0] * y + t->C[0];
-    float e1 = t->A[1] * x + t->B[1] * y + t->C[1];
-    float e2 = t->A[2] * x + t->B[2] * y + t->C[2];
-    float m = ry_minf(e0, ry_minf(e1, e2));
+    edges(t, x, y, e);
+    float m = ry_minf(e[0], ry_minf(e[1], e[2]));
     if (m < 0)
         return 0;
     if (!(m > 0)) {
         /* on an edge (or NaN): the top-left rule decides */
-        if (!(e0 > 0 || (e0 == 0 && t->tie[0])) || !(e1 > 0 || (e1 == 0 && t->tie[1])) ||
-            !(e2 > 0 || (e2 == 0 && t->tie[2])))
-            return 0;
+        for (int k = 0; k < 3; k++)
+            if (!(e[k] > 0 || (e[k] == 0 && t->tie[k])))
+                return 0;
     }
-    e[0] = e0;
-    e[1] = e1;
-    e[2] = e2;
     return 1;
 }
 

@@ -20,8 +20,10 @@
  * (hide_leaves).  Two threads that race to make the same node both
  * compute it and one copy is dropped.
  *
- * A bucket hides into the samples of its pixels plus a margin as wide as
- * the pixel filter's radius, so the filter reads across bucket borders. */
+ * A bucket hides into the samples of its pixels and those around them
+ * that its pixel filter weighs (ry_samples_begin_for), so the filter
+ * reads across bucket borders.  Which buckets a bound reaches is worked
+ * out with a whole-pixel margin at least that wide (`margin`). */
 #include "render.h"
 
 #include <math.h>
