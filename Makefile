@@ -48,7 +48,9 @@ LDFLAGS  := $(SANFLAGS) -pthread -rdynamic
 OIIO_CFLAGS = $(shell pkg-config --cflags OpenImageIO 2>/dev/null)
 OIIO_LIBS   = $(shell pkg-config --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
 OSD_LIBS    := -losdCPU
-SYS_LIBS    := -lz -ldl -lm
+# OpenEXR's C layer writes .exr without loading OpenImageIO (reyes/imgout_exr.c).
+EXR_CFLAGS  := -I/usr/include/OpenEXR
+SYS_LIBS    := -lOpenEXRCore-3_1 -lz -ldl -lm
 
 # ---------------------------------------------------------------------------
 # Sources
@@ -171,6 +173,8 @@ echo:
 $(B)/obj/%.o: %.c | deps
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(B)/obj/reyes/imgout_exr.o: CPPFLAGS += $(EXR_CFLAGS)
 
 $(B)/obj/%.o: %.cpp | deps
 	@mkdir -p $(@D)

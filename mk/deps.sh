@@ -3,13 +3,14 @@
 # Run by every top-level make goal. When something is missing it installs the
 # Debian packages as root, or prints the exact command for a user who is not.
 # Silent when everything is present, so it costs nothing on a set-up machine.
-PKGS="libosd-dev libopenimageio-dev openimageio-tools zlib1g-dev libcriterion-dev"
+PKGS="libosd-dev libopenimageio-dev libopenexr-dev openimageio-tools zlib1g-dev libcriterion-dev"
 INSTALL="apt-get update && apt-get install -y --no-install-recommends $PKGS"
 
 missing=""
 have_header() { [ -f "/usr/include/$1" ] || [ -f "/usr/local/include/$1" ]; }
 have_header opensubdiv/far/topologyRefiner.h || missing="$missing OpenSubdiv"
 have_header OpenImageIO/imageio.h            || missing="$missing OpenImageIO"
+have_header OpenEXR/openexr.h                || missing="$missing OpenEXR"
 have_header zlib.h                           || missing="$missing zlib"
 have_header criterion/criterion.h            || missing="$missing Criterion"
 command -v oiiotool >/dev/null 2>&1          || missing="$missing oiiotool"

@@ -304,8 +304,8 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
 }
 
 static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_display *d,
-                         const char *name, const ry_img_meta *meta, int nmeta, ry_log *log,
-                         ry_err *err)
+                         const char *name, const ry_img_meta *meta, int nmeta, int threads,
+                         ry_log *log, ry_err *err)
 {
     const char *mode = d->mode ? d->mode : "rgba";
     chan ch[64];
@@ -363,11 +363,23 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     spec.meta = meta;
     spec.nmeta = nmeta;
     spec.format = fmt;
+    spec.threads = threads;
     return ry_img_write_strips(name, &spec, fill_rows, &dr, err);
 }
 
+int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_override)
+{
+    for (int d = 0; d < opt->ndisplays; d++) {
+        const ry_display *disp = &opt->displays[d];
+        const char *name = d == 0 && primary_override ? primary_override : disp->name;
+        if (name && *name && ry_img_needs_library(name, format_of(disp, name)))
+            return 1;
+    }
+    return 0;
+}
+
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,
-                      const ry_img_meta *meta, int nmeta, ry_log *log, ry_err *err)
+                      const ry_img_meta *meta, int nmeta, int threads, ry_log *log, ry_err *err)
 {
     int first = 0;
     for (int d = 0; d < opt->ndisplays; d++) {
@@ -376,7 +388,7 @@ int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *
         if (!name || !*name)
             continue;
         ry_err e;
-        int rc = write_display(fb, opt, disp, name, meta, nmeta, log, &e);
+        int rc = write_display(fb, opt, disp, name, meta, nmeta, threads, log, &e);
         if (rc) {
             /* the first error goes back to the caller, which reports it;
              * later ones are only logged here */

@@ -60,8 +60,12 @@ void ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
  * file name (CLI -o), may be NULL.  Returns 0, or the first error (the
  * other displays are still attempted).  The first error's message goes
  * to err for the caller to report (to the log only when err is NULL);
- * later errors are logged. */
+ * later errors are logged.  Up to `threads` threads compress (EXR). */
+/* Whether any display is written through OpenImageIO (all but EXR), so
+ * the render knows whether to start loading it. */
+int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_override);
+
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,
-                      const ry_img_meta *meta, int nmeta, ry_log *log, ry_err *err);
+                      const ry_img_meta *meta, int nmeta, int threads, ry_log *log, ry_err *err);
 
 #endif

@@ -1,4 +1,5 @@
-/* imgout.c: loads the OpenImageIO shim (reyes_oiio.so) on first use.
+/* imgout.c: picks the writer for a format, owns the temporary name and the
+ * rename, and loads the OpenImageIO shim (reyes_oiio.so) on first use.
  *
  * The handle and the two entry points are process-wide, set exactly once
  * under pthread_once and never changed afterwards: the one piece of global
@@ -16,6 +17,7 @@
 #include <unistd.h>
 
 #include "imgout.h"
+#include "imgout_exr.h"
 
 #ifndef RY_PLUGIN_DIR
 #define RY_PLUGIN_DIR "lib"
@@ -102,13 +104,46 @@ void ry_img_preload(void)
     pthread_attr_destroy(&a);
 }
 
+static const char *extension(const char *path)
+{
+    const char *dot = strrchr(path, '.');
+    return dot && !strchr(dot, '/') ? dot : "";
+}
+
+static int is_exr(const char *path, const char *format)
+{
+    return format ? !strcmp(format, "openexr") : !strcasecmp(extension(path), ".exr");
+}
+
+int ry_img_needs_library(const char *path, const char *format)
+{
+    return !is_exr(path, format);
+}
+
 int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
                         ry_err *err)
 {
-    pthread_once(&once, load);
-    if (!shim.write)
-        return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
-    return shim.write(path, spec, fill, ud, err);
+    /* OpenImageIO picks a format from the extension, so the real one stays
+     * at the end of the temporary name. */
+    char tmp[PATH_MAX];
+    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld%s", path, (long)getpid(), extension(path)) >=
+        (int)sizeof tmp)
+        return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
+    int floats = spec->type == RY_PIX_HALF || spec->type == RY_PIX_FLOAT;
+    int rc;
+    if (is_exr(path, spec->format) && floats) {
+        rc = ry_exr_write(path, tmp, spec, fill, ud, spec->threads, err);
+    } else {
+        pthread_once(&once, load);
+        if (!shim.write)
+            return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
+        rc = shim.write(path, tmp, spec, fill, ud, err);
+    }
+    if (!rc && rename(tmp, path) != 0)
+        rc = ry_errf(err, RY_EIO, "%s: cannot rename the finished image into place", path);
+    if (rc)
+        unlink(tmp);
+    return rc;
 }
 
 typedef struct whole {

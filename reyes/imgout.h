@@ -1,15 +1,18 @@
-/* imgout.h: writing and reading images, through OpenImageIO.
+/* imgout.h: writing and reading images.
  *
- * The one C view of OpenImageIO (the C++ lives in imgout_oiio.cpp).  The
- * caller owns every buffer.  Writes go to "<path>.tmp-<pid>" first and are
- * renamed over the final name only after OpenImageIO has closed the file,
- * so a failed or interrupted write never leaves a file that looks complete.
+ * OpenEXR files are written through OpenEXRCore (imgout_exr.c), everything
+ * else, and every read, through OpenImageIO (the C++ lives in
+ * imgout_oiio.cpp).  The caller owns every buffer.  Writes go to
+ * "<path>.tmp-<pid>.<ext>" first and are renamed over the final name only
+ * after the library has closed the file, so a failed or interrupted write
+ * never leaves a file that looks complete.
  *
  * The shim is a shared object (reyes_oiio.so) loaded on first use:
  * OpenImageIO pulls in some 250 libraries whose loading costs about half a
  * second, which would otherwise be paid by every process, including the
  * ones that only print --help or fail on a bad scene.  ry_img_preload
- * starts that loading on a background thread so a render overlaps it. */
+ * starts that loading on a background thread so a render overlaps it;
+ * ry_img_needs_library says whether a format needs it at all. */
 #ifndef RY_IMGOUT_H
 #define RY_IMGOUT_H
 
@@ -38,6 +41,7 @@ typedef struct ry_img_spec {
     const ry_img_meta *meta;
     int nmeta;
     const char *format;               /* OIIO format name, NULL = from the file extension */
+    int threads;                      /* threads that may compress (0 = 1) */
 } ry_img_spec;
 
 /* Writes pixels (interleaved, rows top to bottom, nchannels each).  The
@@ -62,9 +66,14 @@ int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_e
  * calls do nothing.  The render calls it once its shaders are loaded. */
 void ry_img_preload(void);
 
-/* The shim's entry points, as the shared object exports them. */
-typedef int (*ry_img_write_fn)(const char *, const ry_img_spec *, ry_img_fill_fn, void *,
-                               ry_err *);
+/* Whether writing `path` as `format` (NULL = from the extension, as in
+ * ry_img_spec) loads OpenImageIO. */
+int ry_img_needs_library(const char *path, const char *format);
+
+/* The shim's entry points, as the shared object exports them.  The writer
+ * writes to tmp_path and names path in its messages. */
+typedef int (*ry_img_write_fn)(const char *path, const char *tmp_path, const ry_img_spec *,
+                               ry_img_fill_fn, void *, ry_err *);
 typedef int (*ry_img_read_fn)(const char *, int *, int *, int *, float **, ry_err *);
 
 #ifdef __cplusplus

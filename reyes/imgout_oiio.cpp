@@ -32,24 +32,18 @@ static TypeDesc buffer_type(ry_pixtype t)
     return t == RY_PIX_HALF ? TypeDesc::FLOAT : oiio_type(t);
 }
 
-extern "C" int ry_img_write_strips_oiio(const char *path, const ry_img_spec *spec,
-                                        ry_img_fill_fn fill, void *ud, ry_err *err);
+extern "C" int ry_img_write_strips_oiio(const char *path, const char *tmp,
+                                        const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
+                                        ry_err *err);
 extern "C" int ry_img_read_oiio(const char *path, int *w, int *h, int *nch, float **pixels,
                                 ry_err *err);
 
-static int write_image(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
-                       ry_err *err)
+static int write_image(const char *path, const char *tmp, const ry_img_spec *spec,
+                       ry_img_fill_fn fill, void *ud, ry_err *err)
 {
     if (spec->width <= 0 || spec->height <= 0 || spec->nchannels <= 0)
         return ry_errf(err, RY_EINVAL, "%s: bad image size %dx%dx%d", path, spec->width,
                        spec->height, spec->nchannels);
-    std::string tmp = std::string(path) + ".tmp-" + std::to_string(getpid());
-    // OIIO picks the format from the extension; keep the real one at the end.
-    std::string ext;
-    if (const char *dot = strrchr(path, '.'))
-        if (!strchr(dot, '/'))
-            ext = dot;
-    tmp += ext;
     auto out = ImageOutput::create(spec->format ? std::string(spec->format) : std::string(path));
     if (!out)
         return ry_errf(err, RY_EIO, "%s: cannot write this image format (%s)", path,
@@ -84,30 +78,24 @@ static int write_image(const char *path, const ry_img_spec *spec, ry_img_fill_fn
         int n = spec->height - y0 < strip ? spec->height - y0 : strip;
         if (fill(ud, y0, n, buf.get()) != 0) {
             out->close();
-            unlink(tmp.c_str());
             return ry_errf(err, RY_ENOMEM, "%s: could not prepare rows %d-%d", path, y0, y0 + n - 1);
         }
         ok = out->write_scanlines(s.y + y0, s.y + y0 + n, 0, buffer_type(spec->type), buf.get());
     }
     std::string why = ok ? "" : out->geterror();
     ok = out->close() && ok;
-    if (!ok) {
-        unlink(tmp.c_str());
+    if (!ok)
         return ry_errf(err, RY_EIO, "%s: write failed: %s", path,
                        why.empty() ? out->geterror().c_str() : why.c_str());
-    }
-    if (rename(tmp.c_str(), path) != 0) {
-        unlink(tmp.c_str());
-        return ry_errf(err, RY_EIO, "%s: cannot rename the finished image into place", path);
-    }
     return 0;
 }
 
-extern "C" int ry_img_write_strips_oiio(const char *path, const ry_img_spec *spec,
-                                        ry_img_fill_fn fill, void *ud, ry_err *err)
+extern "C" int ry_img_write_strips_oiio(const char *path, const char *tmp,
+                                        const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
+                                        ry_err *err)
 {
     try {
-        return write_image(path, spec, fill, ud, err);
+        return write_image(path, tmp, spec, fill, ud, err);
     } catch (const std::exception &e) {
         return ry_errf(err, RY_EINTERNAL, "%s: OpenImageIO: %s", path, e.what());
     } catch (...) {

@@ -1093,10 +1093,11 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     ry_shade_ctx_init(&setup_ctx, &f->sframe);
     rc = setup_objects(f, &setup_ctx, spath, err);
     ry_shade_ctx_release(&setup_ctx);
-    /* The image library loads while the frame renders.  Only now: its
-     * loading holds the dynamic loader's lock for a few tenths of a second,
-     * which the shaders' dlopen above would otherwise have waited for. */
-    if (!rc)
+    /* OpenImageIO, when a display needs it, loads while the frame renders.
+     * Only now: its loading holds the dynamic loader's lock for a few tenths
+     * of a second, which the shaders' dlopen above would otherwise have
+     * waited for. */
+    if (!rc && ry_framebuf_needs_image_library(&f->opt, ro->output))
         ry_img_preload();
     size_t tsize = 1u << 18; /* nodes stay for the frame */
     f->table = calloc(tsize, sizeof *f->table);
@@ -1165,7 +1166,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
             {"reyes:pixel_samples", sbuf[4]}, {"reyes:pixel_filter", sbuf[5]},
         };
         rc = ry_framebuf_write(&f->fb, &f->opt, ro->output, meta, (int)(sizeof meta / sizeof *meta),
-                               env->log, err);
+                               stats->threads, env->log, err);
         stats->t[RY_T_OUTPUT] = ry_now() - t0;
     }
     stats->t[RY_T_TOTAL] = ry_now() - t_start;

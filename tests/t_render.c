@@ -140,37 +140,25 @@ static long differing_pixels(const img *a, const img *b)
 }
 
 /* The dataWindow and displayWindow (xmin ymin xmax ymax, inclusive) of an
- * OpenEXR file, from its header: magic, version, then attributes "name\0
- * type\0 size value" up to an empty name (OpenEXR file layout). */
+ * OpenEXR file, from its header. */
 static void exr_windows(const char *path, int data[4], int disp[4])
 {
     size_t len;
     unsigned char *b = (unsigned char *)tu_read_file(path, &len);
     cr_assert_not_null(b, "%s", path);
-    cr_assert(len > 8 && b[0] == 0x76 && b[1] == 0x2f && b[2] == 0x31 && b[3] == 0x01,
-              "%s is not an OpenEXR file", path);
-    size_t p = 8;
-    int found = 0;
-    while (p < len && b[p]) {
-        const char *name = (const char *)b + p;
-        p += strlen(name) + 1;
-        const char *type = (const char *)b + p;
-        p += strlen(type) + 1;
-        cr_assert(p + 4 <= len);
-        uint32_t size = b[p] | b[p + 1] << 8 | b[p + 2] << 16 | (uint32_t)b[p + 3] << 24;
-        p += 4;
-        cr_assert(p + size <= len);
-        int *dst = !strcmp(name, "dataWindow") ? data : !strcmp(name, "displayWindow") ? disp : NULL;
-        if (dst) {
-            cr_assert_str_eq(type, "box2i");
-            for (int k = 0; k < 4; k++)
-                dst[k] = (int32_t)(b[p + 4 * k] | b[p + 4 * k + 1] << 8 | b[p + 4 * k + 2] << 16 |
-                                   (uint32_t)b[p + 4 * k + 3] << 24);
-            found++;
-        }
-        p += size;
+    static const char *const names[2] = {"dataWindow", "displayWindow"};
+    for (int w = 0; w < 2; w++) {
+        const char *type;
+        unsigned size;
+        const unsigned char *v = tu_exr_attr(b, len, names[w], &type, &size);
+        cr_assert_not_null(v, "%s: no %s", path, names[w]);
+        cr_assert_str_eq(type, "box2i");
+        cr_assert_eq(size, 16);
+        int *dst = w ? disp : data;
+        for (int k = 0; k < 4; k++)
+            dst[k] = (int32_t)(v[4 * k] | v[4 * k + 1] << 8 | v[4 * k + 2] << 16 |
+                               (uint32_t)v[4 * k + 3] << 24);
     }
-    cr_assert_eq(found, 2, "%s: windows missing", path);
     free(b);
 }
 
@@ -1420,7 +1408,7 @@ Test(failure, killed_mid_render_leaves_no_image)
     free(dir);
 }
 
-/* Kills the render the moment a temporary image appears (OpenImageIO is
+/* Kills the render the moment a temporary image appears (the library is
  * writing it) and checks that its final name does not exist. */
 Test(failure, killed_while_writing_leaves_no_image_at_the_final_name)
 {

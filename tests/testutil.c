@@ -193,3 +193,38 @@ void tu_find_files(const char *dir, const char *suffix, tu_list *out)
     if (out->n)
         qsort(out->v, (size_t)out->n, sizeof *out->v, cmp_str);
 }
+
+const unsigned char *tu_exr_attr(const unsigned char *b, size_t len, const char *want,
+                                 const char **type, unsigned *size)
+{
+    if (len < 8 || b[0] != 0x76 || b[1] != 0x2f || b[2] != 0x31 || b[3] != 0x01)
+        return NULL;
+    size_t p = 8;
+    while (p < len && b[p]) {
+        const char *name = (const char *)b + p;
+        const unsigned char *nul = memchr(b + p, 0, len - p);
+        if (!nul)
+            return NULL;
+        p = (size_t)(nul - b) + 1;
+        const char *ty = (const char *)b + p;
+        nul = p < len ? memchr(b + p, 0, len - p) : NULL;
+        if (!nul)
+            return NULL;
+        p = (size_t)(nul - b) + 1;
+        if (p + 4 > len)
+            return NULL;
+        unsigned n = b[p] | b[p + 1] << 8 | b[p + 2] << 16 | (unsigned)b[p + 3] << 24;
+        p += 4;
+        if (n > len - p)
+            return NULL;
+        if (!strcmp(name, want)) {
+            if (type)
+                *type = ty;
+            if (size)
+                *size = n;
+            return b + p;
+        }
+        p += n;
+    }
+    return NULL;
+}

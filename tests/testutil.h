@@ -26,6 +26,15 @@ int tu_write_file(const char *path, const void *data, size_t len);
 /* 1 if the file exists. */
 int tu_exists(const char *path);
 
+/* An attribute of an OpenEXR file's (first) header, found by walking the
+ * bytes as the file layout defines them (magic, version, then "name\0
+ * type\0 size value" up to an empty name), so tests do not rest on the
+ * library that wrote the file.  Returns the value's bytes within the file
+ * (type and size through the pointers) or NULL: not an EXR, truncated, or
+ * no such attribute. */
+const unsigned char *tu_exr_attr(const unsigned char *file, size_t len, const char *name,
+                                 const char **type, unsigned *size);
+
 /* A growing list of malloc'd strings. */
 typedef struct tu_list {
     char **v;

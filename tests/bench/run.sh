@@ -62,21 +62,16 @@ if [ -x "$B/bench/torus_rib" ] && [ -x "$BIN/reyes" ]; then
     mkdir -p "$D"
     "$B/bench/torus_rib" > "$D/torus.rib"
     echo "== renderer: displaced torus, 1920x1080, 4x4 samples"
-    # Runs "1" and "2" are the benchmark.  "1*" and "2*" keep OpenImageIO
-    # from loading while the buckets render (REYES_NO_PRELOAD: it loads when
-    # the image is written, inside output_s), to show how the bucket loop
-    # itself scales: the library's load is some 0.4 s of CPU that otherwise
-    # competes with the second thread.  The four runs go round three times
-    # and each keeps its fastest: wall times on a shared VM swing by up to
-    # 2x, and the slow runs are the machine, not the renderer.
-    REPS=${REYES_BENCH_REPS:-3}
+    # The image is EXR, written through OpenEXRCore, so OpenImageIO (0.4 s
+    # of CPU and ~120 MB to load) is never loaded.  The two runs go round
+    # five times and each keeps its fastest: wall times on a shared VM swing
+    # by up to 2x, and the slow runs are the machine, not the renderer.
+    REPS=${REYES_BENCH_REPS:-5}
     for rep in $(seq "$REPS"); do
-        for run in 1 2 1s 2s; do
-            th=${run%s}
-            np=""
-            [ "$run" != "$th" ] && np=1
+        for run in 1 2; do
+            th=$run
             t0=$(date +%s.%N)
-            if ! (cd "$D" && REYES_NO_PRELOAD=$np "$OLDPWD/$BIN/reyes" render -q --threads $th \
+            if ! (cd "$D" && "$OLDPWD/$BIN/reyes" render -q --threads $th \
                     --stats-json stats$run.json torus.rib); then
                 echo "== renderer FAILED" >&2
                 status=1
@@ -98,22 +93,21 @@ if [ -x "$B/bench/torus_rib" ] && [ -x "$BIN/reyes" ]; then
         done
     done
     printf '%-8s %9s %9s %9s %10s %12s %9s\n' threads wall_s loop_s output_s grids mpolys/s peak_MB
-    for run in 1 2 1s 2s; do
+    for run in 1 2; do
         eval "t=\${wall_$run:-}"
         [ -n "$t" ] || continue
         eval "l=\$loop_$run o=\$out_$run mp=\$mp_$run gr=\$gr_$run rss=\$rss_$run"
         label=$run
-        [ "$run" != "${run%s}" ] && label="${run%s}*"
         awk -v th="$label" -v t="$t" -v l="$l" -v o="$o" -v gr="$gr" -v mp="$mp" -v rss="$rss" \
             'BEGIN { printf "%-8s %9.2f %9.2f %9.2f %10s %12.0f %9.1f\n", th, t, l, o, gr, mp / t, rss / 1048576 }'
     done
     t1=${wall_1:-}
     [ -n "$t1" ] && [ -n "${wall_2:-}" ] && awk -v a="$t1" -v b="$wall_2" \
         'BEGIN { printf "speed-up with 2 threads: %.2fx (target 1.8x)\n", a / b }'
-    [ -n "${loop_1s:-}" ] && [ -n "${loop_2s:-}" ] && awk -v a="$loop_1s" -v b="$loop_2s" \
-        'BEGIN { printf "the bucket loop alone (runs 1* and 2*): %.2fx on 2 threads\n", a / b }'
+    [ -n "${loop_1:-}" ] && [ -n "${loop_2:-}" ] && awk -v a="$loop_1" -v b="$loop_2" \
+        'BEGIN { printf "the frame before output: %.2fx on 2 threads\n", a / b }'
     echo "(fastest of $REPS rounds each; loop_s: the frame from set-up to the last bucket;"
-    echo " output_s: writing the image on one thread, and in runs 1* and 2* loading OpenImageIO too)"
+    echo " output_s: writing the image, compressed on as many threads as render)"
     [ -n "$t1" ] && awk -v a="$t1" \
         'BEGIN { printf "one thread vs Pixie (1.8 s): %.2fx its time (target 0.5x)\n", a / 1.8 }'
     echo

@@ -1,0 +1,178 @@
+/* t_imgout.c: the image writer (imgout.c), for OpenEXR through OpenEXRCore.
+ * SPDX-License-Identifier: Apache-2.0
+ *
+ * Images are written with ry_img_write and read back through OpenImageIO
+ * (ry_img_read), a different library from the one that wrote them; the
+ * header's windows and attributes are read byte by byte (tu_exr_attr).
+ * Pixel values are multiples of 1/1024 below 2, which half floats hold
+ * exactly, so every comparison is exact. */
+#include <criterion/criterion.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "imgout.h"
+#include "testutil.h"
+
+enum { W = 21, H = 37, NCH = 3 };
+
+static float value(int x, int y, int c) { return (float)(x + W * y) / 1024.f + 0.25f * c; }
+
+static char *join(const char *dir, const char *name)
+{
+    size_t n = strlen(dir) + strlen(name) + 2;
+    char *p = malloc(n);
+    snprintf(p, n, "%s/%s", dir, name);
+    return p;
+}
+
+static int32_t le32(const unsigned char *v) { return (int32_t)(v[0] | v[1] << 8 | v[2] << 16 | (uint32_t)v[3] << 24); }
+
+/* Writes the test image as `type` on `threads` threads: channels named out
+ * of alphabetical order (EXR stores them sorted), rows not a multiple of a
+ * chunk, placed at (5, 7) inside a 40 x 50 display window. */
+static void write_and_check(ry_pixtype type, int threads)
+{
+    char *dir = tu_tmpdir("exr");
+    char *path = join(dir, "t.exr");
+    float *px = malloc(sizeof(float) * W * H * NCH);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++)
+            for (int c = 0; c < NCH; c++)
+                px[(y * W + x) * NCH + c] = value(x, y, c);
+    static const char *const names[NCH] = {"u", "t", "s"};
+    static const ry_img_meta meta[] = {{"reyes:test", "hello"}, {"Software", "t_imgout"}};
+    ry_img_spec spec;
+    memset(&spec, 0, sizeof spec);
+    spec.width = W;
+    spec.height = H;
+    spec.nchannels = NCH;
+    spec.full_width = 40;
+    spec.full_height = 50;
+    spec.x_origin = 5;
+    spec.y_origin = 7;
+    spec.channel_names = names;
+    spec.alpha_channel = spec.z_channel = -1;
+    spec.type = type;
+    spec.meta = meta;
+    spec.nmeta = 2;
+    spec.threads = threads;
+    ry_err err;
+    cr_assert_eq(ry_img_write(path, &spec, px, &err), 0, "%s", err.msg);
+
+    int w, h, nch;
+    float *back = NULL;
+    cr_assert_eq(ry_img_read(path, &w, &h, &nch, &back, &err), 0, "%s", err.msg);
+    cr_assert_eq(w, W);
+    cr_assert_eq(h, H);
+    cr_assert_eq(nch, NCH);
+    /* in the file, and so as OpenImageIO reads them: s t u */
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++)
+            for (int c = 0; c < NCH; c++) {
+                float got = back[(y * W + x) * NCH + c], want = value(x, y, NCH - 1 - c);
+                cr_assert_eq(got, want, "pixel %d %d channel %s: %g, wrote %g", x, y,
+                             names[NCH - 1 - c], got, want);
+            }
+
+    size_t len;
+    unsigned char *b = (unsigned char *)tu_read_file(path, &len);
+    cr_assert_not_null(b);
+    const char *ty;
+    unsigned size;
+    const unsigned char *v = tu_exr_attr(b, len, "dataWindow", &ty, &size);
+    cr_assert(v && size == 16);
+    cr_assert_eq(le32(v), 5);
+    cr_assert_eq(le32(v + 4), 7);
+    cr_assert_eq(le32(v + 8), 5 + W - 1);
+    cr_assert_eq(le32(v + 12), 7 + H - 1);
+    v = tu_exr_attr(b, len, "displayWindow", &ty, &size);
+    cr_assert(v && size == 16);
+    cr_assert_eq(le32(v + 8), 39);
+    cr_assert_eq(le32(v + 12), 49);
+    v = tu_exr_attr(b, len, "compression", &ty, &size);
+    cr_assert(v && size == 1);
+    cr_assert_eq(v[0], 3, "compression %d, not ZIP (3)", v[0]);
+    v = tu_exr_attr(b, len, "reyes:test", &ty, &size);
+    cr_assert(v, "the metadata is missing");
+    cr_assert_str_eq(ty, "string");
+    cr_assert(size == 5 && !memcmp(v, "hello", 5));
+    /* channel list: name\0, int32 type (1 half, 2 float), then 12 bytes */
+    v = tu_exr_attr(b, len, "channels", &ty, &size);
+    cr_assert(v);
+    cr_assert_str_eq((const char *)v, "s");
+    cr_assert_eq(le32(v + 2), type == RY_PIX_HALF ? 1 : 2);
+
+    free(b);
+    free(back);
+    free(px);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
+Test(imgout, exr_half_round_trips_pixels_windows_and_metadata) { write_and_check(RY_PIX_HALF, 1); }
+
+Test(imgout, exr_float_on_three_threads_round_trips) { write_and_check(RY_PIX_FLOAT, 3); }
+
+static int fail_second_strip(void *ud, int y0, int nrows, void *buf)
+{
+    (void)ud;
+    memset(buf, 0, (size_t)nrows * 64 * 4 * sizeof(float));
+    return y0 > 0 ? -1 : 0;
+}
+
+Test(imgout, a_failed_exr_write_leaves_no_file)
+{
+    char *dir = tu_tmpdir("exrfail");
+    char *path = join(dir, "never.exr");
+    ry_img_spec spec;
+    memset(&spec, 0, sizeof spec);
+    spec.width = 64;
+    spec.height = 500; /* several strips: the first is written before the failure */
+    spec.nchannels = 4;
+    spec.alpha_channel = 3;
+    spec.z_channel = -1;
+    spec.type = RY_PIX_HALF;
+    spec.threads = 2;
+    ry_err err;
+    int rc = ry_img_write_strips(path, &spec, fail_second_strip, NULL, &err);
+    cr_assert_neq(rc, 0);
+    cr_assert(strstr(err.msg, path), "the message does not name the file: %s", err.msg);
+    char *out = NULL;
+    tu_run(&out, NULL, "ls -A '%s'", dir);
+    cr_assert_str_eq(out, "", "left behind: %s", out);
+    free(out);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
+/* The point of writing EXR without OpenImageIO is never loading it: some
+ * 260 libraries and about 120 MB.  The dynamic loader says what it maps. */
+Test(imgout, an_exr_render_does_not_load_openimageio)
+{
+    char *dir = tu_tmpdir("exrlib");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Format 32 24 1\nPixelSamples 1 1\nWorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n");
+    char *path = join(dir, "s.rib");
+    cr_assert_eq(tu_write_file(path, rib, strlen(rib)), 0);
+    const char *outs[2] = {"o.exr", "o.png"};
+    for (int k = 0; k < 2; k++) {
+        char *err = NULL;
+        int rc = tu_run(NULL, &err, "LD_DEBUG=files %s render -q -o '%s/%s' '%s'", tu_bin("reyes"),
+                        dir, outs[k], path);
+        cr_assert_eq(rc, 0, "%s", err);
+        int loaded = strstr(err, "libOpenImageIO") != NULL;
+        /* the PNG render is the control: it must load the library */
+        cr_assert_eq(loaded, k == 1, "%s: OpenImageIO %s", outs[k],
+                     loaded ? "was loaded" : "was not loaded, so the check sees nothing");
+        free(err);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
