@@ -53,7 +53,8 @@ int ry_img_write(const char *path, const ry_img_spec *spec, const void *pixels, 
 /* Writes in strips of rows, so no copy of the whole image is ever held:
  * fill(ud, y0, nrows, buf) fills rows y0 .. y0+nrows-1 into buf (packed, in
  * the buffer type of ry_img_write) and returns 0.  Same temporary name and
- * rename as ry_img_write. */
+ * rename as ry_img_write.  With spec->threads > 1, fill may be called from
+ * several threads at once, for different rows, each with its own buf. */
 typedef int (*ry_img_fill_fn)(void *ud, int y0, int nrows, void *buf);
 int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
                         ry_err *err);

@@ -9,9 +9,10 @@
  *
  * The file matches what OpenImageIO wrote before: one scanline part, ZIP
  * compression (16 rows a chunk), increasing Y, the data window inside the
- * display window for crops, and the metadata as string attributes.  Chunks
- * are compressed on up to `threads` threads, each writing its chunk when
- * the ones before it are in the file. */
+ * display window for crops, and the metadata as string attributes.  On up
+ * to `threads` threads, each takes the next chunk, fills its rows and
+ * compresses them; chunks reach the file in order (flush_ready).  A thread
+ * holds one chunk's rows, never the image. */
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,21 +22,29 @@
 
 #include "imgout_exr.h"
 
+typedef struct kept {
+    void *bytes;
+    uint64_t n;
+    int ready;
+} kept;
+
 typedef struct exr_job {
     const ry_img_spec *spec;
     exr_context_t ctx;
+    ry_img_fill_fn fill;
+    void *ud;
     int chunk_rows;            /* rows per chunk (16 for ZIP) */
-    const unsigned char *rows; /* the strip: interleaved float rows */
-    int nchunks;               /* chunks in this strip */
-    /* per chunk: where it goes, filled in order on the calling thread */
-    exr_chunk_info_t *info;
-    exr_result_t *rc;
+    int nchunks;
+    exr_chunk_info_t *info;    /* per chunk: where it goes, set up before the threads */
     int *chan_of;              /* EXR channel (sorted by name) -> our channel */
+    struct kept *kept;         /* per chunk: its encoded bytes until written */
+    int ahead;                 /* chunks that may be encoded beyond the written ones */
     pthread_mutex_t lock;
-    pthread_cond_t turn;       /* signalled when a chunk has been written */
-    int next;                  /* next chunk of the strip to encode */
-    int written;               /* chunks of the file written so far */
-    int failed;                /* a chunk failed: the others stop waiting */
+    pthread_cond_t turn;       /* signalled when chunks have been written */
+    int next;                  /* next chunk to take */
+    int written;               /* chunks written so far */
+    exr_result_t rc;           /* the first failure; the others stop waiting */
+    int fill_failed;
 } exr_job;
 
 typedef struct exr_errbuf {
@@ -52,32 +61,66 @@ static void on_error(exr_const_context_t ctx, exr_result_t code, const char *msg
     }
 }
 
-/* Chunks of a scanline file go to it in order.  The library asks this
- * routine to wait when a chunk is ready to be written before the one ahead
- * of it, so chunks are compressed in parallel and written in turn. */
-static exr_result_t wait_turn(exr_encode_pipeline_t *enc)
+/* Chunks of a scanline file go to it in order, but compressing them takes
+ * uneven time (empty rows are quick).  So the library's write step only
+ * keeps the encoded bytes (keep_chunk; its wait-for-turn hook, asked
+ * before every write, has nothing to wait for), and whichever thread
+ * completes the next chunk in order writes every chunk that is ready
+ * (flush_ready): no thread waits for a slow chunk ahead of it. */
+static exr_result_t no_wait(exr_encode_pipeline_t *enc)
 {
-    exr_job *j = enc->encoding_user_data;
-    pthread_mutex_lock(&j->lock);
-    while (!j->failed && j->written != enc->chunk.idx)
-        pthread_cond_wait(&j->turn, &j->lock);
-    int failed = j->failed;
-    pthread_mutex_unlock(&j->lock);
-    return failed ? EXR_ERR_INCORRECT_CHUNK : EXR_ERR_SUCCESS;
+    (void)enc;
+    return EXR_ERR_SUCCESS;
 }
 
-static exr_result_t encode_chunk(exr_job *j, int k, exr_encode_pipeline_t *enc, int *started)
+/* A chunk that does not shrink is kept as packed, which is how readers
+ * tell (packed size == unpacked size) that it is not compressed. */
+static exr_result_t keep_chunk(exr_encode_pipeline_t *enc)
 {
+    kept *k = enc->encoding_user_data;
+    int compressed = enc->compressed_bytes && enc->compressed_bytes < enc->packed_bytes;
+    const void *src = compressed ? enc->compressed_buffer : enc->packed_buffer;
+    size_t n = compressed ? enc->compressed_bytes : enc->packed_bytes;
+    k->bytes = malloc(n ? n : 1);
+    if (!k->bytes)
+        return EXR_ERR_OUT_OF_MEMORY;
+    memcpy(k->bytes, src, n);
+    k->n = n;
+    return EXR_ERR_SUCCESS;
+}
+
+/* With j->lock held: writes the chunks that are ready, in order. */
+static void flush_ready(exr_job *j)
+{
+    while (j->rc == EXR_ERR_SUCCESS && j->written < j->nchunks && j->kept[j->written].ready) {
+        kept *k = &j->kept[j->written];
+        j->rc = exr_write_scanline_chunk(j->ctx, 0, j->info[j->written].start_y, k->bytes, k->n);
+        free(k->bytes);
+        k->bytes = NULL;
+        j->written++;
+    }
+}
+
+/* Fills chunk k's rows into buf, encodes them and writes them in turn. */
+static exr_result_t do_chunk(exr_job *j, int k, unsigned char *buf, exr_encode_pipeline_t *enc,
+                             int *started, int *fill_failed)
+{
+    const ry_img_spec *s = j->spec;
+    int y0 = k * j->chunk_rows;
+    int n = s->height - y0 < j->chunk_rows ? s->height - y0 : j->chunk_rows;
+    if (j->fill(j->ud, y0, n, buf) != 0) {
+        *fill_failed = 1;
+        return EXR_ERR_OUT_OF_MEMORY;
+    }
     exr_result_t rc = *started ? exr_encoding_update(j->ctx, 0, &j->info[k], enc)
                                : exr_encoding_initialize(j->ctx, 0, &j->info[k], enc);
     if (rc != EXR_ERR_SUCCESS)
         return rc;
-    const ry_img_spec *s = j->spec;
+    *started = 1;
     size_t px = (size_t)s->nchannels * sizeof(float);
-    const unsigned char *row = j->rows + (size_t)k * j->chunk_rows * s->width * px;
     for (int c = 0; c < enc->channel_count; c++) {
         exr_coding_channel_info_t *ch = &enc->channels[c];
-        ch->encode_from_ptr = row + (size_t)j->chan_of[c] * sizeof(float);
+        ch->encode_from_ptr = buf + (size_t)j->chan_of[c] * sizeof(float);
         ch->user_pixel_stride = (int32_t)px;
         ch->user_line_stride = (int32_t)(px * s->width);
         ch->user_data_type = EXR_PIXEL_FLOAT;
@@ -87,36 +130,46 @@ static exr_result_t encode_chunk(exr_job *j, int k, exr_encode_pipeline_t *enc, 
     rc = exr_encoding_choose_default_routines(j->ctx, 0, enc);
     if (rc != EXR_ERR_SUCCESS)
         return rc;
-    *started = 1;
-    enc->yield_until_ready_fn = wait_turn;
-    enc->encoding_user_data = j;
-    rc = exr_encoding_run(j->ctx, 0, enc);
-    pthread_mutex_lock(&j->lock);
-    if (rc == EXR_ERR_SUCCESS)
-        j->written = j->info[k].idx + 1;
-    else
-        j->failed = 1;
-    pthread_cond_broadcast(&j->turn);
-    pthread_mutex_unlock(&j->lock);
-    return rc;
+    enc->yield_until_ready_fn = no_wait;
+    enc->write_fn = keep_chunk;
+    enc->encoding_user_data = &j->kept[k];
+    return exr_encoding_run(j->ctx, 0, enc);
 }
 
 static void *encode_worker(void *arg)
 {
     exr_job *j = arg;
+    const ry_img_spec *s = j->spec;
+    unsigned char *buf = malloc((size_t)s->width * s->nchannels * sizeof(float) * j->chunk_rows);
     exr_encode_pipeline_t enc;
     memset(&enc, 0, sizeof enc);
     int started = 0;
     for (;;) {
         pthread_mutex_lock(&j->lock);
-        int k = j->next++;
+        /* bounded: never more than `ahead` chunks kept unwritten */
+        while (j->rc == EXR_ERR_SUCCESS && j->next < j->nchunks && j->next >= j->written + j->ahead)
+            pthread_cond_wait(&j->turn, &j->lock);
+        int k = j->rc == EXR_ERR_SUCCESS ? j->next++ : j->nchunks;
         pthread_mutex_unlock(&j->lock);
         if (k >= j->nchunks)
             break;
-        j->rc[k] = encode_chunk(j, k, &enc, &started);
+        int fill_failed = 0;
+        exr_result_t rc = buf ? do_chunk(j, k, buf, &enc, &started, &fill_failed)
+                              : EXR_ERR_OUT_OF_MEMORY;
+        pthread_mutex_lock(&j->lock);
+        if (rc == EXR_ERR_SUCCESS) {
+            j->kept[k].ready = 1;
+            flush_ready(j);
+        } else if (j->rc == EXR_ERR_SUCCESS) {
+            j->rc = rc;
+            j->fill_failed = fill_failed;
+        }
+        pthread_cond_broadcast(&j->turn);
+        pthread_mutex_unlock(&j->lock);
     }
     if (started)
         exr_encoding_destroy(j->ctx, &enc);
+    free(buf);
     return NULL;
 }
 
@@ -203,40 +256,24 @@ int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec
         snprintf(eb.msg, sizeof eb.msg, "channel names must be distinct");
         rc = EXR_ERR_INVALID_ARGUMENT;
     }
-    /* Strips of whole chunks, a few per thread: enough to keep the threads
-     * busy, never the whole image. */
     if (threads < 1)
         threads = 1;
-    if (threads > 16)
-        threads = 16;
-    int strip_chunks = 4 * threads;
-    int strip = strip_chunks * chunk_rows;
-    size_t rowbytes = (size_t)spec->width * spec->nchannels * sizeof(float);
-    unsigned char *buf = rc == EXR_ERR_SUCCESS ? malloc(rowbytes * strip) : NULL;
-    exr_chunk_info_t *info = calloc((size_t)strip_chunks, sizeof *info);
-    exr_result_t *crc = calloc((size_t)strip_chunks, sizeof *crc);
-    int failed_fill = 0;
-    if (rc == EXR_ERR_SUCCESS && (!buf || !info || !crc))
+    if (threads > 64)
+        threads = 64;
+    exr_job j = {.spec = spec, .ctx = ctx, .fill = fill, .ud = ud, .chunk_rows = chunk_rows,
+                 .chan_of = chan_of};
+    j.nchunks = (spec->height + chunk_rows - 1) / chunk_rows;
+    j.ahead = 4 * threads;
+    j.info = rc == EXR_ERR_SUCCESS ? calloc((size_t)j.nchunks, sizeof *j.info) : NULL;
+    j.kept = rc == EXR_ERR_SUCCESS ? calloc((size_t)j.nchunks, sizeof *j.kept) : NULL;
+    if (rc == EXR_ERR_SUCCESS && (!j.info || !j.kept))
         rc = EXR_ERR_OUT_OF_MEMORY;
-    exr_job j = {.spec = spec, .ctx = ctx, .chunk_rows = chunk_rows, .rows = buf,
-                 .info = info, .rc = crc, .chan_of = chan_of};
-    pthread_mutex_init(&j.lock, NULL);
-    pthread_cond_init(&j.turn, NULL);
-    for (int y0 = 0; rc == EXR_ERR_SUCCESS && y0 < spec->height; y0 += strip) {
-        int n = spec->height - y0 < strip ? spec->height - y0 : strip;
-        if (fill(ud, y0, n, buf) != 0) {
-            failed_fill = 1;
-            rc = EXR_ERR_OUT_OF_MEMORY;
-            break;
-        }
-        j.nchunks = (n + chunk_rows - 1) / chunk_rows;
-        j.next = 0;
-        for (int k = 0; rc == EXR_ERR_SUCCESS && k < j.nchunks; k++)
-            rc = exr_write_scanline_chunk_info(ctx, 0, spec->y_origin + y0 + k * chunk_rows,
-                                               &info[k]);
-        if (rc != EXR_ERR_SUCCESS)
-            break;
-        pthread_t tid[16];
+    for (int k = 0; rc == EXR_ERR_SUCCESS && k < j.nchunks; k++)
+        rc = exr_write_scanline_chunk_info(ctx, 0, spec->y_origin + k * chunk_rows, &j.info[k]);
+    if (rc == EXR_ERR_SUCCESS) {
+        pthread_mutex_init(&j.lock, NULL);
+        pthread_cond_init(&j.turn, NULL);
+        pthread_t tid[64];
         int started = 0;
         int want = threads < j.nchunks ? threads : j.nchunks;
         for (; started < want - 1; started++)
@@ -245,18 +282,18 @@ int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec
         encode_worker(&j); /* this thread works too */
         for (int t = 0; t < started; t++)
             pthread_join(tid[t], NULL);
-        for (int k = 0; rc == EXR_ERR_SUCCESS && k < j.nchunks; k++)
-            rc = crc[k];
+        pthread_cond_destroy(&j.turn);
+        pthread_mutex_destroy(&j.lock);
+        rc = j.rc;
     }
-    pthread_cond_destroy(&j.turn);
-    pthread_mutex_destroy(&j.lock);
-    free(buf);
-    free(info);
-    free(crc);
+    for (int k = 0; j.kept && k < j.nchunks; k++)
+        free(j.kept[k].bytes); /* chunks encoded but not written after a failure */
+    free(j.info);
+    free(j.kept);
     exr_result_t frc = exr_finish(&ctx);
     if (rc == EXR_ERR_SUCCESS)
         rc = frc;
-    if (failed_fill)
+    if (j.fill_failed)
         return ry_errf(err, RY_ENOMEM, "%s: could not prepare the image rows", path);
     if (rc != EXR_ERR_SUCCESS)
         return ry_errf(err, RY_EIO, "%s: write failed: %s", path,

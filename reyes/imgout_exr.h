@@ -7,8 +7,8 @@
 #include "imgout.h"
 
 /* Writes spec's image to out_path (path names the image in messages),
- * filling rows through fill as ry_img_write_strips does and compressing on
- * up to `threads` threads.  The pixels are float in the buffer; spec->type
+ * filling rows through fill as ry_img_write_strips does (concurrently when
+ * threads > 1) and compressing on up to `threads` threads.  The pixels are float in the buffer; spec->type
  * (RY_PIX_HALF or RY_PIX_FLOAT) is the type in the file. */
 int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec,
                  ry_img_fill_fn fill, void *ud, int threads, ry_err *err);

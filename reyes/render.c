@@ -95,8 +95,11 @@ typedef struct frame {
     ry_progress progress;
 } frame;
 
+/* Aligned to a cache line, as workers sit side by side in one array: a
+ * worker's counters, written all the time, must not share a line with
+ * the next worker's fields. */
 typedef struct worker {
-    frame *f;
+    _Alignas(64) frame *f;
     ry_shade_ctx ctx;
     ry_samples *samples;
     ry_pixels px;
@@ -1114,7 +1117,9 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
         if (nt > nb)
             nt = nb;
         stats->threads = nt;
-        worker *ws = calloc((size_t)nt, sizeof *ws);
+        worker *ws = aligned_alloc(_Alignof(worker), (size_t)nt * sizeof *ws);
+        if (ws)
+            memset(ws, 0, (size_t)nt * sizeof *ws);
         pthread_t *th = calloc((size_t)nt, sizeof *th);
         if (!ws || !th)
             rc = ry_errf(err, RY_ENOMEM, "out of memory");
