@@ -121,8 +121,9 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
         ry_framebuf_free(fb);
         return ry_errf(err, RY_ENOMEM, "out of memory for a %dx%d frame buffer", fb->w, fb->h);
     }
-    /* every pixel is written by its bucket; cleared anyway so that a
-     * failed render never shows stale memory */
+    /* Cleared to what a bucket with no hits filters to (render.c then
+     * skips such buckets), which also means a failed render never shows
+     * stale memory. */
     memset(fb->rgba, 0, np * 4 * sizeof *fb->rgba);
     if (fb->aov)
         memset(fb->aov, 0, np * fb->naov * sizeof *fb->aov);

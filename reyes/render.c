@@ -714,19 +714,28 @@ static void render_bucket(worker *w, int b)
     int x0 = f->cam.x0 + bx * f->bw, y0 = f->cam.y0 + by * f->bh;
     int x1 = x0 + f->bw < f->cam.x1 ? x0 + f->bw : f->cam.x1;
     int y1 = y0 + f->bh < f->cam.y1 ? y0 + f->bh : f->cam.y1;
-    if (ry_samples_begin_for(w->samples, x0, y0, x1 - x0, y1 - y0)) {
-        fail(f, RY_ENOMEM, "out of memory for bucket samples");
-        return;
-    }
     w->st.samples += (long)(x1 - x0) * (y1 - y0) * f->hcfg.xs * f->hcfg.ys;
     for (int k = 0; k < f->nbroots[b]; k++) {
         gnode *n = root_node(w, f->broots[b][k]);
         if (n)
             collect(w, bx, by, n);
     }
+    /* A bucket that nothing reaches, or where nothing hits a sample,
+     * filters to exactly what the frame buffer was cleared to (colour,
+     * alpha and AOVs 0, depth +inf): its samples are never made, let alone
+     * filtered.  On the torus most of the frame is such buckets. */
+    if (w->nleaves == 0)
+        goto done;
+    if (ry_samples_begin_for(w->samples, x0, y0, x1 - x0, y1 - y0)) {
+        fail(f, RY_ENOMEM, "out of memory for bucket samples");
+        return;
+    }
+    long hits = w->st.sample_hits;
     hide_leaves(w);
     if (atomic_load(&f->failed))
         return;
+    if (w->st.sample_hits == hits)
+        goto done;
     double t0 = ry_now();
     w->px.x0 = x0;
     w->px.y0 = y0;
@@ -738,6 +747,7 @@ static void render_bucket(worker *w, int b)
     }
     ry_framebuf_put(&f->fb, &w->px);
     w->st.t[RY_T_FILTER] += ry_now() - t0;
+done:
     w->st.buckets++;
     ry_progress_step(&f->progress);
 }

@@ -455,6 +455,49 @@ Test(hider, begin_for_filters_the_same_pixels)
     }
 }
 
+/* render.c skips buckets where nothing hit a sample and leaves the frame
+ * buffer as ry_framebuf_init cleared it: colour, alpha and AOVs +0, depth
+ * +inf.  That is only right if filtering no hits gives exactly those bits,
+ * for every filter (negative lobes included: -0 would differ) and every
+ * depth filter. */
+Test(hider, no_hits_filter_to_the_cleared_frame_buffer)
+{
+    static const ry_pixfilter_kind kinds[] = {RY_PF_BOX, RY_PF_TRIANGLE, RY_PF_GAUSSIAN,
+                                              RY_PF_CATMULLROM, RY_PF_MITCHELL,
+                                              RY_PF_BLACKMANHARRIS, RY_PF_SINC};
+    static const int depths[] = {RY_DEPTH_MIN, RY_DEPTH_MAX, RY_DEPTH_AVERAGE, RY_DEPTH_MIDPOINT};
+    static const uint8_t nearest[2] = {0, 1};
+    for (int k = 0; k < 7; k++)
+        for (int d = 0; d < 4; d++) {
+            setup S;
+            begin(&S, 3, 2, 1, kinds[k], 4, 7, 5);
+            S.cfg.depthfilter = depths[d];
+            S.cfg.naov = 2;
+            start(&S);
+            int np = 7 * 5;
+            for (int i = 0; i < 4 * np; i++)
+                S.px.rgba[i] = 7.0f; /* anything the filter must overwrite */
+            for (int i = 0; i < np; i++)
+                S.px.z[i] = 7.0f;
+            for (int i = 0; i < 2 * np; i++)
+                S.px.aov[i] = 7.0f;
+            finish(&S, nearest);
+            static const float zero[4] = {0, 0, 0, 0};
+            for (int i = 0; i < np; i++) {
+                cr_assert_eq(memcmp(&S.px.rgba[4 * i], zero, sizeof zero), 0,
+                             "filter %d depth %d pixel %d: colour %g %g %g %g, not +0", k, d, i,
+                             S.px.rgba[4 * i], S.px.rgba[4 * i + 1], S.px.rgba[4 * i + 2],
+                             S.px.rgba[4 * i + 3]);
+                cr_assert(S.px.z[i] == INFINITY, "filter %d depth %d pixel %d: z %g", k, d, i,
+                          S.px.z[i]);
+                cr_assert_eq(memcmp(&S.px.aov[2 * i], zero, 2 * sizeof(float)), 0,
+                             "filter %d depth %d pixel %d: AOVs %g %g, not +0", k, d, i,
+                             S.px.aov[2 * i], S.px.aov[2 * i + 1]);
+            }
+            done(&S);
+        }
+}
+
 Test(hider, edge_coverage_within_the_stratification_bound)
 {
     /* 8 x 8 jittered samples, box filter: a micropolygon that covers x < f
