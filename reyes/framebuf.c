@@ -9,6 +9,7 @@
 
 #include <ctype.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -77,22 +78,24 @@ static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
     return 0;
 }
 
-/* A pixel plane: tens of megabytes for a film frame, first touched bucket
- * by bucket.  Huge pages, where the kernel gives them on request, turn
- * thousands of page faults into a few dozen. */
+/* A pixel plane, zeroed: tens of megabytes for a film frame, first
+ * touched bucket by bucket, and buckets with nothing in them never touch
+ * theirs.  calloc hands out fresh (already zero) pages without writing
+ * them, so untouched parts of the frame cost nothing; huge pages, where
+ * the kernel gives them on request, turn thousands of page faults in the
+ * touched parts into a few dozen. */
 static void *plane_alloc(size_t bytes)
 {
+    void *p = calloc(1, bytes);
 #ifdef MADV_HUGEPAGE
-    if (bytes >= ((size_t)4 << 20)) {
-        void *p = NULL;
-        size_t huge = (size_t)2 << 20;
-        if (posix_memalign(&p, huge, (bytes + huge - 1) / huge * huge) != 0)
-            return NULL;
-        madvise(p, bytes, MADV_HUGEPAGE); /* advice only: fine if refused */
-        return p;
+    size_t huge = (size_t)2 << 20;
+    if (p && bytes >= 2 * huge) {
+        uintptr_t lo = ((uintptr_t)p + huge - 1) / huge * huge;
+        uintptr_t hi = ((uintptr_t)p + bytes) / huge * huge;
+        madvise((void *)lo, hi - lo, MADV_HUGEPAGE); /* advice only: fine if refused */
     }
 #endif
-    return malloc(bytes);
+    return p;
 }
 
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, ry_log *log,
@@ -121,12 +124,9 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
         ry_framebuf_free(fb);
         return ry_errf(err, RY_ENOMEM, "out of memory for a %dx%d frame buffer", fb->w, fb->h);
     }
-    /* Cleared to what a bucket with no hits filters to (render.c then
-     * skips such buckets), which also means a failed render never shows
-     * stale memory. */
-    memset(fb->rgba, 0, np * 4 * sizeof *fb->rgba);
-    if (fb->aov)
-        memset(fb->aov, 0, np * fb->naov * sizeof *fb->aov);
+    /* Cleared (colour and AOVs by plane_alloc) to what a bucket with no
+     * hits filters to: render.c skips such buckets.  A failed render never
+     * shows stale memory either. */
     for (size_t i = 0; fb->z && i < np; i++)
         fb->z[i] = INFINITY;
     return 0;
