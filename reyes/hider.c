@@ -394,6 +394,7 @@ typedef int v4i __attribute__((vector_size(16)));
 static inline unsigned covers4(const tri_setup *t, v4 x, v4 y)
 {
     v4i in = {-1, -1, -1, -1};
+#pragma GCC unroll 3
     for (int k = 0; k < 3; k++) {
         v4 e = t->A[k] * x + t->B[k] * y + t->C[k];
         v4i ok = e > 0;
@@ -401,8 +402,12 @@ static inline unsigned covers4(const tri_setup *t, v4 x, v4 y)
             ok |= e == 0;
         in &= ok;
     }
+#ifdef __SSE__
+    return (unsigned)__builtin_ia32_movmskps((v4)in); /* lane sign bits: 1 instruction */
+#else
     return (unsigned)(in[0] & 1) | (unsigned)(in[1] & 2) | (unsigned)(in[2] & 4) |
            (unsigned)(in[3] & 8);
+#endif
 }
 
 static inline void edges(const tri_setup *t, float x, float y, float e[3])
@@ -542,6 +547,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     float thr = s->cfg.othreshold;
     const ry_vec3 *R = g->R;
     int tx0 = sw, tx1 = -1, ty0 = s->sh, ty1 = -1; /* lattice cells tested */
+
     for (int j = 0; j < g->nv; j++) {
         /* skip rows of micropolygons wholly above or below the region */
         if (g->row_y && (g->row_y[2 * j + 1] < by0 || g->row_y[2 * j] >= by1))
@@ -605,21 +611,25 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                         memcpy(&y, &sy[gx0 + col], sizeof y);
                         unsigned lanes = ncol - col >= 4 ? 15u : (1u << (ncol - col)) - 1;
                         unsigned c1 = t1.ok ? covers4(&t1, x, y) & lanes : 0;
-                        unsigned c2 = t2.ok ? covers4(&t2, x, y) & lanes & ~c1 : 0;
+                        unsigned c2 = t2.ok && c1 != lanes ? covers4(&t2, x, y) & lanes & ~c1 : 0;
                         in1 |= (uint64_t)c1 << (bit + col);
                         in2 |= (uint64_t)c2 << (bit + col);
                     }
                 }
-                for (uint64_t any = in1 | in2; any; any &= any - 1) {
-                    int cell = __builtin_ctzll(any);
-                    int k = (gy0 + cell / ncol) * sw + gx0 + cell % ncol;
-                    const tri_setup *t = (in1 >> cell) & 1 ? &t1 : &t2;
-                    float e[3];
-                    edges(t, s->sx[k], s->sy[k], e);
-                    if (fast)
-                        hits += hit_opaque(s, g, k, t, e, unit);
-                    else
-                        hits += hit(s, g, k, t, e, ia, opaque);
+                /* row by row, so a cell's sample needs no division */
+                uint64_t any = in1 | in2, row_bits = (1ull << ncol) - 1;
+                for (int gy = gy0, bit = 0; bit < 64 && (any >> bit); gy++, bit += ncol) {
+                    const int base = gy * sw + gx0;
+                    for (unsigned m = (unsigned)((any >> bit) & row_bits); m; m &= m - 1) {
+                        int col = __builtin_ctz(m), k = base + col;
+                        const tri_setup *t = (in1 >> (bit + col)) & 1 ? &t1 : &t2;
+                        float e[3];
+                        edges(t, s->sx[k], s->sy[k], e);
+                        if (fast)
+                            hits += hit_opaque(s, g, k, t, e, unit);
+                        else
+                            hits += hit(s, g, k, t, e, ia, opaque);
+                    }
                 }
                 continue;
             }
