@@ -260,7 +260,13 @@ int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
                 u[j * TEST + i] = p->u0 + (p->u1 - p->u0) * i / (TEST - 1);
                 v[j * TEST + i] = p->v0 + (p->v1 - p->v0) * j / (TEST - 1);
             }
-        int rc = o->ops->eval(o, p->face, TEST * TEST, u, v, P, NULL, NULL);
+        /* a lattice: separable evaluation, where the geometry has it, costs
+         * a tenth of sixteen single points */
+        float rows[TEST];
+        for (int j = 0; j < TEST; j++)
+            rows[j] = v[j * TEST];
+        int rc = o->ops->eval_grid ? o->ops->eval_grid(o, p->face, TEST - 1, TEST - 1, u, rows, P, NULL, NULL)
+                                   : o->ops->eval(o, p->face, TEST * TEST, u, v, P, NULL, NULL);
         if (rc)
             return rc;
         for (int k = 0; k < TEST * TEST; k++) {
