@@ -614,21 +614,56 @@ static int hull_patch(const ry_osd *o, const Handle &h, double u0, double u1, do
         static const double id2[4] = {1, 0, 0, 1}; /* a bilinear patch: its corners */
         int deg = t == Far::PatchDescriptor::REGULAR ? 3 : 1;
         const double *m = deg == 3 ? &o->bez3[0][0] : id2;
-        for (int j = 0; j <= deg; j++)
-            for (int i = 0; i <= deg; i++) {
-                eval_patch(o, h, u0 + (u1 - u0) * i / deg, v0 + (v1 - v0) * j / deg, 0, e);
-                for (int c = 0; c < 3; c++)
-                    val[j * (deg + 1) + i][c] = e[0][c];
+        if (deg == 3 && o->table->GetPatchVertices(h).size() == 16) {
+            /* separably, as eval_grid_patch does: the u basis once per
+             * column, the v basis once per row (a fifth of the work of
+             * sixteen single points) */
+            Far::ConstIndexArray idx = o->table->GetPatchVertices(h);
+            double inv = (double)(1.0f / pp.GetParamFraction()), su = pp.GetU(), sv = pp.GetV();
+            int bnd = pp.GetBoundary();
+            double wu[4][4], wv[4][4], dummy[4], q[4][4][3];
+            for (int i = 0; i < 4; i++) {
+                bspline((u0 + (u1 - u0) * i / 3) * inv - su, wu[i], dummy, bnd & 8, bnd & 2);
+                bspline((v0 + (v1 - v0) * i / 3) * inv - sv, wv[i], dummy, bnd & 1, bnd & 4);
             }
-        for (int a = 0; a <= deg; a++)
-            for (int b = 0; b <= deg; b++, n++) {
-                double s[3] = {0, 0, 0};
-                for (int j = 0; j <= deg; j++)
-                    for (int i = 0; i <= deg; i++) {
-                        double w = m[b * (deg + 1) + i] * m[a * (deg + 1) + j];
-                        for (int c = 0; c < 3; c++)
-                            s[c] += w * val[j * (deg + 1) + i][c];
+            for (int r = 0; r < 4; r++)
+                for (int i = 0; i < 4; i++)
+                    for (int c = 0; c < 3; c++) {
+                        double a = 0;
+                        for (int k = 0; k < 4; k++)
+                            a += wu[i][k] * o->cv[idx[4 * r + k]].p[c];
+                        q[r][i][c] = a;
                     }
+            for (int j = 0; j < 4; j++)
+                for (int i = 0; i < 4; i++)
+                    for (int c = 0; c < 3; c++)
+                        val[4 * j + i][c] = wv[j][0] * q[0][i][c] + wv[j][1] * q[1][i][c] +
+                                            wv[j][2] * q[2][i][c] + wv[j][3] * q[3][i][c];
+        } else {
+            for (int j = 0; j <= deg; j++)
+                for (int i = 0; i <= deg; i++) {
+                    eval_patch(o, h, u0 + (u1 - u0) * i / deg, v0 + (v1 - v0) * j / deg, 0, e);
+                    for (int c = 0; c < 3; c++)
+                        val[j * (deg + 1) + i][c] = e[0][c];
+                }
+        }
+        /* the net: m applied along u, then along v */
+        int w = deg + 1;
+        double tmp[16][3];
+        for (int j = 0; j < w; j++)
+            for (int b = 0; b < w; b++)
+                for (int c = 0; c < 3; c++) {
+                    double a = 0;
+                    for (int i = 0; i < w; i++)
+                        a += m[b * w + i] * val[j * w + i][c];
+                    tmp[j * w + b][c] = a;
+                }
+        for (int a = 0; a < w; a++)
+            for (int b = 0; b < w; b++, n++) {
+                double s[3] = {0, 0, 0};
+                for (int j = 0; j < w; j++)
+                    for (int c = 0; c < 3; c++)
+                        s[c] += m[a * w + j] * tmp[j * w + b][c];
                 if (at + n < maxpts)
                     for (int c = 0; c < 3; c++)
                         pts[3 * (at + n) + c] = (float)s[c];
