@@ -271,6 +271,16 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
     int nch = d->nch;
     ry_quantize q = d->q;
     float gain = opt->exposure_gain, gamma = opt->exposure_gamma;
+    /* The usual EXR display, "rgba" with no exposure: the frame buffer's
+     * own rows, as they are. */
+    int as_stored = (d->type == RY_PIX_FLOAT || d->type == RY_PIX_HALF) && nch == 4 &&
+                    gain == 1 && gamma == 1;
+    for (int c = 0; c < nch && as_stored; c++)
+        as_stored = c < 3 ? ch[c].kind == 0 && ch[c].index == c : ch[c].kind == 1;
+    if (as_stored) {
+        memcpy(buf, &fb->rgba[(size_t)y0 * fb->w * 4], (size_t)nrows * fb->w * 4 * sizeof(float));
+        return 0;
+    }
     for (int y = y0; y < y0 + nrows; y++)
         for (int x = 0; x < fb->w; x++) {
             size_t i = (size_t)y * fb->w + x;
