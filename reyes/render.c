@@ -54,6 +54,7 @@ typedef struct gnode {
     ry_plan plan;
     ry_prim kid[2];     /* split nodes: the halves and their bounds */
     ry_rbound kidb[2];
+    int kidr[2][4];     /* the buckets each half's bound reaches (bucket_range), kept */
     _Atomic(struct gnode *) kidn[2]; /* the halves' nodes once found (kid_node) */
     ry_mpgrid mp;       /* diced nodes: what the hider needs, once made */
     void *mem;          /* one block holding mp's arrays; NULL until made */
@@ -152,13 +153,6 @@ static void bucket_range(const frame *f, const ry_rbound *b, int r[4])
     r[1] = (int)(bx1 >= f->nbx ? f->nbx - 1 : bx1);
     r[2] = (int)(by0 < 0 ? 0 : by0);
     r[3] = (int)(by1 >= f->nby ? f->nby - 1 : by1);
-}
-
-static int bucket_touches(const frame *f, int bx, int by, const ry_rbound *b)
-{
-    int r[4];
-    bucket_range(f, b, r);
-    return bx >= r[0] && bx <= r[1] && by >= r[2] && by <= r[3];
 }
 
 static int bucket_count(const frame *f, const ry_rbound *b)
@@ -425,6 +419,14 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                 kb->y0 = fmaxf(kb->y0, b->y0); kb->y1 = fminf(kb->y1, b->y1);
             }
         }
+        /* every bucket that reaches this node asks which halves it
+         * reaches: answered once here (four divisions each) */
+        for (int k = 0; k < 2; k++) {
+            int r[4];
+            bucket_range(f, &n->kidb[k], r);
+            for (int c = 0; c < 4; c++)
+                n->kidr[k][c] = r[c];
+        }
     } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
         char key[64];
         snprintf(key, sizeof key, "eyesplit:%d", p->obj);
@@ -662,7 +664,8 @@ static void collect(worker *w, int bx, int by, gnode *n)
     }
     if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
         for (int k = 0; k < 2; k++) {
-            if (!bucket_touches(f, bx, by, &n->kidb[k]))
+            const int *r = n->kidr[k];
+            if (bx < r[0] || bx > r[1] || by < r[2] || by > r[3])
                 continue;
             gnode *kid = kid_node(w, n, k);
             if (kid)
