@@ -57,7 +57,8 @@ typedef struct gnode {
     int kidr[2][4];     /* the buckets each half's bound reaches (bucket_range), kept */
     _Atomic(struct gnode *) kidn[2]; /* the halves' nodes once found (kid_node) */
     ry_mpgrid mp;       /* diced nodes: what the hider needs, once made */
-    void *mem;          /* one block holding mp's arrays; NULL until made */
+    _Atomic(void *) mem; /* one block holding mp's arrays; NULL until made (make_grid
+                          * reads it without the lock) */
     size_t bytes;
 } gnode;
 
@@ -82,7 +83,9 @@ typedef struct frame {
     int *nbroots;
     gnode **table;
     size_t tmask;
-    pthread_mutex_t locks[NLOCKS];
+    /* a line each: neighbouring locks guard unrelated nodes, and threads
+     * taking them must not bounce one line between cores */
+    struct { pthread_mutex_t mu; char pad[64 - sizeof(pthread_mutex_t) % 64]; } locks[NLOCKS];
     ry_hider_cfg hcfg;
     ry_pixfilter_kind pf;
     float fw, fh;
@@ -209,7 +212,7 @@ static void cache_release(frame *f, gnode *n)
 {
     if (atomic_fetch_sub(&n->refs, 1) > 1)
         return;
-    pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS];
+    pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS].mu;
     pthread_mutex_lock(mu);
     void *mem = n->mem;
     size_t bytes = n->bytes;
@@ -445,7 +448,7 @@ static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
 {
     frame *f = w->f;
     uint64_t h = node_hash(p);
-    pthread_mutex_t *mu = &f->locks[h % NLOCKS];
+    pthread_mutex_t *mu = &f->locks[h % NLOCKS].mu;
     pthread_mutex_lock(mu);
     gnode *n = cache_find(f, p, h);
     pthread_mutex_unlock(mu);
@@ -579,11 +582,11 @@ static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
 static int make_grid(worker *w, gnode *n)
 {
     frame *f = w->f;
-    pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS];
-    pthread_mutex_lock(mu);
-    int have = n->mem != NULL;
-    pthread_mutex_unlock(mu);
-    if (have)
+    pthread_mutex_t *mu = &f->locks[n->hash % NLOCKS].mu;
+    /* Without the lock: a grid once installed (released below, with mp
+     * written first) stays until this bucket's own visit is released, so
+     * seeing it here is enough. */
+    if (atomic_load_explicit(&n->mem, memory_order_acquire))
         return 1;
     /* key and plan never change once the node is published; the rest of
      * it belongs to whoever installs the grid */
@@ -602,10 +605,11 @@ static int make_grid(worker *w, gnode *n)
     }
     pthread_mutex_lock(mu);
     int installed = 0;
-    if (!n->mem) {
+    if (!atomic_load_explicit(&n->mem, memory_order_relaxed)) {
         n->mp = tmp.mp;
-        n->mem = tmp.mem;
         n->bytes = tmp.bytes;
+        atomic_store_explicit(&n->mem, atomic_load_explicit(&tmp.mem, memory_order_relaxed),
+                              memory_order_release);
         installed = 1;
     }
     pthread_mutex_unlock(mu);
@@ -1000,7 +1004,7 @@ static void frame_release(frame *f)
         free(f->table);
     }
     for (int k = 0; k < NLOCKS; k++)
-        pthread_mutex_destroy(&f->locks[k]);
+        pthread_mutex_destroy(&f->locks[k].mu);
     pthread_mutex_destroy(&f->err_mu);
     if (f->broots) {
         for (int b = 0; b < f->nbx * f->nby; b++)
@@ -1052,7 +1056,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     if (!f)
         return ry_errf(err, RY_ENOMEM, "out of memory");
     for (int k = 0; k < NLOCKS; k++)
-        pthread_mutex_init(&f->locks[k], NULL);
+        pthread_mutex_init(&f->locks[k].mu, NULL);
     pthread_mutex_init(&f->err_mu, NULL);
     f->scene = scene;
     f->ro = ro;
