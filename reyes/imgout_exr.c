@@ -101,7 +101,8 @@ static void flush_ready(exr_job *j)
     }
 }
 
-/* Fills chunk k's rows into buf, encodes them and writes them in turn. */
+/* Fills chunk k's rows into buf and encodes them into j->kept[k], which
+ * flush_ready writes once the chunks before it are out. */
 static exr_result_t do_chunk(exr_job *j, int k, unsigned char *buf, exr_encode_pipeline_t *enc,
                              int *started, int *fill_failed)
 {
