@@ -375,6 +375,7 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     spec.nmeta = nmeta;
     spec.format = fmt;
     spec.threads = threads;
+    spec.compression = ry_param_string(&d->params, "compression", NULL);
     return ry_img_write_strips(name, &spec, fill_rows, &dr, err);
 }
 
@@ -385,6 +386,21 @@ int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_o
         const char *name = d == 0 && primary_override ? primary_override : disp->name;
         if (name && *name && ry_img_needs_library(name, format_of(disp, name)))
             return 1;
+    }
+    return 0;
+}
+
+int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override, ry_err *err)
+{
+    for (int d = 0; d < opt->ndisplays; d++) {
+        const ry_display *disp = &opt->displays[d];
+        const char *name = d == 0 && primary_override ? primary_override : disp->name;
+        if (!name || !*name)
+            continue;
+        int rc = ry_img_check_compression(name, format_of(disp, name),
+                                          ry_param_string(&disp->params, "compression", NULL), err);
+        if (rc)
+            return rc;
     }
     return 0;
 }

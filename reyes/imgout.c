@@ -120,6 +120,18 @@ int ry_img_needs_library(const char *path, const char *format)
     return !is_exr(path, format);
 }
 
+int ry_img_check_compression(const char *path, const char *format, const char *compression,
+                             ry_err *err)
+{
+    int c = compression && is_exr(path, format) ? ry_exr_compression(compression) : 0;
+    if (c >= 0)
+        return 0;
+    return ry_errf(err, RY_EINVAL,
+                   "%s: %s OpenEXR compression \"%s\" (this build writes none, rle, zips, zip, "
+                   "piz, pxr24, b44 and b44a)", path, c == -2 ? "cannot write the" : "unknown",
+                   compression);
+}
+
 int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
                         ry_err *err)
 {

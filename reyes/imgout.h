@@ -42,6 +42,7 @@ typedef struct ry_img_spec {
     int nmeta;
     const char *format;               /* OIIO format name, NULL = from the file extension */
     int threads;                      /* threads that may compress (0 = 1) */
+    const char *compression;          /* NULL = the format's default (EXR: zip) */
 } ry_img_spec;
 
 /* Writes pixels (interleaved, rows top to bottom, nchannels each).  The
@@ -70,6 +71,13 @@ void ry_img_preload(void);
 /* Whether writing `path` as `format` (NULL = from the extension, as in
  * ry_img_spec) loads OpenImageIO. */
 int ry_img_needs_library(const char *path, const char *format);
+
+/* Whether `compression` names a compression of that format: for OpenEXR
+ * one of none rle zips zip piz pxr24 b44 b44a (0, or an error naming path
+ * and listing them; the DWA ones OpenEXRCore 3.1 cannot write); other
+ * formats' names are OpenImageIO's to judge when it writes. */
+int ry_img_check_compression(const char *path, const char *format, const char *compression,
+                             ry_err *err);
 
 /* The shim's entry points, as the shared object exports them.  The writer
  * writes to tmp_path and names path in its messages. */

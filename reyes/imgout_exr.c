@@ -8,7 +8,8 @@
  * library's own C layer, needs only zlib, and costs nothing to load.
  *
  * The file matches what OpenImageIO wrote before: one scanline part, ZIP
- * compression (16 rows a chunk), increasing Y, the data window inside the
+ * compression (16 rows a chunk) unless the Display asks for another,
+ * increasing Y, the data window inside the
  * display window for crops, and the metadata as string attributes.  On up
  * to `threads` threads, each takes the next chunk, fills its rows and
  * compresses them; chunks reach the file in order (flush_ready).  A thread
@@ -17,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include <openexr.h>
 
@@ -174,6 +176,18 @@ static void *encode_worker(void *arg)
     return NULL;
 }
 
+/* In the order of exr_compression_t. */
+static const char *const compressions[] = {"none", "rle",  "zips", "zip",  "piz",
+                                           "pxr24", "b44", "b44a", "dwaa", "dwab"};
+
+int ry_exr_compression(const char *name)
+{
+    for (int k = 0; k < (int)(sizeof compressions / sizeof *compressions); k++)
+        if (!strcasecmp(name, compressions[k]))
+            return k < EXR_COMPRESSION_DWAA ? k : -2; /* OpenEXRCore 3.1 cannot write DWA */
+    return -1;
+}
+
 /* Sets up the header: channels, windows, compression and metadata. */
 static exr_result_t define_part(exr_context_t ctx, const ry_img_spec *s, exr_pixel_type_t pt)
 {
@@ -193,8 +207,11 @@ static exr_result_t define_part(exr_context_t ctx, const ry_img_spec *s, exr_pix
     data.max.y = s->y_origin + s->height - 1;
     exr_attr_v2f_t center;
     center.x = center.y = 0.f;
+    int comp = s->compression ? ry_exr_compression(s->compression) : EXR_COMPRESSION_ZIP;
+    if (comp < 0)
+        return EXR_ERR_INVALID_ARGUMENT; /* ry_img_check_compression said so before the render */
     rc = exr_initialize_required_attr(ctx, part, &display, &data, 1.f, &center, 1.f,
-                                      EXR_LINEORDER_INCREASING_Y, EXR_COMPRESSION_ZIP);
+                                      EXR_LINEORDER_INCREASING_Y, (exr_compression_t)comp);
     static const char *const rgba[] = {"R", "G", "B", "A"};
     for (int c = 0; rc == EXR_ERR_SUCCESS && c < s->nchannels; c++) {
         const char *name = s->channel_names ? s->channel_names[c]

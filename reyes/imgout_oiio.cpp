@@ -65,6 +65,8 @@ static int write_image(const char *path, const char *tmp, const ry_img_spec *spe
     s.z_channel = spec->z_channel;
     for (int k = 0; k < spec->nmeta; k++)
         s.attribute(spec->meta[k].key, spec->meta[k].value);
+    if (spec->compression)
+        s.attribute("compression", spec->compression);
     if (!out->open(tmp, s))
         return ry_errf(err, RY_EIO, "%s: cannot open for writing: %s", path,
                        out->geterror().c_str());

@@ -1128,6 +1128,8 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
      * Only now: its loading holds the dynamic loader's lock for a few tenths
      * of a second, which the shaders' dlopen above would otherwise have
      * waited for. */
+    if (!rc)
+        rc = ry_framebuf_check_displays(&f->opt, ro->output, err);
     if (!rc && ry_framebuf_needs_image_library(&f->opt, ro->output))
         ry_img_preload();
     size_t tsize = 1u << 18; /* nodes stay for the frame */

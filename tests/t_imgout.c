@@ -7,6 +7,7 @@
  * Pixel values are multiples of 1/1024 below 2, which half floats hold
  * exactly, so every comparison is exact. */
 #include <criterion/criterion.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,10 +30,13 @@ static char *join(const char *dir, const char *name)
 
 static int32_t le32(const unsigned char *v) { return (int32_t)(v[0] | v[1] << 8 | v[2] << 16 | (uint32_t)v[3] << 24); }
 
-/* Writes the test image as `type` on `threads` threads: channels named out
- * of alphabetical order (EXR stores them sorted), rows not a multiple of a
- * chunk, placed at (5, 7) inside a 40 x 50 display window. */
-static void write_and_check(ry_pixtype type, int threads)
+/* Writes the test image as `type` on `threads` threads, with compression
+ * `comp` (NULL: the default, ZIP) whose header byte is `comp_byte`:
+ * channels named out of alphabetical order (EXR stores them sorted), rows
+ * not a multiple of a chunk, placed at (5, 7) inside a 40 x 50 display
+ * window.  Pixels must come back within tol (0 for lossless). */
+static void write_and_check_as(ry_pixtype type, int threads, const char *comp, int comp_byte,
+                               float tol)
 {
     char *dir = tu_tmpdir("exr");
     char *path = join(dir, "t.exr");
@@ -58,6 +62,7 @@ static void write_and_check(ry_pixtype type, int threads)
     spec.meta = meta;
     spec.nmeta = 2;
     spec.threads = threads;
+    spec.compression = comp;
     ry_err err;
     cr_assert_eq(ry_img_write(path, &spec, px, &err), 0, "%s", err.msg);
 
@@ -72,8 +77,8 @@ static void write_and_check(ry_pixtype type, int threads)
         for (int x = 0; x < W; x++)
             for (int c = 0; c < NCH; c++) {
                 float got = back[(y * W + x) * NCH + c], want = value(x, y, NCH - 1 - c);
-                cr_assert_eq(got, want, "pixel %d %d channel %s: %g, wrote %g", x, y,
-                             names[NCH - 1 - c], got, want);
+                cr_assert(fabsf(got - want) <= tol, "%s: pixel %d %d channel %s: %g, wrote %g",
+                          comp ? comp : "default", x, y, names[NCH - 1 - c], got, want);
             }
 
     size_t len;
@@ -93,7 +98,8 @@ static void write_and_check(ry_pixtype type, int threads)
     cr_assert_eq(le32(v + 12), 49);
     v = tu_exr_attr(b, len, "compression", &ty, &size);
     cr_assert(v && size == 1);
-    cr_assert_eq(v[0], 3, "compression %d, not ZIP (3)", v[0]);
+    cr_assert_eq(v[0], comp_byte, "compression %d, not %d (%s)", v[0], comp_byte,
+                 comp ? comp : "default");
     v = tu_exr_attr(b, len, "reyes:test", &ty, &size);
     cr_assert(v, "the metadata is missing");
     cr_assert_str_eq(ty, "string");
@@ -112,9 +118,47 @@ static void write_and_check(ry_pixtype type, int threads)
     free(dir);
 }
 
+static void write_and_check(ry_pixtype type, int threads)
+{
+    write_and_check_as(type, threads, NULL, 3 /* ZIP */, 0);
+}
+
 Test(imgout, exr_half_round_trips_pixels_windows_and_metadata) { write_and_check(RY_PIX_HALF, 1); }
 
 Test(imgout, exr_float_on_three_threads_round_trips) { write_and_check(RY_PIX_FLOAT, 3); }
+
+/* The Display "compression" names, with their header bytes (the OpenEXR
+ * file layout's enum).  The lossless ones give back every bit; PXR24 keeps
+ * halves whole and floats to 15 fraction bits (under 2^-15 of values
+ * below 2); B44 packs 4x4 blocks of halves lossily, close on this smooth
+ * ramp. */
+Test(imgout, exr_compressions_round_trip)
+{
+    static const struct { const char *name; int byte; float tol_half, tol_float; } cases[] = {
+        {"none", 0, 0, 0}, {"rle", 1, 0, 0},   {"zips", 2, 0, 0},
+        {"ZIP", 3, 0, 0},  {"piz", 4, 0, 0},   {"pxr24", 5, 0, 1.0f / 32768},
+        {"b44", 6, 0.01f, -1}, {"b44a", 7, 0.01f, -1},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        write_and_check_as(RY_PIX_HALF, 2, cases[k].name, cases[k].byte, cases[k].tol_half);
+        if (cases[k].tol_float >= 0) /* B44 compresses only halves */
+            write_and_check_as(RY_PIX_FLOAT, 2, cases[k].name, cases[k].byte, cases[k].tol_float);
+    }
+}
+
+Test(imgout, unknown_and_unwritable_exr_compressions_are_refused)
+{
+    ry_err err;
+    cr_assert_eq(ry_img_check_compression("a.exr", NULL, "zip", &err), 0);
+    cr_assert_eq(ry_img_check_compression("a.exr", NULL, NULL, &err), 0);
+    cr_assert_eq(ry_img_check_compression("a.png", NULL, "lzw", &err), 0,
+                 "other formats' names are OpenImageIO's to judge");
+    cr_assert_neq(ry_img_check_compression("a.exr", NULL, "zipp", &err), 0);
+    cr_assert(strstr(err.msg, "a.exr") && strstr(err.msg, "zipp") && strstr(err.msg, "piz"),
+              "%s", err.msg);
+    cr_assert_neq(ry_img_check_compression("a.exr", NULL, "dwaa", &err), 0);
+    cr_assert(strstr(err.msg, "cannot write"), "%s", err.msg);
+}
 
 static int fail_second_strip(void *ud, int y0, int nrows, void *buf)
 {

@@ -1352,6 +1352,47 @@ static const char small_scene[] =
     "Format 64 48 1\nWorldBegin\nSurface \"constant\"\n"
     "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n";
 
+/* A compression the EXR writer does not know is refused before the frame
+ * renders (a typo must not cost a render), naming the image and the
+ * value: --progress, which reports every 5% of the buckets, says nothing. */
+Test(failure, an_unknown_display_compression_is_refused_before_rendering)
+{
+    char *dir = tu_tmpdir("comp");
+    char rib[512];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/c.exr\" \"file\" \"rgba\" \"string compression\" [\"zipp\"]\n%s", dir,
+             small_scene);
+    char *path = put(dir, "c.rib", rib);
+    char *out = cat(dir, "c.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "--progress %s", path);
+    cr_assert_eq(rc, 1, "exit status %d", rc);
+    cr_assert(strstr(err, "c.exr") && strstr(err, "\"zipp\""), "%s", err);
+    cr_assert_null(strstr(err, "R90000"), "buckets were rendered first: %s", err);
+    cr_assert(!tu_exists(out), "an image was written");
+    free(err);
+    /* the same display with a known one renders, and says so in its header */
+    snprintf(rib, sizeof rib,
+             "Display \"%s/c.exr\" \"file\" \"rgba\" \"string compression\" [\"piz\"]\n%s", dir,
+             small_scene);
+    free(path);
+    path = put(dir, "c.rib", rib);
+    rc = reyes(&err, "--progress %s", path);
+    cr_assert_eq(rc, 0, "%s", err);
+    cr_assert_not_null(strstr(err, "R90000"), "--progress printed nothing: %s", err);
+    size_t len;
+    unsigned char *b = (unsigned char *)tu_read_file(out, &len);
+    cr_assert_not_null(b);
+    unsigned size;
+    const unsigned char *v = tu_exr_attr(b, len, "compression", NULL, &size);
+    cr_assert(v && size == 1 && v[0] == 4, "the header's compression is not PIZ (4)");
+    free(b);
+    free(err);
+    free(out);
+    free(path);
+    free(dir);
+}
+
 Test(failure, an_unwritable_display_fails_cleanly)
 {
     char *dir = tu_tmpdir("nodir");
