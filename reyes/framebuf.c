@@ -274,7 +274,7 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
     /* The usual EXR display, "rgba" with no exposure: the frame buffer's
      * own rows, as they are. */
     int as_stored = (d->type == RY_PIX_FLOAT || d->type == RY_PIX_HALF) && nch == 4 &&
-                    gain == 1 && gamma == 1;
+                    gain == 1 && gamma == 1 && !opt->has_background;
     for (int c = 0; c < nch && as_stored; c++)
         as_stored = c < 3 ? ch[c].kind == 0 && ch[c].index == c : ch[c].kind == 1;
     if (as_stored) {
@@ -289,6 +289,11 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
                 switch (ch[c].kind) {
                 case 0:
                     v = fb->rgba[4 * i + ch[c].index];
+                    /* Imager "background", then exposure (the RenderMan
+                     * order): seen through what alpha leaves uncovered;
+                     * alpha itself stays as rendered */
+                    if (opt->has_background)
+                        v += (1 - fb->rgba[4 * i + 3]) * opt->background[ch[c].index];
                     if (gain != 1 || gamma != 1)
                         v = powf(fmaxf(0, gain * v), 1 / (gamma > 0 ? gamma : 1));
                     break;

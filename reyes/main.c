@@ -94,6 +94,8 @@ static const char help_text[] =
     "    exrpixeltype\" [\"half\"]; \"string compression\" none, rle, zips,\n"
     "    zip (the default), piz, pxr24, b44 or b44a, checked before the\n"
     "    frame renders; render statistics as reyes:* header attributes.\n"
+    "    Imager \"background\" shows through what alpha leaves uncovered\n"
+    "    (colour + (1 - alpha) background, before Exposure).\n"
     "    PNG, TIFF and JPEG go through OpenImageIO, quantized per Quantize\n"
     "    with dither; \"compression\" is passed to it as is.\n"
     "\n"

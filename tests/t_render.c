@@ -850,6 +850,46 @@ Test(render, default_scene_writes_a_png_with_alpha)
     free(dir);
 }
 
+/* Imager "background" [b]: a pixel shows the background through what its
+ * alpha leaves uncovered, C + (1 - A) b, before Exposure (the RenderMan
+ * order), and alpha stays as rendered.  A constant surface of colour 0.3
+ * covers the right half, so premultiplied C = 0.3 A; with Exposure 2 1
+ * every pixel must be 2 (0.3 A + (1 - A) b), and the two halves give both
+ * ends of it. */
+Test(render, imager_background_shows_where_alpha_leaves_it)
+{
+    char *dir = tu_tmpdir("imager");
+    static const char rib[] =
+        "Format 64 48 1\nPixelSamples 4 4\nPixelFilter \"box\" 1 1\nExposure 2 1\n"
+        "Imager \"background\" \"background\" [0.2 0.4 0.6]\n"
+        "WorldBegin\nSurface \"constant\"\nColor [0.3 0.3 0.3]\n"
+        "PointsPolygons [4] [0 1 2 3] \"P\" [0.1 -3 2  3 -3 2  3 3 2  0.1 3 2]\nWorldEnd\n";
+    char *path = put(dir, "bg.rib", rib), *out = cat(dir, "bg.exr");
+    RENDER("-q -o %s %s", out, path);
+    img im;
+    img_load(&im, out);
+    cr_assert_eq(im.nch, 4);
+    static const float bg[3] = {0.2f, 0.4f, 0.6f};
+    int open = 0, covered = 0;
+    for (int y = 0; y < im.h; y++)
+        for (int x = 0; x < im.w; x++) {
+            float A = at(&im, x, y, 3);
+            open += A == 0;
+            covered += A == 1;
+            for (int c = 0; c < 3; c++) {
+                float want = 2 * (0.3f * A + (1 - A) * bg[c]);
+                cr_assert_float_eq(at(&im, x, y, c), want, 1e-5, "pixel %d %d channel %d: %g, want %g",
+                                   x, y, c, at(&im, x, y, c), want);
+            }
+        }
+    cr_assert_gt(open, 1000, "the left half is missing");
+    cr_assert_gt(covered, 1000, "the right half is missing");
+    free(im.px);
+    free(path);
+    free(out);
+    free(dir);
+}
+
 Test(render, quantize_dither_and_exposure)
 {
     /* A constant plane of colour (0.25, 0.55, 0.8) in four frames (255 c
