@@ -417,6 +417,14 @@ static inline void edges(const tri_setup *t, float x, float y, float e[3])
     e[2] = t->A[2] * x + t->B[2] * y + t->C[2];
 }
 
+/* A hit's weights need edges 0 and 1 only (the third is 1 minus them). */
+static inline void edges01(const tri_setup *t, float x, float y, float e[3])
+{
+    e[0] = t->A[0] * x + t->B[0] * y + t->C[0];
+    e[1] = t->A[1] * x + t->B[1] * y + t->C[1];
+    e[2] = 0;
+}
+
 static inline int inside(const tri_setup *t, float x, float y, float e[3])
 {
     edges(t, x, y, e);
@@ -434,8 +442,9 @@ static inline int inside(const tri_setup *t, float x, float y, float e[3])
 
 /* The common case of hit(): an opaque micropolygon, smooth shading, no
  * AOVs, no midpoint depth, with the same arithmetic.  A hit at sample i
- * has weights e[] over t->v, unnormalised: their sum is twice the
- * triangle's area, whose inverse setup() keeps.  `unit` says every
+ * has weights e[0], e[1] over t->v[0], t->v[1], unnormalised (times the
+ * inverse of twice the area, which setup() keeps), and 1 minus them over
+ * t->v[2].  `unit` says every
  * corner's opacity is exactly 1, so the alpha is too.  Inlining is
  * forced (as for setup): called from two loops, the compiler kept an
  * out-of-line copy and paid a call per hit (hide stage about 7% slower). */
@@ -624,7 +633,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                         int col = __builtin_ctz(m), k = base + col;
                         const tri_setup *t = (in1 >> (bit + col)) & 1 ? &t1 : &t2;
                         float e[3];
-                        edges(t, s->sx[k], s->sy[k], e);
+                        edges01(t, s->sx[k], s->sy[k], e);
                         if (fast)
                             hits += hit_opaque(s, g, k, t, e, unit);
                         else
