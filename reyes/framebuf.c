@@ -78,28 +78,48 @@ static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
     return 0;
 }
 
-/* A pixel plane, zeroed: tens of megabytes for a film frame, first
- * touched bucket by bucket, and buckets with nothing in them never touch
- * theirs.  calloc hands out fresh (already zero) pages without writing
- * them, so untouched parts of the frame cost nothing; huge pages, where
- * the kernel gives them on request, turn thousands of page faults in the
- * touched parts into a few dozen. */
-static void *plane_alloc(size_t bytes)
+/* Blocks are carved from slabs of a few megabytes, zeroed by calloc (fresh
+ * pages: nothing written) and advised onto huge pages: a frame's blocks
+ * then fault in a few dozen times, not thousands. */
+typedef struct ry_fb_slab {
+    struct ry_fb_slab *next;
+    size_t used, cap; /* floats */
+    float data[];
+} ry_fb_slab;
+
+static float *block_alloc(ry_framebuf *fb)
 {
-    void *p = calloc(1, bytes);
+    size_t need = (size_t)fb->bw * fb->bh * fb->stride;
+    pthread_mutex_lock(&fb->slab_mu);
+    ry_fb_slab *sl = fb->slabs;
+    if (!sl || sl->cap - sl->used < need) {
+        size_t huge = (size_t)2 << 20;
+        size_t cap = ((size_t)8 << 20) / sizeof(float);
+        if (cap < need)
+            cap = need;
+        ry_fb_slab *ns = calloc(1, sizeof *ns + cap * sizeof(float));
+        if (!ns) {
+            pthread_mutex_unlock(&fb->slab_mu);
+            return NULL;
+        }
 #ifdef MADV_HUGEPAGE
-    size_t huge = (size_t)2 << 20;
-    if (p && bytes >= 2 * huge) {
-        uintptr_t lo = ((uintptr_t)p + huge - 1) / huge * huge;
-        uintptr_t hi = ((uintptr_t)p + bytes) / huge * huge;
-        madvise((void *)lo, hi - lo, MADV_HUGEPAGE); /* advice only: fine if refused */
-    }
+        uintptr_t lo = ((uintptr_t)ns->data + huge - 1) / huge * huge;
+        uintptr_t hi = ((uintptr_t)(ns->data + cap)) / huge * huge;
+        if (hi > lo)
+            madvise((void *)lo, hi - lo, MADV_HUGEPAGE); /* advice only: fine if refused */
 #endif
+        ns->cap = cap;
+        ns->next = sl;
+        fb->slabs = sl = ns;
+    }
+    float *p = sl->data + sl->used;
+    sl->used += need;
+    pthread_mutex_unlock(&fb->slab_mu);
     return p;
 }
 
-int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, ry_log *log,
-                     ry_err *err)
+int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
+                     ry_log *log, ry_err *err)
 {
     memset(fb, 0, sizeof *fb);
     fb->x0 = cam->x0;
@@ -108,57 +128,70 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
     fb->h = cam->y1 - cam->y0;
     fb->xres = cam->xres;
     fb->yres = cam->yres;
-    int want_z = 0;
     for (int d = 0; d < opt->ndisplays; d++) {
         const char *mode = opt->displays[d].mode ? opt->displays[d].mode : "rgba";
         if (!is_rgbaz(mode))
             add_slot(fb, mode, log);
         else
-            want_z |= strchr(mode, 'z') != NULL;
+            fb->has_z |= strchr(mode, 'z') != NULL;
     }
-    size_t np = (size_t)fb->w * fb->h;
-    fb->rgba = plane_alloc(np * 4 * sizeof *fb->rgba);
-    fb->z = want_z ? plane_alloc(np * sizeof *fb->z) : NULL;
-    fb->aov = fb->naov ? plane_alloc(np * fb->naov * sizeof *fb->aov) : NULL;
-    if (!fb->rgba || (want_z && !fb->z) || (fb->naov && !fb->aov)) {
+    fb->bw = bw > 0 ? bw : 16;
+    fb->bh = bh > 0 ? bh : 16;
+    fb->nbx = (fb->w + fb->bw - 1) / fb->bw;
+    fb->nby = (fb->h + fb->bh - 1) / fb->bh;
+    fb->stride = 4 + fb->has_z + fb->naov;
+    pthread_mutex_init(&fb->slab_mu, NULL);
+    fb->blk = calloc((size_t)fb->nbx * fb->nby, sizeof *fb->blk);
+    if (!fb->blk) {
         ry_framebuf_free(fb);
         return ry_errf(err, RY_ENOMEM, "out of memory for a %dx%d frame buffer", fb->w, fb->h);
     }
-    /* Cleared (colour and AOVs by plane_alloc) to what a bucket with no
-     * hits filters to: render.c skips such buckets.  A failed render never
-     * shows stale memory either. */
-    for (size_t i = 0; fb->z && i < np; i++)
-        fb->z[i] = INFINITY;
     return 0;
 }
 
 void ry_framebuf_free(ry_framebuf *fb)
 {
-    free(fb->rgba);
-    free(fb->z);
-    free(fb->aov);
-    fb->rgba = fb->z = fb->aov = NULL;
+    for (ry_fb_slab *sl = fb->slabs, *nx; sl; sl = nx) {
+        nx = sl->next;
+        free(sl);
+    }
+    fb->slabs = NULL;
+    free(fb->blk);
+    fb->blk = NULL;
+    if (fb->stride) /* set once the lock is made */
+        pthread_mutex_destroy(&fb->slab_mu);
+    fb->stride = 0;
 }
 
-void ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px)
+int ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px)
 {
-    for (int y = 0; y < px->h; y++) {
-        int fy = px->y0 + y - fb->y0;
-        if (fy < 0 || fy >= fb->h)
-            continue;
-        for (int x = 0; x < px->w; x++) {
-            int fx = px->x0 + x - fb->x0;
-            if (fx < 0 || fx >= fb->w)
-                continue;
-            size_t di = (size_t)fy * fb->w + fx, si = (size_t)y * px->w + x;
-            memcpy(&fb->rgba[4 * di], &px->rgba[4 * si], 4 * sizeof(float));
-            if (fb->z)
-                fb->z[di] = px->z[si];
-            if (fb->naov)
-                memcpy(&fb->aov[di * fb->naov], &px->aov[si * fb->naov],
-                       (size_t)fb->naov * sizeof(float));
+    int bx = (px->x0 - fb->x0) / fb->bw, by = (px->y0 - fb->y0) / fb->bh;
+    if (bx < 0 || by < 0 || bx >= fb->nbx || by >= fb->nby)
+        return 0;
+    float *b = block_alloc(fb);
+    if (!b)
+        return RY_ENOMEM;
+    int na = fb->naov, st = fb->stride;
+    for (int y = 0; y < px->h && y < fb->bh; y++)
+        for (int x = 0; x < px->w && x < fb->bw; x++) {
+            size_t si = (size_t)y * px->w + x;
+            float *d = b + ((size_t)y * fb->bw + x) * st;
+            memcpy(d, &px->rgba[4 * si], 4 * sizeof(float));
+            if (fb->has_z)
+                d[4] = px->z[si];
+            if (na)
+                memcpy(d + 4 + fb->has_z, &px->aov[si * na], (size_t)na * sizeof(float));
         }
-    }
+    fb->blk[by * fb->nbx + bx] = b;
+    return 0;
+}
+
+/* Pixel (x, y) of the render window: its floats in the block, or NULL for
+ * a bucket never put (cleared: see ry_framebuf). */
+static const float *pixel_at(const ry_framebuf *fb, int x, int y)
+{
+    const float *b = fb->blk[(y / fb->bh) * fb->nbx + x / fb->bw];
+    return b ? b + ((size_t)(y % fb->bh) * fb->bw + x % fb->bw) * fb->stride : NULL;
 }
 
 /* --- writing ------------------------------------------------------------------ */
@@ -277,29 +310,41 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
                     gain == 1 && gamma == 1 && !opt->has_background;
     for (int c = 0; c < nch && as_stored; c++)
         as_stored = c < 3 ? ch[c].kind == 0 && ch[c].index == c : ch[c].kind == 1;
-    if (as_stored) {
-        memcpy(buf, &fb->rgba[(size_t)y0 * fb->w * 4], (size_t)nrows * fb->w * 4 * sizeof(float));
+    if (as_stored && fb->stride == 4) {
+        /* a block's rows as they are, or zeros where no bucket was put */
+        for (int y = y0; y < y0 + nrows; y++)
+            for (int bx = 0; bx < fb->nbx; bx++) {
+                int x = bx * fb->bw, n = fb->w - x < fb->bw ? fb->w - x : fb->bw;
+                float *dst = (float *)buf + ((size_t)(y - y0) * fb->w + x) * 4;
+                const float *src = pixel_at(fb, x, y);
+                if (src)
+                    memcpy(dst, src, (size_t)n * 4 * sizeof(float));
+                else
+                    memset(dst, 0, (size_t)n * 4 * sizeof(float));
+            }
         return 0;
     }
+    static const float cleared[4] = {0, 0, 0, 0};
     for (int y = y0; y < y0 + nrows; y++)
         for (int x = 0; x < fb->w; x++) {
-            size_t i = (size_t)y * fb->w + x;
+            const float *p = pixel_at(fb, x, y);
+            const float *rgba = p ? p : cleared;
             for (int c = 0; c < nch; c++) {
                 float v;
                 switch (ch[c].kind) {
                 case 0:
-                    v = fb->rgba[4 * i + ch[c].index];
+                    v = rgba[ch[c].index];
                     /* Imager "background", then exposure (the RenderMan
                      * order): seen through what alpha leaves uncovered;
                      * alpha itself stays as rendered */
                     if (opt->has_background)
-                        v += (1 - fb->rgba[4 * i + 3]) * opt->background[ch[c].index];
+                        v += (1 - rgba[3]) * opt->background[ch[c].index];
                     if (gain != 1 || gamma != 1)
                         v = powf(fmaxf(0, gain * v), 1 / (gamma > 0 ? gamma : 1));
                     break;
-                case 1: v = fb->rgba[4 * i + 3]; break;
-                case 2: v = fb->z[i] < INFINITY ? fb->z[i] : opt->far_clip; break;
-                default: v = fb->aov[i * fb->naov + ch[c].index]; break;
+                case 1: v = rgba[3]; break;
+                case 2: v = p && p[4] < INFINITY ? p[4] : opt->far_clip; break;
+                default: v = p ? p[4 + fb->has_z + ch[c].index] : 0; break;
                 }
                 size_t o = ((size_t)(y - y0) * fb->w + x) * nch + c;
                 if (d->type == RY_PIX_FLOAT || d->type == RY_PIX_HALF) {

@@ -9,6 +9,7 @@
 #ifndef RY_FRAMEBUF_H
 #define RY_FRAMEBUF_H
 
+#include <pthread.h>
 #include <stdint.h>
 
 #include "camera.h"
@@ -34,13 +35,22 @@ typedef struct ry_aov_slot {
     int nearest;  /* take the nearest sample's value instead of filtering (ids) */
 } ry_aov_slot;
 
+/* The pixels are kept bucket by bucket: one block per bucket of the
+ * render window, made when the bucket is put.  A bucket that is never put
+ * (render.c skips those with nothing in them) takes no memory and reads
+ * as cleared: colour, alpha and AOVs 0, depth +inf.  Memory the process
+ * touches for the first time is what costs on a VM, and most of a frame
+ * is often empty. */
 typedef struct ry_framebuf {
     int x0, y0, w, h;         /* render window */
     int xres, yres;           /* full image */
-    float *rgba;
-    float *z;
-    float *aov;               /* naov floats per pixel */
-    int naov;
+    int has_z;                /* a display wants depth */
+    int naov;                 /* AOV floats per pixel */
+    int bw, bh, nbx, nby;     /* the buckets, so the blocks */
+    int stride;               /* floats per pixel in a block: rgba, z if has_z, AOVs */
+    float **blk;              /* [nbx * nby]: a bucket's bw x bh pixels, NULL until put */
+    struct ry_fb_slab *slabs; /* where blocks come from (framebuf.c) */
+    pthread_mutex_t slab_mu;
     ry_aov_slot slot[RY_MAX_AOV];
     int nslots;
     uint8_t nearest[RY_MAX_AOV * 4]; /* per AOV float: from the slots */
@@ -49,12 +59,14 @@ typedef struct ry_framebuf {
 /* Lays out the AOVs the displays need and allocates the pixels.  A display
  * mode that names an unknown variable becomes a 3-float shader output slot
  * (filled by shaders that write an AOV of that name, zero otherwise). */
-int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, ry_log *log,
-                     ry_err *err);
+int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
+                     ry_log *log, ry_err *err);
 void ry_framebuf_free(ry_framebuf *fb);
 
-/* Copies a finished bucket in. */
-void ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
+/* Copies a finished bucket in: px is one bucket of the bw x bh grid over
+ * the render window (any thread; each bucket once).  Returns 0 or
+ * RY_ENOMEM. */
+int ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
 
 /* Writes every display.  `primary_override` replaces the first display's
  * file name (CLI -o), may be NULL.  Returns 0, or the first error (the

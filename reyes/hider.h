@@ -94,7 +94,8 @@ typedef struct ry_pixels {
  * aov_nearest[k] != 0 makes AOV float k take the value of the pixel's
  * nearest sample instead of being filtered (ids).  Where nothing hit a
  * sample the pixels are colour, alpha and AOVs +0 and depth +inf, the
- * values ry_framebuf_init clears to.  Returns 0 or RY_ENOMEM. */
+ * values a frame-buffer bucket never put reads as.  Returns 0 or
+ * RY_ENOMEM. */
 int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out);
 
 /* The sample position hash, exposed for tests: offsets in [0, 1). */

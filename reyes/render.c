@@ -729,7 +729,7 @@ static void render_bucket(worker *w, int b)
             collect(w, bx, by, n);
     }
     /* A bucket that nothing reaches, or where nothing hits a sample,
-     * filters to exactly what the frame buffer was cleared to (colour,
+     * filters to exactly what a bucket never put reads as (colour,
      * alpha and AOVs 0, depth +inf): its samples are never made, let alone
      * filtered.  On the torus most of the frame is such buckets. */
     if (w->nleaves == 0)
@@ -753,7 +753,10 @@ static void render_bucket(worker *w, int b)
         fail(f, RY_ENOMEM, "out of memory filtering a bucket");
         return;
     }
-    ry_framebuf_put(&f->fb, &w->px);
+    if (ry_framebuf_put(&f->fb, &w->px) != 0) {
+        fail(f, RY_ENOMEM, "out of memory for the frame buffer");
+        return;
+    }
     w->st.t[RY_T_FILTER] += ry_now() - t0;
 done:
     w->st.buckets++;
@@ -792,9 +795,9 @@ static int worker_init(frame *f, worker *w)
     w->samples = ry_samples_new(&f->hcfg);
     int bw = f->bw, bh = f->bh, na = f->fb.naov;
     w->px.rgba = malloc((size_t)bw * bh * 4 * sizeof(float));
-    w->px.z = f->fb.z ? malloc((size_t)bw * bh * sizeof(float)) : NULL;
+    w->px.z = f->fb.has_z ? malloc((size_t)bw * bh * sizeof(float)) : NULL;
     w->px.aov = na ? malloc((size_t)bw * bh * na * sizeof(float)) : NULL;
-    if (!w->samples || !w->px.rgba || (f->fb.z && !w->px.z) || (na && !w->px.aov))
+    if (!w->samples || !w->px.rgba || (f->fb.has_z && !w->px.z) || (na && !w->px.aov))
         return RY_ENOMEM;
     return 0;
 }
@@ -1092,7 +1095,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     f->bh = f->opt.bucket_h >= 1 && f->opt.bucket_h <= 1024 ? f->opt.bucket_h : 16;
     f->nbx = (f->cam.x1 - f->cam.x0 + f->bw - 1) / f->bw;
     f->nby = (f->cam.y1 - f->cam.y0 + f->bh - 1) / f->bh;
-    if ((rc = ry_framebuf_init(&f->fb, &f->cam, &f->opt, env->log, err)))
+    if ((rc = ry_framebuf_init(&f->fb, &f->cam, &f->opt, f->bw, f->bh, env->log, err)))
         goto done;
     f->hcfg.xs = f->opt.xsamples > 0 ? f->opt.xsamples : 1;
     f->hcfg.ys = f->opt.ysamples > 0 ? f->opt.ysamples : 1;

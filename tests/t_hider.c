@@ -455,9 +455,9 @@ Test(hider, begin_for_filters_the_same_pixels)
     }
 }
 
-/* render.c skips buckets where nothing hit a sample and leaves the frame
- * buffer as ry_framebuf_init cleared it: colour, alpha and AOVs +0, depth
- * +inf.  That is only right if filtering no hits gives exactly those bits,
+/* render.c skips buckets where nothing hit a sample and never puts them
+ * in the frame buffer, where such a bucket reads as colour, alpha and AOVs
+ * +0, depth +inf.  That is only right if filtering no hits gives exactly those bits,
  * for every filter (negative lobes included: -0 would differ) and every
  * depth filter. */
 Test(hider, no_hits_filter_to_the_cleared_frame_buffer)
