@@ -188,6 +188,13 @@ int ry_exr_compression(const char *name)
     return -1;
 }
 
+/* Channel c's name: the spec's, else R G B A (or Y for one channel). */
+static const char *channel_name(const ry_img_spec *s, int c)
+{
+    static const char *const rgba[] = {"R", "G", "B", "A"};
+    return s->channel_names ? s->channel_names[c] : s->nchannels == 1 ? "Y" : c < 4 ? rgba[c] : "C";
+}
+
 /* Sets up the header: channels, windows, compression and metadata. */
 static exr_result_t define_part(exr_context_t ctx, const ry_img_spec *s, exr_pixel_type_t pt)
 {
@@ -212,12 +219,8 @@ static exr_result_t define_part(exr_context_t ctx, const ry_img_spec *s, exr_pix
         return EXR_ERR_INVALID_ARGUMENT; /* ry_img_check_compression said so before the render */
     rc = exr_initialize_required_attr(ctx, part, &display, &data, 1.f, &center, 1.f,
                                       EXR_LINEORDER_INCREASING_Y, (exr_compression_t)comp);
-    static const char *const rgba[] = {"R", "G", "B", "A"};
-    for (int c = 0; rc == EXR_ERR_SUCCESS && c < s->nchannels; c++) {
-        const char *name = s->channel_names ? s->channel_names[c]
-                           : s->nchannels == 1 ? "Y" : c < 4 ? rgba[c] : "C";
-        rc = exr_add_channel(ctx, part, name, pt, EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);
-    }
+    for (int c = 0; rc == EXR_ERR_SUCCESS && c < s->nchannels; c++)
+        rc = exr_add_channel(ctx, part, channel_name(s, c), pt, EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);
     for (int k = 0; rc == EXR_ERR_SUCCESS && k < s->nmeta; k++)
         rc = exr_attr_set_string(ctx, part, s->meta[k].key, s->meta[k].value);
     return rc;
@@ -230,15 +233,11 @@ static int map_channels(exr_context_t ctx, const ry_img_spec *s, int *chan_of)
     const exr_attr_chlist_t *cl = NULL;
     if (exr_get_channels(ctx, 0, &cl) != EXR_ERR_SUCCESS || cl->num_channels != s->nchannels)
         return -1;
-    static const char *const rgba[] = {"R", "G", "B", "A"};
     for (int e = 0; e < cl->num_channels; e++) {
         chan_of[e] = -1;
-        for (int c = 0; c < s->nchannels && chan_of[e] < 0; c++) {
-            const char *name = s->channel_names ? s->channel_names[c]
-                               : s->nchannels == 1 ? "Y" : c < 4 ? rgba[c] : "C";
-            if (!strcmp(name, cl->entries[e].name.str))
+        for (int c = 0; c < s->nchannels && chan_of[e] < 0; c++)
+            if (!strcmp(channel_name(s, c), cl->entries[e].name.str))
                 chan_of[e] = c;
-        }
         if (chan_of[e] < 0)
             return -1;
     }
