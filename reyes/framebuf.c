@@ -429,12 +429,19 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     return ry_img_write_strips(name, &spec, fill_rows, &dr, err);
 }
 
+/* Display d's file name: the CLI's -o for the first, else the RIB's; NULL
+ * for a display without one (it writes nothing). */
+static const char *display_name(const ry_options *opt, int d, const char *primary_override)
+{
+    const char *name = d == 0 && primary_override ? primary_override : opt->displays[d].name;
+    return name && *name ? name : NULL;
+}
+
 int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_override)
 {
     for (int d = 0; d < opt->ndisplays; d++) {
-        const ry_display *disp = &opt->displays[d];
-        const char *name = d == 0 && primary_override ? primary_override : disp->name;
-        if (name && *name && ry_img_needs_library(name, format_of(disp, name)))
+        const char *name = display_name(opt, d, primary_override);
+        if (name && ry_img_needs_library(name, format_of(&opt->displays[d], name)))
             return 1;
     }
     return 0;
@@ -444,8 +451,8 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
 {
     for (int d = 0; d < opt->ndisplays; d++) {
         const ry_display *disp = &opt->displays[d];
-        const char *name = d == 0 && primary_override ? primary_override : disp->name;
-        if (!name || !*name)
+        const char *name = display_name(opt, d, primary_override);
+        if (!name)
             continue;
         int rc = ry_img_check_compression(name, format_of(disp, name),
                                           ry_param_string(&disp->params, "compression", NULL), err);
@@ -461,8 +468,8 @@ int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *
     int first = 0;
     for (int d = 0; d < opt->ndisplays; d++) {
         const ry_display *disp = &opt->displays[d];
-        const char *name = d == 0 && primary_override ? primary_override : disp->name;
-        if (!name || !*name)
+        const char *name = display_name(opt, d, primary_override);
+        if (!name)
             continue;
         ry_err e;
         int rc = write_display(fb, opt, disp, name, meta, nmeta, threads, log, &e);
