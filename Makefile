@@ -207,7 +207,7 @@ $(TEST_EXE): $(call obj,$(TEST_SRC)) $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ -o $@ -lcriterion $(OSD_LIBS) $(SYS_LIBS)
 
-$(B)/bench/%: $(B)/obj/tests/bench/%.o $(REYES_LIB) $(PTEX_LIB)
+$(B)/bench/%: $(B)/obj/tests/bench/%.o $(call obj,tests/testutil.c) $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
 

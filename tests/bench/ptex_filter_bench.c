@@ -22,7 +22,6 @@
  *       the largest absolute difference and NaN disagreements.  Files
  *       default to every *.ptx with a .filter.tsv under DIR/ptex-reference
  *       and DIR/ptex-legacy (DIR: ../shared). */
-#include <dirent.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -34,6 +33,7 @@
 
 #include "ptex.h"
 #include "../ptex_queries.h"
+#include "../testutil.h"
 
 static double now(void)
 {
@@ -314,48 +314,6 @@ static int bench(const char *file, long nq, int passes, int only)
 
 /* --- --compare ----------------------------------------------------------------------- */
 
-typedef struct strlist {
-    char **v;
-    int n, cap;
-} strlist;
-
-static void sl_add(strlist *l, const char *s)
-{
-    if (l->n == l->cap) {
-        l->cap = l->cap ? 2 * l->cap : 16;
-        l->v = realloc(l->v, (size_t)l->cap * sizeof *l->v);
-    }
-    l->v[l->n++] = strdup(s);
-}
-
-static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* Every NAME.ptx that has a NAME.filter.tsv beside it, below dir. */
-static void walk(const char *dir, strlist *out)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *e;
-    while ((e = readdir(d))) {
-        if (e->d_name[0] == '.')
-            continue;
-        char p[2048];
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        struct stat st;
-        if (stat(p, &st) != 0)
-            continue;
-        size_t n = strlen(p), m = strlen(".filter.tsv");
-        if (S_ISDIR(st.st_mode)) {
-            walk(p, out);
-        } else if (n > m && !strcmp(p + n - m, ".filter.tsv")) {
-            strcpy(p + n - m, ".ptx");
-            sl_add(out, p);
-        }
-    }
-    closedir(d);
-}
-
 static uint64_t hash_str(const char *s)
 {
     uint64_t h = 0xcbf29ce484222325ull;
@@ -364,15 +322,24 @@ static uint64_t hash_str(const char *s)
     return h;
 }
 
-static int compare(long n, const char *shared, strlist *files)
+/* Without files named: every NAME.ptx that has a NAME.filter.tsv beside
+ * it, below the shared reference directories, sorted. */
+static int compare(long n, const char *shared, tu_list *files)
 {
     if (!files->n) {
+        tu_list tsv = {0};
         char d[1100];
         snprintf(d, sizeof d, "%s/ptex-reference", shared);
-        walk(d, files);
+        tu_find_files(d, ".filter.tsv", &tsv);
         snprintf(d, sizeof d, "%s/ptex-legacy", shared);
-        walk(d, files);
-        qsort(files->v, (size_t)files->n, sizeof *files->v, cmp_str);
+        tu_find_files(d, ".filter.tsv", &tsv);
+        for (int k = 0; k < tsv.n; k++) {
+            size_t len = strlen(tsv.v[k]) - strlen(".filter.tsv");
+            char p[2048];
+            snprintf(p, sizeof p, "%.*s.ptx", (int)len, tsv.v[k]);
+            tu_list_add(files, p);
+        }
+        tu_list_free(&tsv);
     }
     if (!files->n) {
         fprintf(stderr, "ptex_filter_bench: no reference files under %s\n", shared);
@@ -470,7 +437,7 @@ int main(int argc, char **argv)
     const char *file = NULL, *shared = "../shared";
     long nq = 100000, ncompare = 0;
     int passes = 5, only = -1;
-    strlist files = {0};
+    tu_list files = {0};
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--file") && i + 1 < argc)
             file = argv[++i];
@@ -489,7 +456,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--shared") && i + 1 < argc)
             shared = argv[++i];
         else if (argv[i][0] != '-' && ncompare)
-            sl_add(&files, argv[i]);
+            tu_list_add(&files, argv[i]);
         else {
             fprintf(stderr, "usage: ptex_filter_bench [--file PATH] [--queries N] [--passes P] [--filter NAME]\n"
                             "       ptex_filter_bench --compare N [--shared DIR] [FILE.ptx ...]\n");
@@ -497,8 +464,6 @@ int main(int argc, char **argv)
         }
     }
     int rc = ncompare ? compare(ncompare, shared, &files) : bench(file, nq, passes, only);
-    for (int i = 0; i < files.n; i++)
-        free(files.v[i]);
-    free(files.v);
+    tu_list_free(&files);
     return rc;
 }
