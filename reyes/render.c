@@ -485,30 +485,31 @@ static gnode *get_node(worker *w, const ry_prim *p, const ry_rbound *b)
     return n;
 }
 
-/* A split node's half k, found through the cache once and then through
- * the pointer kept in the parent (nodes stay for the frame; racing
- * threads store the same node). */
+/* The node for p, found through the cache once and then through the
+ * pointer kept in *slot (nodes stay for the frame; racing threads store
+ * the same node). */
+static gnode *kept_node(worker *w, _Atomic(struct gnode *) *slot, const ry_prim *p,
+                        const ry_rbound *b)
+{
+    gnode *n = atomic_load_explicit(slot, memory_order_acquire);
+    if (!n) {
+        n = get_node(w, p, b);
+        if (n)
+            atomic_store_explicit(slot, n, memory_order_release);
+    }
+    return n;
+}
+
+/* A split node's half k, and root r. */
 static gnode *kid_node(worker *w, gnode *n, int k)
 {
-    gnode *kid = atomic_load_explicit(&n->kidn[k], memory_order_acquire);
-    if (!kid) {
-        kid = get_node(w, &n->kid[k], &n->kidb[k]);
-        if (kid)
-            atomic_store_explicit(&n->kidn[k], kid, memory_order_release);
-    }
-    return kid;
+    return kept_node(w, &n->kidn[k], &n->kid[k], &n->kidb[k]);
 }
 
 static gnode *root_node(worker *w, int r)
 {
     frame *f = w->f;
-    gnode *n = atomic_load_explicit(&f->rootn[r], memory_order_acquire);
-    if (!n) {
-        n = get_node(w, &f->roots[r], &f->rootb[r]);
-        if (n)
-            atomic_store_explicit(&f->rootn[r], n, memory_order_release);
-    }
-    return n;
+    return kept_node(w, &f->rootn[r], &f->roots[r], &f->rootb[r]);
 }
 
 /* --- stitching ------------------------------------------------------------------ */
