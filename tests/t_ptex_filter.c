@@ -34,6 +34,7 @@
 #include <unistd.h>
 
 #include "ptex.h"
+#include "ptx_fast.h"
 #include "ptex_queries.h"
 #include "testutil.h"
 
@@ -667,6 +668,135 @@ Test(ptex_filter, grid_equals_points)
     free(out);
     free(pt);
     tu_list_free(&files);
+}
+
+/* --- instruction sets --------------------------------------------------------------- */
+
+/* The fast filter's texel loops come in scalar, SSE2 and F16C forms
+ * (ptx_fast.h), picked by what the CPU has.  Each form does the same
+ * multiplies and adds in the same order, so all must give the same bits:
+ * checked on random lookups and grids on every reference file and
+ * configuration, against the scalar loops. */
+Test(ptex_filter, every_instruction_set_gives_the_same_bits)
+{
+    long nq = env_long("PTEX_FILTER_QUERIES", 10000) / 5;
+    int best = ptxf_isa_best();
+    cr_log_info("instruction sets up to %d (0 scalar, 1 SSE2, 2 F16C)", best);
+    tu_list files = filter_files();
+    size_t cap = 33 * 33 * 8;
+    float *go = malloc(cap * sizeof(float)), *gs = malloc(cap * sizeof(float));
+    long compared = 0;
+    for (int fi = 0; fi < files.n; fi++) {
+        char *ptx = ptx_of(files.v[fi]);
+        texset s[2];
+        ts_open(&s[0], ptx);
+        ts_open(&s[1], ptx);
+        const ptx_info *in = ptx_texture_info(s[0].tex[1]);
+        pq_config cfg[PQ_MAX_CONFIGS];
+        int ncfg = pq_configs(in->alphachan >= 0, cfg);
+        for (int isa = 1; isa <= best; isa++)
+            for (int k = 0; k < ncfg; k++) {
+                ptx_filter *fs = ts_filter(&s[0], &cfg[k], PTX_IMPL_FAST);
+                ptx_filter *fv = ts_filter(&s[1], &cfg[k], PTX_IMPL_FAST);
+                ptxf_set_isa(fs, PTXF_ISA_SCALAR);
+                ptxf_set_isa(fv, isa);
+                pq_rng rng = {hash_str(base_name(ptx)) + (uint64_t)k * 31 + (uint64_t)isa};
+                int fails = 0;
+                for (long i = 0; i < nq; i++) {
+                    pq_query q;
+                    pq_random(s[0].tex[cfg[k].premult], &rng, &q);
+                    float a[NOUT], b[NOUT];
+                    fill_nan(a, NOUT);
+                    fill_nan(b, NOUT);
+                    eval_q(fs, a, &q);
+                    eval_q(fv, b, &q);
+                    int c = 0;
+                    while (c < NOUT && same_bits(a[c], b[c]))
+                        c++;
+                    if (c < NOUT && fails++ < 4)
+                        cr_log_error("%s config %d isa %d: face %d u %.9g v %.9g: channel %d "
+                                     "%.9g vs scalar %.9g", base_name(ptx), k, isa, q.face, q.u,
+                                     q.v, c, b[c], a[c]);
+                    compared++;
+                }
+                for (long i = 0; i < nq / 100 && in->meshtype == PTX_MESH_QUAD; i++) {
+                    ptx_grid_query g;
+                    random_grid(s[0].tex[cfg[k].premult], &rng, &g);
+                    fill_nan(go, (int)cap);
+                    fill_nan(gs, (int)cap);
+                    ptx_filter_grid(fs, &g, gs);
+                    ptx_filter_grid(fv, &g, go);
+                    if (memcmp(go, gs, cap * sizeof(float)) && fails++ < 4)
+                        cr_log_error("%s config %d isa %d: grid on face %d differs", base_name(ptx),
+                                     k, isa, g.faceid);
+                }
+                cr_expect_eq(fails, 0, "%s config %d: instruction set %d differs from the scalar "
+                             "loops %d times", base_name(ptx), k, isa, fails);
+            }
+        ts_close(&s[0]);
+        ts_close(&s[1]);
+        free(ptx);
+    }
+    cr_log_info("%ld lookups compared across instruction sets", compared);
+    free(go);
+    free(gs);
+    tu_list_free(&files);
+}
+
+/* Every one of the 65536 halves, as texels of a 2-channel texture, read
+ * back through a box footprint of exactly one texel (weight 1, so the
+ * result is 0 + the texel's float): each instruction set's conversion must
+ * equal ptx_half_to_float, zeros, subnormals, infinities and NaNs
+ * included. */
+Test(ptex_filter, every_half_converts_exactly_on_every_instruction_set)
+{
+    char *dir = tu_tmpdir("ptex_filter");
+    cr_assert(dir);
+    char path[1400];
+    snprintf(path, sizeof path, "%s/halves.ptx", dir);
+    const int UL = 7, VL = 8, W = 1 << UL, H = 1 << VL, NC = 2;
+    ptx_writer_opts o = {sizeof o, PTX_MESH_QUAD, PTX_DT_HALF, NC, -1, 1, 0,
+                         PTX_BORDER_CLAMP, PTX_BORDER_CLAMP, PTX_EDGE_NONE};
+    ptx_writer *w;
+    ptx_err e;
+    cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
+    uint16_t *data = malloc(sizeof(uint16_t) * (size_t)(W * H * NC));
+    for (int i = 0; i < W * H * NC; i++)
+        data[i] = (uint16_t)i;
+    ptx_faceinfo info = {(int8_t)UL, (int8_t)VL, 0, 0, {-1, -1, -1, -1}};
+    cr_assert_eq(ptx_writer_face(w, 0, &info, data, 0, &e), 0, "%s", e.msg);
+    cr_assert_eq(ptx_writer_close(w, &e), 0, "%s", e.msg);
+    texset s;
+    ts_open(&s, path);
+    pq_config box = {PTX_F_BOX, 0, 0, 0, 0};
+    ptx_filter *f = ts_filter(&s, &box, PTX_IMPL_FAST);
+    int best = ptxf_isa_best();
+    float du = ldexpf(1, -UL), dv = ldexpf(1, -VL);
+    for (int isa = 0; isa <= best; isa++) {
+        ptxf_set_isa(f, isa);
+        int fails = 0;
+        for (int j = 0; j < H; j++)
+            for (int i = 0; i < W; i++) {
+                float got[NC];
+                ptx_filter_eval(f, got, 0, NC, 0, ((float)i + 0.5f) * du, ((float)j + 0.5f) * dv,
+                                du, 0, 0, dv, 1, 0);
+                for (int c = 0; c < NC; c++) {
+                    uint16_t h = data[(j * W + i) * NC + c];
+                    /* the filter sums into +0, which turns -0 into +0 */
+                    float want = 0.0f + ptx_half_to_float(h);
+                    int ok = isnan(want) ? isnan(got[c]) : same_bits(got[c], want);
+                    if (!ok && fails++ < 4)
+                        cr_log_error("isa %d: half 0x%04x reads as %.9g, not %.9g", isa, h, got[c],
+                                     want);
+                }
+            }
+        cr_expect_eq(fails, 0, "instruction set %d: %d halves converted wrongly", isa, fails);
+    }
+    free(data);
+    ts_close(&s);
+    unlink(path);
+    rmdir(dir);
+    free(dir);
 }
 
 /* --- written textures ------------------------------------------------------------ */

@@ -16,7 +16,11 @@ typedef struct ptxf_axis {
     float w[PTXK_MAX];
 } ptxf_axis;
 
+/* Which texel loops the fast filter runs: all give the same bits. */
+enum { PTXF_ISA_SCALAR, PTXF_ISA_SSE2, PTXF_ISA_F16C };
+
 typedef struct ptxf_state {
+    int isa;             /* PTXF_ISA_*, the best this CPU has unless set */
     const ptxk_filter *kf;
     ptx_texture *tex;
     ptxf_axis *cols, *rows;
@@ -28,5 +32,9 @@ typedef struct ptxf_state {
 void ptxf_init(ptxf_state *s, const ptxk_filter *kf, ptx_texture *t);
 void ptxf_release(ptxf_state *s);
 ptxf_state *ptxi_fast_state(ptx_filter *f);
+int ptxf_isa_best(void);
+/* For tests: run the loops of a lesser instruction set (clamped to what
+ * the CPU has). */
+void ptxf_set_isa(ptx_filter *f, int isa);
 
 #endif

@@ -33,7 +33,7 @@ ptxi_fdata *ptxi_fd_const(int pixelsize, const void *pixel)
 ptxi_fdata *ptxi_fd_packed(int ulog2, int vlog2, int pixelsize)
 {
     size_t n = ((size_t)1 << ulog2) * ((size_t)1 << vlog2) * (size_t)pixelsize;
-    ptxi_fdata *fd = fd_new(n);
+    ptxi_fdata *fd = fd_new(n + PTXI_TEXEL_PAD);
     if (!fd)
         return NULL;
     fd->data = ptxi_fd_texels(fd);
@@ -67,7 +67,7 @@ int ptxi_fd_set_tile(ptxi_fdata *fd, int t, int is_const, const void *src, int p
 {
     size_t n = is_const ? (size_t)pixelsize
                         : ((size_t)1 << fd->tulog2) * ((size_t)1 << fd->tvlog2) * (size_t)pixelsize;
-    uint8_t *p = malloc(n);
+    uint8_t *p = calloc(1, n + PTXI_TEXEL_PAD);
     if (!p)
         return -1;
     if (src)
@@ -75,7 +75,7 @@ int ptxi_fd_set_tile(ptxi_fdata *fd, int t, int is_const, const void *src, int p
     free(fd->tile[t]);
     fd->tile[t] = p;
     fd->tile_const[t] = (uint8_t)is_const;
-    fd->bytes += n;
+    fd->bytes += n + PTXI_TEXEL_PAD;
     return 0;
 }
 

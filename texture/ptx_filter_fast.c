@@ -68,29 +68,172 @@ static inline float h2f(uint16_t h)
         }                                                                                  \
     }
 
+#if defined(__SSE2__)
+#include <immintrin.h>
+
+/* The vector loops below put a texel's channels in the lanes of one SSE
+ * register and do, lane by lane, the very multiplies and adds of the
+ * scalar loop above, in its order: the same results to the bit, with one
+ * conversion, multiply and add per texel instead of one per channel.
+ * Each loads four channels from the texel's first, so up to 16 bytes past
+ * the last texel are read (PTXI_TEXEL_PAD keeps them inside the block);
+ * lanes past the channel count are never stored. */
+
+/* Four halves to floats, exactly (zeros, subnormals, inf and NaN too). */
+static inline __m128 vload_h(const uint16_t *p)
+{
+    __m128i h = _mm_unpacklo_epi16(_mm_loadl_epi64((const __m128i *)(const void *)p),
+                                   _mm_setzero_si128());
+    __m128i sign = _mm_slli_epi32(_mm_and_si128(h, _mm_set1_epi32(0x8000)), 16);
+    __m128i em = _mm_and_si128(h, _mm_set1_epi32(0x7fff));
+    /* normal: rebias the exponent; inf/NaN: rebias twice, to all ones */
+    __m128i bias = _mm_add_epi32(
+        _mm_set1_epi32(0x38000000),
+        _mm_and_si128(_mm_cmpgt_epi32(em, _mm_set1_epi32(0x7bff)), _mm_set1_epi32(0x38000000)));
+    __m128i normal = _mm_add_epi32(_mm_slli_epi32(em, 13), bias);
+    /* subnormal (and zero): mantissa x 2^-24, exact in float */
+    __m128i sub = _mm_castps_si128(_mm_mul_ps(_mm_cvtepi32_ps(em), _mm_set1_ps(0x1p-24f)));
+    __m128i is_sub = _mm_cmplt_epi32(em, _mm_set1_epi32(0x0400));
+    __m128i bits = _mm_or_si128(_mm_andnot_si128(is_sub, normal), _mm_and_si128(is_sub, sub));
+    return _mm_castsi128_ps(_mm_or_si128(bits, sign));
+}
+
+static inline __m128 vload_f(const float *p) { return _mm_loadu_ps(p); }
+
+static inline __m128 vload_u16(const uint16_t *p)
+{
+    __m128i h = _mm_unpacklo_epi16(_mm_loadl_epi64((const __m128i *)(const void *)p),
+                                   _mm_setzero_si128());
+    return _mm_cvtepi32_ps(h);
+}
+
+static inline __m128 vload_u8(const uint8_t *p)
+{
+    int32_t w;
+    memcpy(&w, p, 4);
+    __m128i z = _mm_setzero_si128();
+    __m128i b = _mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(w), z), z);
+    return _mm_cvtepi32_ps(b);
+}
+
+#define DEF_APPLY_V(ATTR, NAME, T, VLOAD, N)                                               \
+    ATTR static void NAME(const void *data, int W, int ntx, int nch, int u0, int v0, int uw,   \
+                     int vw, const float *ku, const float *kv, float *res)                 \
+    {                                                                                      \
+        (void)nch;                                                                         \
+        const T *base = data;                                                              \
+        for (int j = 0; j < vw; j++) {                                                     \
+            const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
+            __builtin_prefetch(p);                                                         \
+            __builtin_prefetch(p + (size_t)uw * ntx - 1);                                  \
+        }                                                                                  \
+        float io[4] = {0, 0, 0, 0};                                                        \
+        memcpy(io, res, N * sizeof(float));                                                \
+        __m128 a = _mm_loadu_ps(io);                                                       \
+        for (int j = 0; j < vw; j++) {                                                     \
+            const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
+            __m128 r = _mm_mul_ps(VLOAD(p), _mm_set1_ps(ku[0]));                           \
+            for (int i = 1; i < uw; i++) {                                                 \
+                p += ntx;                                                                  \
+                r = _mm_add_ps(r, _mm_mul_ps(VLOAD(p), _mm_set1_ps(ku[i])));               \
+            }                                                                              \
+            a = _mm_add_ps(a, _mm_mul_ps(r, _mm_set1_ps(kv[j])));                          \
+        }                                                                                  \
+        _mm_storeu_ps(io, a);                                                              \
+        memcpy(res, io, N * sizeof(float));                                                \
+    }
+
+/* The F16C instruction converts four halves in one step; it is used only
+ * where the CPU has it (ptxf_isa_best), so the binary still runs on any
+ * x86-64. */
+static inline __attribute__((target("avx,f16c"))) __m128 vload_hc(const uint16_t *p)
+{
+    return _mm_cvtph_ps(_mm_loadl_epi64((const __m128i *)(const void *)p));
+}
+#define F16C_ATTR __attribute__((target("avx,f16c")))
+
+#define DEF_VECTOR(SUF, T, VLOAD, ATTR)                                                    \
+    DEF_APPLY_V(ATTR, apply_##SUF##_2, T, VLOAD, 2)                                        \
+    DEF_APPLY_V(ATTR, apply_##SUF##_3, T, VLOAD, 3)                                        \
+    DEF_APPLY_V(ATTR, apply_##SUF##_4, T, VLOAD, 4)
+DEF_VECTOR(u8, uint8_t, vload_u8, )
+DEF_VECTOR(u16, uint16_t, vload_u16, )
+DEF_VECTOR(h, uint16_t, vload_h, )
+DEF_VECTOR(f, float, vload_f, )
+DEF_VECTOR(hc, uint16_t, vload_hc, F16C_ATTR)
+#endif
+
+/* The scalar loops: every channel count, and the reference point for the
+ * vector ones (ptxf_set_isa lets tests compare them). */
 #define DEF_TYPE(SUF, T, CONV)                                                             \
     DEF_APPLY(apply_##SUF##_1, T, CONV, 1)                                                 \
-    DEF_APPLY(apply_##SUF##_2, T, CONV, 2)                                                 \
-    DEF_APPLY(apply_##SUF##_3, T, CONV, 3)                                                 \
-    DEF_APPLY(apply_##SUF##_4, T, CONV, 4)                                                 \
+    DEF_APPLY(apply_##SUF##_2s, T, CONV, 2)                                                \
+    DEF_APPLY(apply_##SUF##_3s, T, CONV, 3)                                                \
+    DEF_APPLY(apply_##SUF##_4s, T, CONV, 4)                                                \
     DEF_APPLY(apply_##SUF##_n, T, CONV, 0)
-
 DEF_TYPE(u8, uint8_t, CONV_U8)
 DEF_TYPE(u16, uint16_t, CONV_U16)
 DEF_TYPE(h, uint16_t, CONV_H)
 DEF_TYPE(f, float, CONV_F)
 
+#if !defined(__SSE2__)
+#define apply_u8_2 apply_u8_2s
+#define apply_u8_3 apply_u8_3s
+#define apply_u8_4 apply_u8_4s
+#define apply_u16_2 apply_u16_2s
+#define apply_u16_3 apply_u16_3s
+#define apply_u16_4 apply_u16_4s
+#define apply_h_2 apply_h_2s
+#define apply_h_3 apply_h_3s
+#define apply_h_4 apply_h_4s
+#define apply_f_2 apply_f_2s
+#define apply_f_3 apply_f_3s
+#define apply_f_4 apply_f_4s
+#define apply_hc_2 apply_h_2s
+#define apply_hc_3 apply_h_3s
+#define apply_hc_4 apply_h_4s
+#endif
+
 typedef void (*apply_fn)(const void *, int, int, int, int, int, int, int, const float *,
                          const float *, float *);
 
-static const apply_fn apply_table[4][5] = {
-    {apply_u8_n, apply_u8_1, apply_u8_2, apply_u8_3, apply_u8_4},
-    {apply_u16_n, apply_u16_1, apply_u16_2, apply_u16_3, apply_u16_4},
-    {apply_h_n, apply_h_1, apply_h_2, apply_h_3, apply_h_4},
-    {apply_f_n, apply_f_1, apply_f_2, apply_f_3, apply_f_4},
+/* [isa][data type][channels: n, 1, 2, 3, 4] */
+static const apply_fn apply_table[3][4][5] = {
+    {
+        {apply_u8_n, apply_u8_1, apply_u8_2s, apply_u8_3s, apply_u8_4s},
+        {apply_u16_n, apply_u16_1, apply_u16_2s, apply_u16_3s, apply_u16_4s},
+        {apply_h_n, apply_h_1, apply_h_2s, apply_h_3s, apply_h_4s},
+        {apply_f_n, apply_f_1, apply_f_2s, apply_f_3s, apply_f_4s},
+    },
+    {
+        {apply_u8_n, apply_u8_1, apply_u8_2, apply_u8_3, apply_u8_4},
+        {apply_u16_n, apply_u16_1, apply_u16_2, apply_u16_3, apply_u16_4},
+        {apply_h_n, apply_h_1, apply_h_2, apply_h_3, apply_h_4},
+        {apply_f_n, apply_f_1, apply_f_2, apply_f_3, apply_f_4},
+    },
+    {
+        {apply_u8_n, apply_u8_1, apply_u8_2, apply_u8_3, apply_u8_4},
+        {apply_u16_n, apply_u16_1, apply_u16_2, apply_u16_3, apply_u16_4},
+        {apply_h_n, apply_h_1, apply_hc_2, apply_hc_3, apply_hc_4},
+        {apply_f_n, apply_f_1, apply_f_2, apply_f_3, apply_f_4},
+    },
 };
 
-static apply_fn pick(ptx_dtype dt, int nch) { return apply_table[dt][nch >= 1 && nch <= 4 ? nch : 0]; }
+static apply_fn pick(int isa, ptx_dtype dt, int nch)
+{
+    return apply_table[isa][dt][nch >= 1 && nch <= 4 ? nch : 0];
+}
+
+int ptxf_isa_best(void)
+{
+#if defined(__SSE2__) && defined(__GNUC__)
+    if (__builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c"))
+        return PTXF_ISA_F16C;
+    return PTXF_ISA_SSE2;
+#else
+    return PTXF_ISA_SCALAR;
+#endif
+}
 
 static float elem_at(const uint8_t *p, ptx_dtype dt, int i)
 {
@@ -139,7 +282,7 @@ static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
         memset(tmp, 0, (size_t)c->nchan * sizeof(float));
         res = tmp;
     }
-    apply_fn fn = pick(c->dt, c->nchan);
+    apply_fn fn = pick(c->isa, c->dt, c->nchan);
     size_t off = (size_t)c->firstchan * ptx_dtype_size(c->dt);
     if (fd->kind == PTXI_FD_PACKED) {
         fn(ptxi_fd_texels(fd) + off, 1 << k->ulog2, c->ntxchan, c->nchan, k->u, k->v, k->uw, k->vw, k->ku,
@@ -184,6 +327,7 @@ static void ctx_init(ptxk_ctx *c, ptx_filter *f, int firstchan, int nchan)
     ptx_texture *t = f->tex;
     const ptxk_filter *kf = f->scratch;
     c->apply = fast_apply;
+    c->isa = ptxi_fast_state(f)->isa;
     c->tex = t;
     c->reader = f->reader;
     c->dt = t->info.datatype;
@@ -289,6 +433,13 @@ void ptxf_init(ptxf_state *s, const ptxk_filter *kf, ptx_texture *t)
     memset(s, 0, sizeof *s);
     s->kf = kf;
     s->tex = t;
+    s->isa = ptxf_isa_best();
+}
+
+void ptxf_set_isa(ptx_filter *f, int isa)
+{
+    int best = ptxf_isa_best();
+    ptxi_fast_state(f)->isa = isa < 0 ? 0 : isa > best ? best : isa;
 }
 
 void ptxf_release(ptxf_state *s)
@@ -448,7 +599,7 @@ int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out)
         for (int c = 0; c < nch; c++)
             cval[c] = elem_at(fd->data + (size_t)q->firstchan * es, dt, c);
     } else if (ntr > 0) {
-        apply_fn fn = pick(dt, nch);
+        apply_fn fn = pick(s->isa, dt, nch);
         const uint8_t *base = fd->data + (size_t)q->firstchan * es;
         float kv1 = 1.0f;
         for (int i = 0; i < nu; i++) {

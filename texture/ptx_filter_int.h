@@ -30,6 +30,7 @@ struct ptxk_ctx {
     /* applies a kernel piece to one face (19.7): the reference's loops or
      * the fast filter's */
     void (*apply)(ptxk_ctx *c, ptxk_kernel *k, int faceid);
+    int isa;            /* the fast filter's texel loops (ptx_fast.h) */
     ptx_texture *tex;
     ptxi_reader *reader;
     ptx_dtype dt;

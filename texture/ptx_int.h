@@ -59,6 +59,11 @@ struct ptxi_fdata {
  * misses overlap. */
 static inline uint8_t *ptxi_fd_texels(const ptxi_fdata *fd) { return (uint8_t *)(uintptr_t)(fd + 1); }
 
+/* Bytes kept readable after every block of texels (packed entries and
+ * tiles): the fast filter loads a texel's channels as one 16-byte vector,
+ * which may run past the last texel. */
+#define PTXI_TEXEL_PAD 16
+
 /* A face's slots: resolution (u, v) for 0 <= u < nu, 0 <= v < nv at
  * u * nv + v, then one slot for the constant value and one shared by
  * requests for resolutions the face does not have (zeros). */
