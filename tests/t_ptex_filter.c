@@ -670,6 +670,44 @@ Test(ptex_filter, grid_equals_points)
     tu_list_free(&files);
 }
 
+/* --- kernel helpers ------------------------------------------------------------------ */
+
+/* The kernel builders' inline floor and ceil (ptx_filter_int.h) must be
+ * floorf and ceilf exactly, signed zeros included: kernel weights come
+ * from them, and the filters promise the reference's bits.  Checked on
+ * every 4099th bit pattern, plus every float near the integers where
+ * the two differ from truncation. */
+static void check_floor_ceil(float x, int *fails)
+{
+    float f = ptxk_floor(x), c = ptxk_ceil(x), ef = floorf(x), ec = ceilf(x);
+    int ok = isnan(x) ? isnan(f) && isnan(c) : same_bits(f, ef) && same_bits(c, ec);
+    if (!ok && (*fails)++ < 4)
+        cr_log_error("x = %a: floor %a (floorf %a), ceil %a (ceilf %a)", x, f, ef, c, ec);
+}
+
+Test(ptex_filter, kernel_floor_and_ceil_are_floorf_and_ceilf)
+{
+    int fails = 0;
+    for (uint64_t b = 0; b < (1ull << 32); b += 4099) {
+        uint32_t bits = (uint32_t)b;
+        float x;
+        memcpy(&x, &bits, 4);
+        check_floor_ceil(x, &fails);
+    }
+    for (int i = -70; i <= 70; i++)
+        for (int k = -3; k <= 3; k++) {
+            float x = (float)i * 0.5f;
+            for (int s = 0; s < (k < 0 ? -k : k); s++)
+                x = nextafterf(x, k < 0 ? -INFINITY : INFINITY);
+            check_floor_ceil(x, &fails);
+        }
+    float special[] = {0.0f, -0.0f, INFINITY, -INFINITY, NAN, 0x1p23f, -0x1p23f, 0x1.fffffep22f,
+                       -0x1.fffffep22f, 0x1p-149f, -0x1p-149f, 0x1p31f, -0x1p31f};
+    for (size_t i = 0; i < sizeof special / sizeof special[0]; i++)
+        check_floor_ceil(special[i], &fails);
+    cr_expect_eq(fails, 0, "%d floats where the helpers differ from floorf/ceilf", fails);
+}
+
 /* --- instruction sets --------------------------------------------------------------- */
 
 /* The fast filter's texel loops come in scalar, SSE2 and F16C forms

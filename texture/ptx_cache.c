@@ -177,6 +177,9 @@ static void ring_remove(ptx_cache *c, ptxi_fdata *fd)
 
 static void unlink_entry(ptxi_fdata *fd)
 {
+    _Atomic(ptxi_fdata *) *nat = &fd->tex->native[fd->faceid];
+    if (atomic_load(nat) == fd)
+        atomic_store_explicit(nat, NULL, memory_order_release);
     ptxi_fslots *sl = atomic_load(&fd->tex->facedata[fd->faceid]);
     if (!sl)
         return;
@@ -255,6 +258,9 @@ const ptxi_fdata *ptxi_cache_insert(ptx_texture *t, int faceid, ptxi_fdata *fd)
     fd->faceid = faceid;
     atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
     atomic_store_explicit(slot, fd, memory_order_release);
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    if (fd->ulog2 == fi->ulog2 && fd->vlog2 == fi->vlog2 && !(fi->flags & PTX_FACE_CONSTANT))
+        atomic_store_explicit(&t->native[faceid], fd, memory_order_release);
     ring_insert(c, fd);
     c->resident += fd->bytes;
     if (c->resident > c->peak)

@@ -182,22 +182,11 @@ ptxi_fdata *ptxi_reduce_face(ptx_texture *t, const ptxi_fdata *src, int ulog2, i
     return fd;
 }
 
-const ptxi_fdata *ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2)
+const ptxi_fdata *ptxi_get_miss(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2)
 {
     const ptx_faceinfo *fi = &t->faces[faceid];
     int is_const = (fi->flags & PTX_FACE_CONSTANT) || (ulog2 == 0 && vlog2 == 0);
     int ku = is_const ? -1 : ulog2, kv = is_const ? -1 : vlog2;
-    const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
-    if (sl) {
-        ptxi_fdata *fd = atomic_load_explicit(&sl->slot[ptxi_slot_of(sl, ku, kv)], memory_order_acquire);
-        if (fd) {
-            if (!atomic_load_explicit(&fd->referenced, memory_order_relaxed))
-                atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
-            if (r)
-                ptxi_count(&r->hits);
-            return fd;
-        }
-    }
     if (r)
         ptxi_count(&r->misses);
     ptx_err err;

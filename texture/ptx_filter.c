@@ -85,47 +85,79 @@ static int texel_index(float x, int n)
     return i < 0 ? 0 : i > n - 1 ? n - 1 : i;
 }
 
-/* The reference's getPixel: zeros for every requested channel first, then
- * the texel's channels that exist. */
-static void get_pixel(ptx_filter *f, int faceid, int ui, int vi, float *result, int firstchan,
-                      int nchan)
+/* A texel's channels as floats, in the reference's normalisation. */
+static inline void texel_to_float(float *out, const uint8_t *p, ptx_dtype dt, int n)
+{
+    switch (dt) {
+    case PTX_DT_HALF:
+        for (int i = 0; i < n; i++)
+            out[i] = ptxi_h2f(((const uint16_t *)(const void *)p)[i]);
+        break;
+    case PTX_DT_UINT8:
+        for (int i = 0; i < n; i++)
+            out[i] = (float)p[i] * (1.0f / 255.0f);
+        break;
+    case PTX_DT_UINT16:
+        for (int i = 0; i < n; i++)
+            out[i] = (float)((const uint16_t *)(const void *)p)[i] * (1.0f / 65535.0f);
+        break;
+    default:
+        memcpy(out, p, (size_t)n * sizeof(float));
+        break;
+    }
+}
+
+/* The reference's getPixel: zeros for every requested channel past the
+ * texture's, the texel's channels that exist.  The point filter is a
+ * handful of loads, so everything here is inline: the fewer instructions
+ * a lookup takes, the more of the next lookups' cache misses the CPU
+ * overlaps with this one's. */
+static inline __attribute__((always_inline)) void get_pixel(ptx_filter *f, int faceid, int ui,
+                                                           int vi, float *result, int firstchan,
+                                                           int nchan)
 {
     ptx_texture *t = f->tex;
-    memset(result, 0, (size_t)nchan * sizeof(float));
-    if (nchan > t->info.nchannels - firstchan)
-        nchan = t->info.nchannels - firstchan;
+    int have = t->info.nchannels - firstchan;
+    if (have < nchan) {
+        memset(result + (have > 0 ? have : 0), 0,
+               (size_t)(nchan - (have > 0 ? have : 0)) * sizeof(float));
+        nchan = have;
+    }
     if (nchan <= 0)
         return;
     const ptx_faceinfo *fi = &t->faces[faceid];
     const ptxi_fdata *fd = ptxi_get(t, f->reader, faceid, fi->ulog2, fi->vlog2);
-    int ps = t->pixelsize, es = ptx_dtype_size(t->info.datatype);
+    int ps = t->pixelsize, es = ptxi_esize(t->info.datatype);
     const uint8_t *p;
-    if (fd->kind == PTXI_FD_CONST) {
-        p = fd->data;
-    } else if (fd->kind == PTXI_FD_PACKED) {
+    if (fd->kind == PTXI_FD_PACKED) {
         /* addressed from the entry and the face, not from the entry's
          * fields: the texel's cache miss need not wait for the header's */
         p = ptxi_fd_texels(fd) + ((size_t)vi * ((size_t)1 << fi->ulog2) + (size_t)ui) * ps;
+    } else if (fd->kind == PTXI_FD_CONST) {
+        p = fd->data;
     } else {
         int tw = 1 << fd->tulog2, th = 1 << fd->tvlog2, ti = (vi / th) * fd->ntu + ui / tw;
         p = fd->tile_const[ti] ? fd->tile[ti]
                                : fd->tile[ti] + ((size_t)(vi % th) * tw + (size_t)(ui % tw)) * ps;
     }
-    ptx_to_float(result, p + (size_t)firstchan * es, t->info.datatype, nchan);
+    texel_to_float(result, p + (size_t)firstchan * es, t->info.datatype, nchan);
 }
 
-void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
-                     float v)
+static inline __attribute__((always_inline)) void quad_point(ptx_filter *f, float *result,
+                                                            int firstchan, int nchan, int faceid,
+                                                            float u, float v)
 {
-    ptx_texture *t = f->tex;
-    const ptx_faceinfo *fi = &t->faces[faceid];
-    if (t->info.meshtype == PTX_MESH_QUAD) {
-        int ru = 1 << fi->ulog2, rv = 1 << fi->vlog2;
-        get_pixel(f, faceid, texel_index(u * (float)ru, ru), texel_index(v * (float)rv, rv), result,
-                  firstchan, nchan);
-        return;
-    }
-    /* 19.9: the micro-triangle under (u, v) */
+    const ptx_faceinfo *fi = &f->tex->faces[faceid];
+    int ru = 1 << fi->ulog2, rv = 1 << fi->vlog2;
+    get_pixel(f, faceid, texel_index(u * (float)ru, ru), texel_index(v * (float)rv, rv), result,
+              firstchan, nchan);
+}
+
+/* 19.9: the micro-triangle under (u, v) */
+static void tri_point(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                      float v)
+{
+    const ptx_faceinfo *fi = &f->tex->faces[faceid];
     int res = 1 << fi->ulog2, m1 = res - 1;
     float ut = u * (float)res, vt = v * (float)res;
     int ui = texel_index(ut, res), vi = texel_index(vt, res);
@@ -136,6 +168,15 @@ void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int
         get_pixel(f, faceid, m1 - vi, m1 - ui, result, firstchan, nchan);
 }
 
+void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
+                     float v)
+{
+    if (f->tex->info.meshtype == PTX_MESH_QUAD)
+        quad_point(f, result, firstchan, nchan, faceid, u, v);
+    else
+        tri_point(f, result, firstchan, nchan, faceid, u, v);
+}
+
 void ptx_filter_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                      float v, float uw1, float vw1, float uw2, float vw2, float width, float blur)
 {
@@ -144,7 +185,11 @@ void ptx_filter_eval(ptx_filter *f, float *result, int firstchan, int nchan, int
         return;
     ptxi_reader_quiesce(t->cache, f->reader);
     if (f->opts.type == PTX_F_POINT) {
-        ptxi_point_eval(f, result, firstchan, nchan, faceid, u, v);
+        /* inline here: a point lookup is short enough that calls show */
+        if (t->info.meshtype == PTX_MESH_QUAD)
+            quad_point(f, result, firstchan, nchan, faceid, u, v);
+        else
+            tri_point(f, result, firstchan, nchan, faceid, u, v);
     } else if (t->info.meshtype == PTX_MESH_TRIANGLE) {
         ptxi_tri_eval(f, result, firstchan, nchan, faceid, u, v, uw1, vw1, uw2, vw2, width, blur);
     } else if (f->impl == PTX_IMPL_FAST) {

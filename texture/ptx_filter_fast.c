@@ -22,20 +22,9 @@
 
 /* --- element conversion ----------------------------------------------------- */
 
-static inline float h2f(uint16_t h)
-{
-    uint32_t e = h & 0x7c00u;
-    if (e == 0 || e == 0x7c00u)
-        return ptx_half_to_float(h);
-    uint32_t bits = ((uint32_t)(h & 0x8000u) << 16) | (((uint32_t)(h & 0x7fffu) << 13) + 0x38000000u);
-    float f;
-    memcpy(&f, &bits, 4);
-    return f;
-}
-
 #define CONV_U8(x) ((float)(x))
 #define CONV_U16(x) ((float)(x))
-#define CONV_H(x) h2f(x)
+#define CONV_H(x) ptxi_h2f(x)
 #define CONV_F(x) (x)
 
 /* Rows [v0, v0+vw) x columns [u0, u0+uw) of a W-wide texel array, row sums
@@ -240,7 +229,7 @@ static float elem_at(const uint8_t *p, ptx_dtype dt, int i)
     switch (dt) {
     case PTX_DT_UINT8: return (float)p[i];
     case PTX_DT_UINT16: return (float)((const uint16_t *)(const void *)p)[i];
-    case PTX_DT_HALF: return h2f(((const uint16_t *)(const void *)p)[i]);
+    case PTX_DT_HALF: return ptxi_h2f(((const uint16_t *)(const void *)p)[i]);
     default: return ((const float *)(const void *)p)[i];
     }
 }
@@ -255,7 +244,7 @@ static float sum(const float *p, int n)
 
 static void add_const(const ptxk_ctx *c, const uint8_t *pixel, float w, float *res)
 {
-    const uint8_t *p = pixel + (size_t)c->firstchan * ptx_dtype_size(c->dt);
+    const uint8_t *p = pixel + (size_t)c->firstchan * ptxi_esize(c->dt);
     for (int ch = 0; ch < c->nchan; ch++)
         res[ch] += w * elem_at(p, c->dt, ch);
 }
@@ -283,7 +272,7 @@ static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
         res = tmp;
     }
     apply_fn fn = pick(c->isa, c->dt, c->nchan);
-    size_t off = (size_t)c->firstchan * ptx_dtype_size(c->dt);
+    size_t off = (size_t)c->firstchan * ptxi_esize(c->dt);
     if (fd->kind == PTXI_FD_PACKED) {
         fn(ptxi_fd_texels(fd) + off, 1 << k->ulog2, c->ntxchan, c->nchan, k->u, k->v, k->uw, k->vw, k->ku,
            k->kv, res);
@@ -349,7 +338,7 @@ static void ctx_init(ptxk_ctx *c, ptx_filter *f, int firstchan, int nchan)
  * at or above a quarter of the face the kernels go to levels 2, 1, 0). */
 static int level_for(float w, int L)
 {
-    int r = ptxk_res_of(fmaxf(w, ptxk_recip_pow2(L)));
+    int r = ptxk_res_of(ptxk_at_least(w, ptxk_recip_pow2(L)));
     return r < 0 ? 0 : r > L ? L : r;
 }
 
@@ -372,7 +361,7 @@ static void warm_up(ptx_texture *t, const ptx_faceinfo *fi, int faceid, float u,
         return;
     __builtin_prefetch(fd);
     /* the rows around the lookup's centre, as if the entry were packed */
-    size_t es = ptx_dtype_size(t->info.datatype), px = (size_t)t->info.nchannels * es;
+    size_t es = ptxi_esize(t->info.datatype), px = (size_t)t->info.nchannels * es;
     int W = 1 << lu, H = 1 << lv;
     int uc = (int)(u * (float)W), vc = (int)(v * (float)H);
     int u0 = uc - 2 < 0 ? 0 : uc - 2, u1 = uc + 2 >= W ? W - 1 : uc + 2;
@@ -399,7 +388,7 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
     const ptx_faceinfo *fi = &t->faces[faceid];
     if (fi->flags & PTX_FACE_NBCONSTANT) {
         ptx_to_float(result, t->constdata + (size_t)faceid * t->pixelsize +
-                                 (size_t)firstchan * ptx_dtype_size(t->info.datatype),
+                                 (size_t)firstchan * ptxi_esize(t->info.datatype),
                      t->info.datatype, nchan);
         return;
     }
@@ -546,7 +535,7 @@ int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out)
     if (fi->flags & PTX_FACE_NBCONSTANT) {
         float val[PTXI_MAX_CHANNELS];
         ptx_to_float(val, t->constdata + (size_t)q->faceid * t->pixelsize +
-                              (size_t)q->firstchan * ptx_dtype_size(t->info.datatype),
+                              (size_t)q->firstchan * ptxi_esize(t->info.datatype),
                      t->info.datatype, nch);
         for (size_t p = 0; p < np; p++)
             memcpy(out + p * nch, val, (size_t)nch * sizeof(float));
@@ -592,7 +581,7 @@ int ptxi_fast_grid(ptx_filter *f, const ptx_grid_query *q, int nch, float *out)
     if (grow((void **)&s->hsum, &s->nhsum, hn ? hn : 1, sizeof *s->hsum))
         goto per_point;
     ptx_dtype dt = t->info.datatype;
-    int ntx = t->info.nchannels, es = ptx_dtype_size(dt);
+    int ntx = t->info.nchannels, es = ptxi_esize(dt);
     float one = ptxi_one_value(dt);
     float cval[PTXI_MAX_CHANNELS];
     if (fd->kind == PTXI_FD_CONST) {

@@ -4,6 +4,9 @@
 #ifndef PTX_FILTER_INT_H
 #define PTX_FILTER_INT_H
 
+#include <math.h>
+#include <string.h>
+
 #include "ptx_int.h"
 
 #define PTXK_MAX 32       /* kernel taps per axis, with room for up-res */
@@ -63,11 +66,72 @@ void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kerne
                         float v, float uw, float vw, float width, float blur);
 void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int *reslog2, int *k0,
                       int *kw, float *ku);
-float ptxk_kfn(const ptxk_filter *f, float x);
-float ptxk_smooth(float x);
 void ptxk_cubic_coeffs(float sharpness, float c[7]);
-int ptxk_res_of(float w);
-float ptxk_recip_pow2(int n);
+
+/* The small helpers below run a few dozen times per lookup, so they are
+ * inline. */
+
+/* The kernel function: the gaussian, or the cubic of f->cubic. */
+static inline float ptxk_kfn(const ptxk_filter *f, float x)
+{
+    if (f->gaussian)
+        return expf(-2.0f * x * x);
+    const float *c = f->cubic;
+    x = fabsf(x);
+    if (x < 1.0f)
+        return (c[0] * x + c[1]) * x * x + c[2];
+    if (x < 2.0f)
+        return ((c[3] * x + c[4]) * x + c[5]) * x + c[6];
+    return 0.0f;
+}
+
+/* The smoothstep blend of the large-footprint kernels. */
+static inline float ptxk_smooth(float x)
+{
+    x = fabsf(x);
+    return x < 1.0f ? (2.0f * x - 3.0f) * x * x + 1.0f : 0.0f;
+}
+
+/* The resolution (log2) whose texel is w wide: minus w's binary exponent. */
+static inline int ptxk_res_of(float w)
+{
+    uint32_t bits;
+    memcpy(&bits, &w, 4);
+    return 127 - (int)((bits >> 23) & 0xff);
+}
+
+/* 2^-n, exactly. */
+static inline float ptxk_recip_pow2(int n)
+{
+    uint32_t bits = (uint32_t)(127 - n) << 23;
+    float f;
+    memcpy(&f, &bits, 4);
+    return f;
+}
+
+/* floorf and ceilf, exactly (signed zeros, NaN and infinities too), without
+ * the call into libm that baseline x86-64 makes for them.  Past 2^23
+ * every float is an integer. */
+static inline float ptxk_floor(float x)
+{
+    if (!(fabsf(x) < 0x1p23f) || x == 0)
+        return x;
+    float t = (float)(int)x;
+    return t > x ? t - 1.0f : t;
+}
+
+static inline float ptxk_ceil(float x)
+{
+    if (!(fabsf(x) < 0x1p23f) || x == 0)
+        return x;
+    float t = (float)(int)x, r = t < x ? t + 1.0f : t;
+    return r == 0 ? copysignf(0.0f, x) : r;
+}
+
+/* fmaxf(w, m) and fminf(w, m) for a bound m that is not NaN (NaN w gives
+ * m, as fmaxf and fminf do), without the call into libm. */
+static inline float ptxk_at_least(float w, float m) { return w > m ? w : m; }
+static inline float ptxk_at_most(float w, float m) { return w < m ? w : m; }
 float ptxk_weight(const ptxk_kernel *k);
 void ptxk_rotate(ptxk_kernel *k, int r);
 void ptxk_downres_u(ptxk_kernel *k);

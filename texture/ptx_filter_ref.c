@@ -380,31 +380,16 @@ static float make_symmetric(ptxk_kernel *k, float initial)
 
 /* --- kernel construction (19.3) ------------------------------------------------- */
 
-int ptxk_res_of(float w)
-{
-    uint32_t bits;
-    memcpy(&bits, &w, 4);
-    return 127 - (int)((bits >> 23) & 0xff);
-}
-
-float ptxk_recip_pow2(int n)
-{
-    uint32_t bits = (uint32_t)(127 - n) << 23;
-    float f;
-    memcpy(&f, &bits, 4);
-    return f;
-}
-
 static void box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw, float *ku)
 {
-    w = fminf(w, 1.0f);
-    w = fmaxf(w, ptxk_recip_pow2(facelog2));
+    w = ptxk_at_most(w, 1.0f);
+    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
     int r = ptxk_res_of(w);
     float R = (float)(1 << r);
     *reslog2 = r;
     float p = u * R, q = w * R;
     float a = p - 0.5f * q, b = p + 0.5f * q;
-    float af = floorf(a), bc = ceilf(b);
+    float af = ptxk_floor(a), bc = ptxk_ceil(b);
     *k0 = (int)af;
     *kw = (int)bc - *k0;
     float f1 = 1.0f - (a - af), f2 = 1.0f - (bc - b);
@@ -421,12 +406,12 @@ static void box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int 
 static void bilinear_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw,
                           float *ku)
 {
-    w = fminf(w, 1.0f);
-    w = fmaxf(w, ptxk_recip_pow2(facelog2));
+    w = ptxk_at_most(w, 1.0f);
+    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
     int r = ptxk_res_of(w);
     *reslog2 = r;
     float p = u * (float)(1 << r) - 0.5f;
-    float pf = floorf(p);
+    float pf = ptxk_floor(p);
     *k0 = (int)pf;
     *kw = 2;
     float frac = p - pf;
@@ -447,29 +432,10 @@ void ptxk_cubic_coeffs(float sharpness, float c[7])
     c[6] = 2.0f - (float)(2.0 / 3.0) * B;
 }
 
-float ptxk_kfn(const ptxk_filter *f, float x)
-{
-    if (f->gaussian)
-        return expf(-2.0f * x * x);
-    const float *c = f->cubic;
-    x = fabsf(x);
-    if (x < 1.0f)
-        return (c[0] * x + c[1]) * x * x + c[2];
-    if (x < 2.0f)
-        return ((c[3] * x + c[4]) * x + c[5]) * x + c[6];
-    return 0.0f;
-}
-
-float ptxk_smooth(float x)
-{
-    x = fabsf(x);
-    return x < 1.0f ? (2.0f * x - 3.0f) * x * x + 1.0f : 0.0f;
-}
-
 void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int *reslog2,
                       int *k0, int *kw, float *ku)
 {
-    w = fmaxf(w, ptxk_recip_pow2(facelog2));
+    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
     int r = ptxk_res_of(w);
     int R = 1 << (r > 0 ? r : 0); /* r < 0 (w >= 2) takes the w >= 1 branch, which needs no R */
     float lo = 1.0f / (float)R;
@@ -480,7 +446,7 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
         if (w < 0.5f) {
             *reslog2 = 2;
             float p = u * 4.0f - 0.5f;
-            int i0 = (int)ceilf(p - 2), i1 = (int)ceilf(p + 2);
+            int i0 = (int)ptxk_ceil(p - 2), i1 = (int)ptxk_ceil(p + 2);
             i0 = i0 & ~1;
             i1 = (i1 + 1) & ~1;
             *k0 = i0;
@@ -498,7 +464,7 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
         if (w < 1) {
             *reslog2 = 1;
             float p = u * 2.0f - 0.5f;
-            *k0 = (int)floorf(u - 0.5f) * 2;
+            *k0 = (int)ptxk_floor(u - 0.5f) * 2;
             *kw = 4;
             float x1 = (float)*k0 - p;
             for (int j = 0; j < *kw; j += 2) {
@@ -513,7 +479,7 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
         *reslog2 = 0;
         float p = u - 0.5f;
         *kw = 2;
-        float pi = floorf(p);
+        float pi = ptxk_floor(p);
         *k0 = (int)pi;
         ku[0] = ptxk_smooth(p - pi);
         ku[1] = 1 - ku[0];
@@ -521,7 +487,7 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
     }
     float p = u * (float)R - 0.5f, q = w * (float)R;
     float dp = 2.0f * q;
-    int i0 = (int)ceilf(p - dp), i1 = (int)ceilf(p + dp);
+    int i0 = (int)ptxk_ceil(p - dp), i1 = (int)ptxk_ceil(p + dp);
     if (t != 0) {
         i0 = i0 & ~1;
         i1 = (i1 + 1) & ~1;

@@ -20,6 +20,7 @@
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "ptex.h"
 
@@ -161,6 +162,10 @@ struct ptx_texture {
     ptx_texture *fd_prev, *fd_next; /* open-file LRU, under the cache mutex */
 
     _Atomic(ptxi_fslots *) *facedata; /* per face, made on first insert */
+    /* per face: its full-resolution entry when resident, also in its slot.
+     * Most lookups want that one, and this flat array stays in cache, so
+     * they reach the entry with one cache miss instead of two. */
+    _Atomic(ptxi_fdata *) *native;
     atomic_uchar *warned;      /* per face: damage reported */
 };
 
@@ -200,10 +205,54 @@ static inline void ptxi_reader_quiesce(ptx_cache *c, ptxi_reader *r)
                           memory_order_release);
 }
 
+/* ptxi_get's answer when it is not resident: loaded or computed. */
+const ptxi_fdata *ptxi_get_miss(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2);
+
 /* The face's data at a resolution, loaded or computed on a miss.  Never
  * NULL: a damaged face gives a constant zero entry (and one warning).
- * Valid until the reader's next quiescent point. */
-const ptxi_fdata *ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2);
+ * Valid until the reader's next quiescent point.  The resident case is
+ * inline: it is a part of every lookup. */
+static inline __attribute__((always_inline)) const ptxi_fdata *
+ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2,
+                                         int vlog2)
+{
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    int is_const = (fi->flags & PTX_FACE_CONSTANT) || (ulog2 == 0 && vlog2 == 0);
+    ptxi_fdata *fd = NULL;
+    if (!is_const && ulog2 == fi->ulog2 && vlog2 == fi->vlog2) {
+        fd = atomic_load_explicit(&t->native[faceid], memory_order_acquire);
+    } else {
+        const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
+        if (sl)
+            fd = atomic_load_explicit(&sl->slot[is_const ? sl->nu * sl->nv : ptxi_slot_of(sl, ulog2, vlog2)],
+                                      memory_order_acquire);
+    }
+    {
+        if (fd) {
+            if (!atomic_load_explicit(&fd->referenced, memory_order_relaxed))
+                atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
+            if (r)
+                ptxi_count(&r->hits);
+            return fd;
+        }
+    }
+    return ptxi_get_miss(t, r, faceid, ulog2, vlog2);
+}
+
+/* ptx_dtype_size for a texture's (checked) data type, inline. */
+static inline int ptxi_esize(ptx_dtype dt) { return dt == PTX_DT_UINT8 ? 1 : dt == PTX_DT_FLOAT ? 4 : 2; }
+
+/* half -> float, exact; the common case (normal numbers) without a call. */
+static inline float ptxi_h2f(uint16_t h)
+{
+    uint32_t e = h & 0x7c00u;
+    if (e == 0 || e == 0x7c00u)
+        return ptx_half_to_float(h);
+    uint32_t bits = ((uint32_t)(h & 0x8000u) << 16) | (((uint32_t)(h & 0x7fffu) << 13) + 0x38000000u);
+    float f;
+    memcpy(&f, &bits, 4);
+    return f;
+}
 
 /* Puts a new entry on the face's list (or returns the one another thread
  * put there first, freeing fd) and evicts as needed. */

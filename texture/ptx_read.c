@@ -164,6 +164,7 @@ static int read_tables(ptx_texture *t, ptx_err *err)
     t->rfaceid = malloc((size_t)nf * sizeof *t->rfaceid);
     t->edit_of = malloc((size_t)nf * sizeof *t->edit_of);
     t->facedata = calloc((size_t)nf, sizeof *t->facedata);
+    t->native = calloc((size_t)nf, sizeof *t->native);
     t->warned = calloc((size_t)nf, sizeof *t->warned);
     t->levels = calloc((size_t)t->info.nlevels, sizeof *t->levels);
     if ((uint64_t)nf * ps > (uint64_t)t->constdatasize * PTXI_ZLIB_RATIO + 64) {
@@ -172,7 +173,7 @@ static int read_tables(ptx_texture *t, ptx_err *err)
                         t->path, t->constdatasize, nf);
     }
     t->constdata = malloc((size_t)nf * ps);
-    if (!raw || !t->faces || !t->rfaceid || !t->edit_of || !t->facedata || !t->warned ||
+    if (!raw || !t->faces || !t->rfaceid || !t->edit_of || !t->facedata || !t->native || !t->warned ||
         !t->levels || !t->constdata) {
         free(raw);
         return ptxi_err(err, PTX_ENOMEM, "%s: out of memory for %d faces", t->path, nf);
@@ -346,6 +347,7 @@ void ptxi_texture_free(ptx_texture *t)
     free(t->edits);
     free(t->editmeta);
     free((void *)t->facedata);
+    free((void *)t->native);
     free((void *)t->warned);
     free(t->path);
     pthread_mutex_destroy(&t->io_mu);
