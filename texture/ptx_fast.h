@@ -33,8 +33,9 @@ void ptxf_init(ptxf_state *s, const ptxk_filter *kf, ptx_texture *t);
 void ptxf_release(ptxf_state *s);
 ptxf_state *ptxi_fast_state(ptx_filter *f);
 int ptxf_isa_best(void);
-/* For tests: run the loops of a lesser instruction set (clamped to what
- * the CPU has). */
+/* A fast filter's texel loops and kernel taps: the best the CPU has (set
+ * when the filter is made), or for tests a lesser instruction set
+ * (clamped to what the CPU has). */
 void ptxf_set_isa(ptx_filter *f, int isa);
 
 #endif

@@ -58,6 +58,8 @@ int ptx_filter_new(ptx_texture *t, const ptx_filter_opts *opts, ptx_filter_impl 
     ptxk_filter_init(&b->k, &b->f.opts);
     b->f.scratch = &b->k;
     ptxf_init(&b->fast, &b->k, t);
+    if (impl == PTX_IMPL_FAST)
+        ptxf_set_isa(&b->f, ptxf_isa_best());
     *out = &b->f;
     return 0;
 }

@@ -213,6 +213,48 @@ static apply_fn pick(int isa, ptx_dtype dt, int nch)
     return apply_table[isa][dt][nch >= 1 && nch <= 4 ? nch : 0];
 }
 
+#if defined(__SSE2__)
+static inline __m128 c3x(__m128 c3, __m128 c4, __m128 c5, __m128 x)
+{
+    return _mm_mul_ps(_mm_add_ps(_mm_mul_ps(_mm_add_ps(_mm_mul_ps(c3, x), c4), x), c5), x);
+}
+
+/* ptxk_taps for the cubics, four taps at a time: lane by lane the same
+ * operations as ptxk_kfn, both pieces computed and the right one kept. */
+static void cubic_taps_sse2(const ptxk_filter *f, float x1, float step, int n, float *ku)
+{
+    const float *c = f->cubic;
+    const __m128 absmask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+    const __m128 one = _mm_set1_ps(1.0f), two = _mm_set1_ps(2.0f);
+    const __m128 vx1 = _mm_set1_ps(x1), vstep = _mm_set1_ps(step);
+    const __m128 c0 = _mm_set1_ps(c[0]), c1 = _mm_set1_ps(c[1]), c2 = _mm_set1_ps(c[2]);
+    const __m128 c3 = _mm_set1_ps(c[3]), c4 = _mm_set1_ps(c[4]), c5 = _mm_set1_ps(c[5]);
+    const __m128 c6 = _mm_set1_ps(c[6]);
+    for (int j = 0; j < n; j += 4) {
+        __m128 jf = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(j), _mm_setr_epi32(0, 1, 2, 3)));
+        __m128 x = _mm_and_ps(_mm_add_ps(vx1, _mm_mul_ps(jf, vstep)), absmask);
+        /* (c0 x + c1) x x + c2 below 1, ((c3 x + c4) x + c5) x + c6 below 2 */
+        __m128 near = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_add_ps(_mm_mul_ps(c0, x), c1), x), x), c2);
+        __m128 far = _mm_add_ps(c3x(c3, c4, c5, x), c6);
+        __m128 lt1 = _mm_cmplt_ps(x, one), lt2 = _mm_cmplt_ps(x, two);
+        __m128 r = _mm_or_ps(_mm_and_ps(lt1, near), _mm_andnot_ps(lt1, _mm_and_ps(lt2, far)));
+        _mm_storeu_ps(ku + j, r); /* past n: ku has room (PTXK_MAX) */
+    }
+}
+#endif
+
+/* The kernel taps a filter of this instruction set computes with. */
+static void set_taps(ptxk_filter *kf, int isa)
+{
+    kf->taps = ptxk_taps;
+#if defined(__SSE2__)
+    if (isa >= PTXF_ISA_SSE2 && !kf->gaussian)
+        kf->taps = cubic_taps_sse2;
+#else
+    (void)isa;
+#endif
+}
+
 int ptxf_isa_best(void)
 {
 #if defined(__SSE2__) && defined(__GNUC__)
@@ -311,6 +353,17 @@ static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
 
 /* --- single lookups ------------------------------------------------------------ */
 
+/* The centre rule of 19.2 on one axis; returns 0 for a black-border miss. */
+static int border_axis(ptx_border mode, float *x)
+{
+    switch (mode) {
+    case PTX_BORDER_CLAMP: *x = *x < 0.0f ? 0.0f : *x > 1.0f ? 1.0f : *x; return 1;
+    case PTX_BORDER_PERIODIC: *x = *x - floorf(*x); return 1;
+    default: return !(*x <= -1.0f || *x >= 2.0f);
+    }
+}
+
+
 static void ctx_init(ptxk_ctx *c, ptx_filter *f, int firstchan, int nchan)
 {
     ptx_texture *t = f->tex;
@@ -392,10 +445,8 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
                      t->info.datatype, nchan);
         return;
     }
-    ptxk_ctx c;
-    ctx_init(&c, f, firstchan, nchan);
     float uw = fabsf(uw1) + fabsf(uw2), vw = fabsf(vw1) + fabsf(vw2);
-    if (ptxk_border_centre(&c, &u, &v)) {
+    if (!border_axis(t->info.uborder, &u) || !border_axis(t->info.vborder, &v)) {
         memset(result, 0, (size_t)nchan * sizeof(float));
         return;
     }
@@ -405,12 +456,35 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
     ptxk_lookup_kernel(kf, fi, &k, u, v, uw, vw, width, blur);
     if (k.uw <= 0 || k.vw <= 0)
         return;
-    c.weight = ptxk_weight(&k);
-    if (k.u >= 0 && k.v >= 0 && k.u + k.uw <= (1 << k.ulog2) && k.v + k.vw <= (1 << k.vlog2))
+    float weight = ptxk_weight(&k), one = ptxi_one_value(t->info.datatype);
+    int inside = k.u >= 0 && k.v >= 0 && k.u + k.uw <= (1 << k.ulog2) && k.v + k.vw <= (1 << k.vlog2);
+    if (inside && nchan <= 4) {
+        /* the common case, without a lookup context: fast_apply's packed
+         * branch for one face (no edge, so no rotation) */
+        while (k.ulog2 > fi->ulog2)
+            ptxk_downres_u(&k);
+        while (k.vlog2 > fi->vlog2)
+            ptxk_downres_v(&k);
+        const ptxi_fdata *fd = ptxi_get(t, f->reader, faceid, k.ulog2, k.vlog2);
+        if (fd->kind == PTXI_FD_PACKED) {
+            float acc[4] = {0, 0, 0, 0};
+            pick(ptxi_fast_state(f)->isa, t->info.datatype, nchan)(
+                ptxi_fd_texels(fd) + (size_t)firstchan * ptxi_esize(t->info.datatype),
+                1 << k.ulog2, t->info.nchannels, nchan, k.u, k.v, k.uw, k.vw, k.ku, k.kv, acc);
+            float scale = 1.0f / (weight * one);
+            for (int ch = 0; ch < nchan; ch++)
+                result[ch] = acc[ch] * scale;
+            return;
+        }
+    }
+    ptxk_ctx c;
+    ctx_init(&c, f, firstchan, nchan);
+    c.weight = weight;
+    if (inside)
         fast_apply(&c, &k, faceid); /* inside the face: nothing to split */
     else
         ptxk_split_and_apply(&c, &k, faceid);
-    float scale = 1.0f / (c.weight * ptxi_one_value(c.dt));
+    float scale = 1.0f / (c.weight * one);
     for (int ch = 0; ch < nchan; ch++)
         result[ch] = c.acc[ch] * scale;
 }
@@ -428,7 +502,9 @@ void ptxf_init(ptxf_state *s, const ptxk_filter *kf, ptx_texture *t)
 void ptxf_set_isa(ptx_filter *f, int isa)
 {
     int best = ptxf_isa_best();
-    ptxi_fast_state(f)->isa = isa < 0 ? 0 : isa > best ? best : isa;
+    ptxf_state *s = ptxi_fast_state(f);
+    s->isa = isa < 0 ? 0 : isa > best ? best : isa;
+    set_taps(f->scratch, s->isa);
 }
 
 void ptxf_release(ptxf_state *s)
@@ -449,16 +525,6 @@ static int grow(void **p, size_t *cap, size_t n, size_t esize)
     *p = q;
     *cap = n;
     return 0;
-}
-
-/* The centre rule of 19.2 on one axis; returns 0 for a black-border miss. */
-static int border_axis(ptx_border mode, float *x)
-{
-    switch (mode) {
-    case PTX_BORDER_CLAMP: *x = *x < 0.0f ? 0.0f : *x > 1.0f ? 1.0f : *x; return 1;
-    case PTX_BORDER_PERIODIC: *x = *x - floorf(*x); return 1;
-    default: return !(*x <= -1.0f || *x >= 2.0f);
-    }
 }
 
 /* One axis of the kernel a lookup at x with footprint w would build. */

@@ -21,11 +21,18 @@ typedef struct ptxk_kernel {
 } ptxk_kernel;
 
 /* A filter's fixed settings. */
-typedef struct ptxk_filter {
+typedef struct ptxk_filter ptxk_filter;
+struct ptxk_filter {
     ptx_filter_type type;
     int lerp, noedgeblend, gaussian;
     float cubic[7];
-} ptxk_filter;
+    /* ku[j] = kernel function at x1 + j * step, 0 <= j < n: ptxk_taps, or
+     * the fast filter's vector form of it (same bits), which may write
+     * up to 3 more; ku is a kernel's PTXK_MAX array */
+    void (*taps)(const ptxk_filter *f, float x1, float step, int n, float *ku);
+};
+
+void ptxk_taps(const ptxk_filter *f, float x1, float step, int n, float *ku);
 
 /* One lookup in progress. */
 typedef struct ptxk_ctx ptxk_ctx;

@@ -504,8 +504,7 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
         *k0 = i0;
         *kw = i1 - i0;
         float x1 = ((float)i0 - p) / q, step = 1.0f / q;
-        for (int j = 0; j < *kw; j++)
-            ku[j] = ptxk_kfn(f, x1 + (float)j * step);
+        f->taps(f, x1, step, *kw, ku);
     }
 }
 
@@ -525,9 +524,16 @@ void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, float v, float uw
     }
 }
 
+void ptxk_taps(const ptxk_filter *f, float x1, float step, int n, float *ku)
+{
+    for (int j = 0; j < n; j++)
+        ku[j] = ptxk_kfn(f, x1 + (float)j * step);
+}
+
 void ptxk_filter_init(ptxk_filter *f, const ptx_filter_opts *o)
 {
     memset(f, 0, sizeof *f);
+    f->taps = ptxk_taps;
     f->type = o->type;
     f->lerp = o->lerp;
     f->noedgeblend = o->noedgeblend;
