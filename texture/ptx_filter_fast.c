@@ -276,14 +276,6 @@ static float elem_at(const uint8_t *p, ptx_dtype dt, int i)
     }
 }
 
-static float sum(const float *p, int n)
-{
-    float r = 0;
-    for (int i = 0; i < n; i++)
-        r += p[i];
-    return r;
-}
-
 static void add_const(const ptxk_ctx *c, const uint8_t *pixel, float w, float *res)
 {
     const uint8_t *p = pixel + (size_t)c->firstchan * ptxi_esize(c->dt);
@@ -328,7 +320,7 @@ static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
                 const float *ku = k->ku + (u - k->u);
                 int ti = tv * fd->ntu + tu;
                 if (fd->tile_const[ti])
-                    add_const(c, fd->tile[ti], sum(ku, kuw) * sum(kv, kvw), res);
+                    add_const(c, fd->tile[ti], ptxk_sum(ku, kuw) * ptxk_sum(kv, kvw), res);
                 else
                     fn(fd->tile[ti] + off, TU, c->ntxchan, c->nchan, kuu, kvv, kuw, kvw, ku, kv,
                        res);
@@ -402,26 +394,23 @@ static int level_for(float w, int L)
  * loads and prefetches: a guess that turns out wrong costs nothing but
  * bandwidth.  (Subfaces pick their level differently and are left out.) */
 static void warm_up(ptx_texture *t, const ptx_faceinfo *fi, int faceid, float u, float v,
-                    float wu, float wv)
+                    float wu, float wv, int rows)
 {
-    const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
-    if (!sl || (fi->flags & PTX_FACE_CONSTANT))
+    if (fi->flags & PTX_FACE_CONSTANT)
         return;
     int lu = level_for(wu, fi->ulog2), lv = level_for(wv, fi->vlog2);
-    const ptxi_fdata *fd =
-        atomic_load_explicit(&sl->slot[ptxi_slot_of(sl, lu, lv)], memory_order_acquire);
+    const ptxi_fdata *fd = ptxi_resident(t, faceid, lu, lv);
     if (!fd)
         return;
     __builtin_prefetch(fd);
     /* the rows around the lookup's centre, as if the entry were packed */
-    size_t es = ptxi_esize(t->info.datatype), px = (size_t)t->info.nchannels * es;
+    size_t px = (size_t)t->pixelsize;
     int W = 1 << lu, H = 1 << lv;
     int uc = (int)(u * (float)W), vc = (int)(v * (float)H);
-    int u0 = uc - 2 < 0 ? 0 : uc - 2, u1 = uc + 2 >= W ? W - 1 : uc + 2;
+    int u0 = uc - rows < 0 ? 0 : uc - rows, u1 = uc + rows >= W ? W - 1 : uc + rows;
+    int j0 = vc - rows < 0 ? 0 : vc - rows, j1 = vc + rows >= H ? H - 1 : vc + rows;
     const uint8_t *base = ptxi_fd_texels(fd);
-    for (int j = vc - 2; j <= vc + 2; j++) {
-        if (j < 0 || j >= H)
-            continue;
+    for (int j = j0; j <= j1; j++) {
         __builtin_prefetch(base + ((size_t)j * W + u0) * px);
         __builtin_prefetch(base + ((size_t)j * W + u1) * px + px - 1);
     }
@@ -451,7 +440,9 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
         return;
     }
     if (!(fi->flags & PTX_FACE_SUBFACE))
-        warm_up(t, fi, faceid, u, v, uw * width + blur, vw * width + blur);
+        /* box and bilinear kernels reach a texel from the centre, the others two */
+        warm_up(t, fi, faceid, u, v, uw * width + blur, vw * width + blur,
+                kf->type == PTX_F_BOX || kf->type == PTX_F_BILINEAR ? 1 : 2);
     ptxk_kernel k;
     ptxk_lookup_kernel(kf, fi, &k, u, v, uw, vw, width, blur);
     if (k.uw <= 0 || k.vw <= 0)
@@ -553,7 +544,7 @@ static void build_axis(const ptxk_filter *kf, float x, float w, int facelog2, in
     a->k0 = k.u + s;
     a->kw = e - s;
     memcpy(a->w, k.ku + s, (size_t)a->kw * sizeof(float));
-    a->sum = sum(a->w, a->kw);
+    a->sum = ptxk_sum(a->w, a->kw);
 }
 
 /* A grid point whose kernel leaves the face: the column's and row's axis

@@ -92,6 +92,18 @@ static inline float ptxk_kfn(const ptxk_filter *f, float x)
     return 0.0f;
 }
 
+/* Weights summed in order, as the reference adds them. */
+static inline float ptxk_sum(const float *p, int n)
+{
+    float r = 0;
+    for (int i = 0; i < n; i++)
+        r += p[i];
+    return r;
+}
+
+/* The kernel's total weight. */
+static inline float ptxk_weight(const ptxk_kernel *k) { return ptxk_sum(k->ku, k->uw) * ptxk_sum(k->kv, k->vw); }
+
 /* The smoothstep blend of the large-footprint kernels. */
 static inline float ptxk_smooth(float x)
 {
@@ -139,7 +151,6 @@ static inline float ptxk_ceil(float x)
  * m, as fmaxf and fminf do), without the call into libm. */
 static inline float ptxk_at_least(float w, float m) { return w > m ? w : m; }
 static inline float ptxk_at_most(float w, float m) { return w < m ? w : m; }
-float ptxk_weight(const ptxk_kernel *k);
 void ptxk_rotate(ptxk_kernel *k, int r);
 void ptxk_downres_u(ptxk_kernel *k);
 void ptxk_downres_v(ptxk_kernel *k);

@@ -20,15 +20,6 @@
 
 /* --- kernel operations (19.4, 19.6) -------------------------------------------- */
 
-static float accumulate(const float *p, int n)
-{
-    float r = 0;
-    for (int i = 0; i < n; i++)
-        r += p[i];
-    return r;
-}
-
-float ptxk_weight(const ptxk_kernel *k) { return accumulate(k->ku, k->uw) * accumulate(k->kv, k->vw); }
 
 static void strip_zeros(ptxk_kernel *k)
 {
@@ -67,7 +58,7 @@ static int merge_all(float *kw, int *n, int *start, int edge, ptx_border mode)
         *n = 0;
         return 1;
     }
-    kw[0] = accumulate(kw, *n);
+    kw[0] = ptxk_sum(kw, *n);
     *n = 1;
     *start = edge;
     return 1;
@@ -79,7 +70,7 @@ static void merge_l(ptxk_kernel *k, ptx_border mode)
     if (w >= k->uw && merge_all(k->ku, &k->uw, &k->u, 0, mode))
         return;
     if (mode != PTX_BORDER_BLACK)
-        k->ku[w] += accumulate(k->ku, w);
+        k->ku[w] += ptxk_sum(k->ku, w);
     memmove(k->ku, k->ku + w, (size_t)(k->uw - w) * sizeof(float));
     k->uw -= w;
     k->u = 0;
@@ -92,7 +83,7 @@ static void merge_r(ptxk_kernel *k, ptx_border mode)
         return;
     float *kp = k->ku + k->uw - w;
     if (mode != PTX_BORDER_BLACK)
-        kp[-1] += accumulate(kp, w);
+        kp[-1] += ptxk_sum(kp, w);
     k->uw -= w;
 }
 
@@ -102,7 +93,7 @@ static void merge_b(ptxk_kernel *k, ptx_border mode)
     if (w >= k->vw && merge_all(k->kv, &k->vw, &k->v, 0, mode))
         return;
     if (mode != PTX_BORDER_BLACK)
-        k->kv[w] += accumulate(k->kv, w);
+        k->kv[w] += ptxk_sum(k->kv, w);
     memmove(k->kv, k->kv + w, (size_t)(k->vw - w) * sizeof(float));
     k->vw -= w;
     k->v = 0;
@@ -115,7 +106,7 @@ static void merge_t(ptxk_kernel *k, ptx_border mode)
         return;
     float *kp = k->kv + k->vw - w;
     if (mode != PTX_BORDER_BLACK)
-        kp[-1] += accumulate(kp, w);
+        kp[-1] += ptxk_sum(kp, w);
     k->vw -= w;
 }
 
@@ -623,7 +614,7 @@ void ptxk_apply_ref(ptxk_ctx *c, ptxk_kernel *k, int faceid)
                 const float *ku = k->ku + (u - k->u);
                 int ti = tv * fd->ntu + tu;
                 if (fd->tile_const[ti])
-                    apply_const(c, fd->tile[ti], accumulate(ku, kuw) * accumulate(kv, kvw), res);
+                    apply_const(c, fd->tile[ti], ptxk_sum(ku, kuw) * ptxk_sum(kv, kvw), res);
                 else
                     apply_texels(c, fd->tile[ti], TU, kuu, kvv, kuw, kvw, ku, kv, res);
                 uw -= kuw;

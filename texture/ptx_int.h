@@ -208,35 +208,37 @@ static inline void ptxi_reader_quiesce(ptx_cache *c, ptxi_reader *r)
 /* ptxi_get's answer when it is not resident: loaded or computed. */
 const ptxi_fdata *ptxi_get_miss(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2);
 
+/* The face's entry at a resolution if it is resident, else NULL; no
+ * counting, no CLOCK bit (ptxi_get does both). */
+static inline __attribute__((always_inline)) ptxi_fdata *ptxi_resident(ptx_texture *t, int faceid,
+                                                                      int ulog2, int vlog2)
+{
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    int is_const = (fi->flags & PTX_FACE_CONSTANT) || (ulog2 == 0 && vlog2 == 0);
+    if (!is_const && ulog2 == fi->ulog2 && vlog2 == fi->vlog2)
+        return atomic_load_explicit(&t->native[faceid], memory_order_acquire);
+    const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
+    if (!sl)
+        return NULL;
+    int k = is_const ? sl->nu * sl->nv : ptxi_slot_of(sl, ulog2, vlog2);
+    return atomic_load_explicit(&sl->slot[k], memory_order_acquire);
+}
+
 /* The face's data at a resolution, loaded or computed on a miss.  Never
  * NULL: a damaged face gives a constant zero entry (and one warning).
  * Valid until the reader's next quiescent point.  The resident case is
  * inline: it is a part of every lookup. */
 static inline __attribute__((always_inline)) const ptxi_fdata *
-ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2,
-                                         int vlog2)
+ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2)
 {
-    const ptx_faceinfo *fi = &t->faces[faceid];
-    int is_const = (fi->flags & PTX_FACE_CONSTANT) || (ulog2 == 0 && vlog2 == 0);
-    ptxi_fdata *fd = NULL;
-    if (!is_const && ulog2 == fi->ulog2 && vlog2 == fi->vlog2) {
-        fd = atomic_load_explicit(&t->native[faceid], memory_order_acquire);
-    } else {
-        const ptxi_fslots *sl = atomic_load_explicit(&t->facedata[faceid], memory_order_acquire);
-        if (sl)
-            fd = atomic_load_explicit(&sl->slot[is_const ? sl->nu * sl->nv : ptxi_slot_of(sl, ulog2, vlog2)],
-                                      memory_order_acquire);
-    }
-    {
-        if (fd) {
-            if (!atomic_load_explicit(&fd->referenced, memory_order_relaxed))
-                atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
-            if (r)
-                ptxi_count(&r->hits);
-            return fd;
-        }
-    }
-    return ptxi_get_miss(t, r, faceid, ulog2, vlog2);
+    ptxi_fdata *fd = ptxi_resident(t, faceid, ulog2, vlog2);
+    if (!fd)
+        return ptxi_get_miss(t, r, faceid, ulog2, vlog2);
+    if (!atomic_load_explicit(&fd->referenced, memory_order_relaxed))
+        atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
+    if (r)
+        ptxi_count(&r->hits);
+    return fd;
 }
 
 /* ptx_dtype_size for a texture's (checked) data type, inline. */
