@@ -346,6 +346,10 @@ static int push_frag(ry_samples *s)
 typedef struct tri_setup {
     float A[3], B[3], C[3];
     int tie[3];        /* a sample with e == 0 is inside */
+    /* e > thr[k] is the inside test with the tie folded in: 0, or for a
+     * tie edge the largest float below zero (e > -2^-149 is e >= 0 for
+     * any float, without flush-to-zero, which nothing here enables) */
+    float thr[3];
     float inv;         /* 1 / twice the area */
     int v[3];          /* point indices; e[k] is the weight of v[k] */
     int ok;
@@ -383,6 +387,7 @@ setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
         t->B[k] = sgn * B;
         t->C[k] = sgn * C;
         t->tie[k] = sgn * dy > 0 || (dy == 0 && sgn * dx < 0);
+        t->thr[k] = t->tie[k] ? -0x1p-149f : 0.0f;
     }
 }
 
@@ -397,10 +402,7 @@ static inline unsigned covers4(const tri_setup *t, v4 x, v4 y)
 #pragma GCC unroll 3
     for (int k = 0; k < 3; k++) {
         v4 e = t->A[k] * x + t->B[k] * y + t->C[k];
-        v4i ok = e > 0;
-        if (t->tie[k])
-            ok |= e == 0;
-        in &= ok;
+        in &= e > t->thr[k];
     }
 #ifdef __SSE__
     return (unsigned)__builtin_ia32_movmskps((v4)in); /* lane sign bits: 1 instruction */
