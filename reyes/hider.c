@@ -495,12 +495,21 @@ static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, con
         C[0] = w0 * g->C[a].x + w1 * g->C[b].x + w2 * g->C[c].x;
         C[1] = w0 * g->C[a].y + w1 * g->C[b].y + w2 * g->C[c].y;
         C[2] = w0 * g->C[a].z + w1 * g->C[b].z + w2 * g->C[c].z;
-        O[0] = w0 * g->O[a].x + w1 * g->O[b].x + w2 * g->O[c].x;
-        O[1] = w0 * g->O[a].y + w1 * g->O[b].y + w2 * g->O[c].y;
-        O[2] = w0 * g->O[a].z + w1 * g->O[b].z + w2 * g->O[c].z;
+        if (g->O) {
+            O[0] = w0 * g->O[a].x + w1 * g->O[b].x + w2 * g->O[c].x;
+            O[1] = w0 * g->O[a].y + w1 * g->O[b].y + w2 * g->O[c].y;
+            O[2] = w0 * g->O[a].z + w1 * g->O[b].z + w2 * g->O[c].z;
+        } else {
+            /* the same sum with every opacity 1 (x * 1 is x) */
+            O[0] = O[1] = O[2] = w0 + w1 + w2;
+        }
     } else {
         C[0] = g->C[iconst].x; C[1] = g->C[iconst].y; C[2] = g->C[iconst].z;
-        O[0] = g->O[iconst].x; O[1] = g->O[iconst].y; O[2] = g->O[iconst].z;
+        if (g->O) {
+            O[0] = g->O[iconst].x; O[1] = g->O[iconst].y; O[2] = g->O[iconst].z;
+        } else {
+            O[0] = O[1] = O[2] = 1;
+        }
     }
     float thr = s->cfg.othreshold;
     if (!opaque)
@@ -556,6 +565,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     float bx0 = rx0 + (float)s->ux0 / (float)xs, bx1 = rx0 + (float)(s->ux1 + 1) / (float)xs;
     float by0 = ry0 + (float)s->uy0 / (float)ys, by1 = ry0 + (float)(s->uy1 + 1) / (float)ys;
     float thr = s->cfg.othreshold;
+    int unit_opaque = !g->matte && 1.0f >= thr; /* the opaque test when g->O is NULL */
     const ry_vec3 *R = g->R;
     int tx0 = sw, tx1 = -1, ty0 = s->sh, ty1 = -1; /* lattice cells tested */
 
@@ -597,14 +607,17 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             tx0 = gx0 < tx0 ? gx0 : tx0; tx1 = gx1 > tx1 ? gx1 : tx1;
             ty0 = gy0 < ty0 ? gy0 : ty0; ty1 = gy1 > ty1 ? gy1 : ty1;
             const ry_vec3 *O = g->O;
-            int opaque = !g->matte && O[ia].x >= thr && O[ia].y >= thr && O[ia].z >= thr &&
+            int opaque = unit_opaque, unit = 1;
+            if (O) {
+                opaque = !g->matte && O[ia].x >= thr && O[ia].y >= thr && O[ia].z >= thr &&
                          O[ib].x >= thr && O[ib].y >= thr && O[ib].z >= thr &&
                          O[ic].x >= thr && O[ic].y >= thr && O[ic].z >= thr &&
                          O[id].x >= thr && O[id].y >= thr && O[id].z >= thr;
-            int fast = opaque && g->smooth && !na && s->cfg.depthfilter != RY_DEPTH_MIDPOINT;
-            int unit = O[ia].x == 1 && O[ia].y == 1 && O[ia].z == 1 && O[ib].x == 1 &&
+                unit = O[ia].x == 1 && O[ia].y == 1 && O[ia].z == 1 && O[ib].x == 1 &&
                        O[ib].y == 1 && O[ib].z == 1 && O[ic].x == 1 && O[ic].y == 1 &&
                        O[ic].z == 1 && O[id].x == 1 && O[id].y == 1 && O[id].z == 1;
+            }
+            int fast = opaque && g->smooth && !na && s->cfg.depthfilter != RY_DEPTH_MIDPOINT;
             int ncol = gx1 - gx0 + 1;
             if (ncol <= 16 && ncol * (gy1 - gy0 + 1) <= 64) {
                 /* The usual micropolygon, a few cells a side: which

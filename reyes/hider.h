@@ -38,7 +38,8 @@ typedef struct ry_hider_cfg {
 typedef struct ry_mpgrid {
     int nu, nv;
     const ry_vec3 *R;
-    const ry_vec3 *C, *O;
+    const ry_vec3 *C;
+    const ry_vec3 *O;         /* NULL: every point's opacity is exactly (1, 1, 1) */
     const float *aov;         /* [npts * naov] or NULL */
     const float *row_y;       /* [2 * nv]: raster y range of each row of micropolygons, or NULL */
     float x0, x1, y0, y1;     /* raster box of the points (for ry_samples_occluded) */

@@ -240,19 +240,25 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
 {
     frame *f = w->f;
     int np = g->npts, na = f->fb.naov;
-    size_t bytes = (size_t)np * (3 * sizeof(ry_vec3) + (size_t)na * sizeof(float)) +
+    /* Opacity is usually 1 everywhere; then it is not kept (the hider
+     * reads a NULL O as that), a third less memory per grid. */
+    int unit = 1;
+    for (int i = 0; i < np && unit; i++)
+        unit = g->Oi[i].x == 1 && g->Oi[i].y == 1 && g->Oi[i].z == 1;
+    size_t bytes = (size_t)np * ((unit ? 2 : 3) * sizeof(ry_vec3) + (size_t)na * sizeof(float)) +
                    (size_t)g->nv * 2 * sizeof(float);
     char *mem = malloc(bytes);
     if (!mem)
         return RY_ENOMEM;
-    ry_vec3 *R = (ry_vec3 *)mem, *C = R + np, *O = C + np;
-    float *aov = na ? (float *)(O + np) : NULL;
-    float *row_y = (float *)(O + np) + (size_t)np * na;
+    ry_vec3 *R = (ry_vec3 *)mem, *C = R + np, *O = unit ? NULL : C + np;
+    float *aov = na ? (float *)(C + (unit ? 1 : 2) * (size_t)np) : NULL;
+    float *row_y = (float *)(C + (unit ? 1 : 2) * (size_t)np) + (size_t)np * na;
     for (int i = 0; i < np; i++) {
         R[i] = ry_camera_raster(&f->cam, g->P[i]);
         C[i] = g->Ci[i];
-        O[i] = g->Oi[i];
     }
+    if (O)
+        memcpy(O, g->Oi, (size_t)np * sizeof *O);
     stitch(w, p, g, R);
     /* each row's raster y range, so buckets skip rows they cannot touch */
     int W = g->nu + 1;

@@ -276,6 +276,64 @@ static void done(setup *S)
 
 static const float *pix(const setup *S, int x, int y) { return &S->px.rgba[4 * (y * S->px.w + x)]; }
 
+/* The renderer drops a grid's opacity when every point's is exactly
+ * (1, 1, 1) and hands the hider O = NULL.  That must hide exactly as the
+ * explicit ones do, on every path: smooth and constant shading, the
+ * midpoint depth filter, AOVs, matte, and a threshold above 1 (where
+ * opacity 1 is not opaque). */
+Test(hider, null_opacity_hides_as_all_ones)
+{
+    int cases = 0;
+    for (int smooth = 0; smooth < 2; smooth++)
+        for (int mid = 0; mid < 2; mid++)
+            for (int na = 0; na < 2; na++)
+                for (int matte = 0; matte < 2; matte++)
+                    for (int th = 0; th < 2; th++) {
+                        float out[2][4 * 7 * 6 + 7 * 6 + 7 * 6];
+                        for (int pass = 0; pass < 2; pass++) {
+                            setup S;
+                            begin(&S, 3, 3, 1, RY_PF_GAUSSIAN, 2, 7, 6);
+                            S.cfg.depthfilter = mid ? RY_DEPTH_MIDPOINT : RY_DEPTH_MIN;
+                            S.cfg.naov = na;
+                            S.cfg.othreshold = th ? 1.5f : 0.996f;
+                            start(&S);
+                            /* two overlapping, slanted grids, so depths compete */
+                            for (int gi = 0; gi < 2; gi++) {
+                                tgrid *t = plane(6, 5, -2.3f + gi, -1.7f, 7.9f - gi, 7.1f,
+                                                 2.0f + gi, ry_v3(0.3f, 0.5f + 0.2f * gi, 0.7f),
+                                                 ry_v3(1, 1, 1));
+                                for (int k = 0; k < 7 * 6; k++) {
+                                    t->R[k].z += 0.37f * (float)(k % 5) - 0.3f * (float)gi;
+                                    t->R[k].x += 0.11f * (float)(k % 3);
+                                    t->aov[k] = (float)k * 0.25f;
+                                }
+                                t->g.smooth = smooth;
+                                t->g.matte = matte && gi == 1;
+                                t->g.aov = na ? t->aov : NULL;
+                                if (pass == 1)
+                                    t->g.O = NULL;
+                                ry_hide_grid(S.s, &t->g);
+                                tgrid_free(t);
+                            }
+                            finish(&S, NULL);
+                            int n = S.px.w * S.px.h;
+                            memcpy(out[pass], S.px.rgba, 4 * n * sizeof(float));
+                            memcpy(out[pass] + 4 * n, S.px.z, n * sizeof(float));
+                            if (na)
+                                memcpy(out[pass] + 5 * n, S.px.aov, n * sizeof(float));
+                            else
+                                memset(out[pass] + 5 * n, 0, n * sizeof(float));
+                            done(&S);
+                        }
+                        cr_expect(!memcmp(out[0], out[1], sizeof out[0]),
+                                  "smooth %d midpoint %d aov %d matte %d threshold %s: O = NULL "
+                                  "hides differently from O = 1", smooth, mid, na, matte,
+                                  th ? "1.5" : "0.996");
+                        cases++;
+                    }
+    cr_assert_eq(cases, 32);
+}
+
 Test(hider, full_cover_gives_the_colour)
 {
     setup S;
