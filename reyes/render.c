@@ -702,6 +702,10 @@ static void hide_leaves(worker *w)
     if (w->nleaves > 1)
         qsort(w->leaves, (size_t)w->nleaves, sizeof *w->leaves, leaf_cmp);
     int cull = !f->ro->no_occlusion, hidden;
+    /* Timed as a whole, less the dicing and shading done inside: one
+     * clock read per bucket rather than two per grid visit. */
+    double t0 = ry_now();
+    double made0 = w->st.t[RY_T_DICE] + w->st.t[RY_T_DISPLACE] + w->st.t[RY_T_SHADE];
     for (int k = 0; k < w->nleaves; k++) {
         gnode *n = w->leaves[k].n;
         const ry_rbound *b = &n->bound;
@@ -712,13 +716,13 @@ static void hide_leaves(worker *w)
             w->st.occluded += hidden == 1; /* not when it only misses the bucket's samples */
         } else if (make_grid(w, n)) {
             const ry_mpgrid *mp = &n->mp;
-            double t0 = ry_now();
             if (!cull || !ry_samples_occluded(w->samples, mp->x0, mp->x1, mp->y0, mp->y1, mp->zmin))
                 w->st.sample_hits += ry_hide_grid(w->samples, mp);
-            w->st.t[RY_T_HIDE] += ry_now() - t0;
         }
         cache_release(f, n);
     }
+    double made = w->st.t[RY_T_DICE] + w->st.t[RY_T_DISPLACE] + w->st.t[RY_T_SHADE] - made0;
+    w->st.t[RY_T_HIDE] += ry_now() - t0 - made;
     w->nleaves = 0;
 }
 
