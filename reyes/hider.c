@@ -841,8 +841,10 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
         s->res = r;
         s->capf = s->n;
     }
-    for (int i = 0; i < s->n; i++)
-        composite(s, i, &s->res[4 * i]);
+    /* only the cells the taps read (ry_samples_begin_for's window) */
+    for (int cy = s->uy0; cy <= s->uy1; cy++)
+        for (int i = cy * s->sw + s->ux0; i <= cy * s->sw + s->ux1; i++)
+            composite(s, i, &s->res[4 * i]);
     /* The taps of this region's lattice: sample offsets from a pixel's
      * first sample and their weights (the filter at the strata centres). */
     int *tap = s->tap_off;
