@@ -5,6 +5,7 @@
 #define PTX_FILTER_INT_H
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "ptx_int.h"
@@ -64,13 +65,6 @@ int ptxk_prepare(ptx_filter *flt, const ptxk_filter *kf, ptxk_ctx *c, float *res
                  int nchan, int faceid);
 /* 19.2 step 2 for the lookup centre; returns 1 for a black-border miss. */
 int ptxk_border_centre(const ptxk_ctx *c, float *u, float *v);
-void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, float v, float uw, float vw,
-                int fulog2, int fvlog2);
-/* The kernel of one lookup on face f (19.2-19.3): footprint widths uw, vw
- * scaled by width and widened by blur, subfaces handled, zero taps
- * stripped.  Both filters start here. */
-void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k, float u,
-                        float v, float uw, float vw, float width, float blur);
 void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int *reslog2, int *k0,
                       int *kw, float *ku);
 void ptxk_cubic_coeffs(float sharpness, float c[7]);
@@ -102,7 +96,10 @@ static inline float ptxk_sum(const float *p, int n)
 }
 
 /* The kernel's total weight. */
-static inline float ptxk_weight(const ptxk_kernel *k) { return ptxk_sum(k->ku, k->uw) * ptxk_sum(k->kv, k->vw); }
+static inline float ptxk_weight(const ptxk_kernel *k)
+{
+    return ptxk_sum(k->ku, k->uw) * ptxk_sum(k->kv, k->vw);
+}
 
 /* The smoothstep blend of the large-footprint kernels. */
 static inline float ptxk_smooth(float x)
@@ -154,6 +151,140 @@ static inline float ptxk_at_most(float w, float m) { return w < m ? w : m; }
 void ptxk_rotate(ptxk_kernel *k, int r);
 void ptxk_downres_u(ptxk_kernel *k);
 void ptxk_downres_v(ptxk_kernel *k);
-void ptxk_upres_u(ptxk_kernel *k);
+
+/* --- kernel construction (19.3), inline: a third of every lookup
+ * --------------- */
+
+/* Drops zero weights at either end of both axes. */
+static inline void ptxk_strip_zeros(ptxk_kernel *k)
+{
+    int s = 0;
+    while (s < k->uw && k->ku[s] == 0)
+        s++;
+    if (s) {
+        memmove(k->ku, k->ku + s, (size_t)(k->uw - s) * sizeof(float));
+        k->u += s;
+        k->uw -= s;
+    }
+    while (k->uw > 0 && k->ku[k->uw - 1] == 0)
+        k->uw--;
+    s = 0;
+    while (s < k->vw && k->kv[s] == 0)
+        s++;
+    if (s) {
+        memmove(k->kv, k->kv + s, (size_t)(k->vw - s) * sizeof(float));
+        k->v += s;
+        k->vw -= s;
+    }
+    while (k->vw > 0 && k->kv[k->vw - 1] == 0)
+        k->vw--;
+}
+
+/* Twice the resolution along u (v): each weight split over two texels. */
+static inline void ptxk_upres_u(ptxk_kernel *k)
+{
+    for (int i = k->uw - 1; i >= 0; i--)
+        k->ku[2 * i] = k->ku[2 * i + 1] = k->ku[i] / 2;
+    k->uw *= 2;
+    k->u *= 2;
+    k->ulog2++;
+}
+
+static inline void ptxk_upres_v(ptxk_kernel *k)
+{
+    for (int i = k->vw - 1; i >= 0; i--)
+        k->kv[2 * i] = k->kv[2 * i + 1] = k->kv[i] / 2;
+    k->vw *= 2;
+    k->v *= 2;
+    k->vlog2++;
+}
+
+/* One axis of a box kernel: whole texels weigh 1, the partly covered ends
+ * their covered fraction. */
+static inline void ptxk_box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw,
+                                 float *ku)
+{
+    w = ptxk_at_most(w, 1.0f);
+    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
+    int r = ptxk_res_of(w);
+    float R = (float)(1 << r);
+    *reslog2 = r;
+    float p = u * R, q = w * R;
+    float a = p - 0.5f * q, b = p + 0.5f * q;
+    float af = ptxk_floor(a), bc = ptxk_ceil(b);
+    *k0 = (int)af;
+    *kw = (int)bc - *k0;
+    float f1 = 1.0f - (a - af), f2 = 1.0f - (bc - b);
+    if (*kw == 1) {
+        ku[0] = f1 + f2 - 1.0f;
+    } else {
+        ku[0] = f1;
+        for (int i = 1; i < *kw - 1; i++)
+            ku[i] = 1.0f;
+        ku[*kw - 1] = f2;
+    }
+}
+
+/* One axis of a bilinear kernel: the two texels around u, by distance. */
+static inline void ptxk_bilinear_axis(float u, float w, int facelog2, int *reslog2, int *k0,
+                                      int *kw, float *ku)
+{
+    w = ptxk_at_most(w, 1.0f);
+    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
+    int r = ptxk_res_of(w);
+    *reslog2 = r;
+    float p = u * (float)(1 << r) - 0.5f;
+    float pf = ptxk_floor(p);
+    *k0 = (int)pf;
+    *kw = 2;
+    float frac = p - pf;
+    ku[0] = 1.0f - frac;
+    ku[1] = frac;
+}
+
+/* The kernel of filter f at (u, v) with footprint (uw, vw) on a face of
+ * 2^fulog2 x 2^fvlog2 texels. */
+static inline void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, float v, float uw,
+                              float vw, int fulog2, int fvlog2)
+{
+    /* the weights past uw and vw are never read */
+    memset(k, 0, offsetof(ptxk_kernel, ku));
+    if (f->type == PTX_F_BOX) {
+        ptxk_box_axis(u, uw, fulog2, &k->ulog2, &k->u, &k->uw, k->ku);
+        ptxk_box_axis(v, vw, fvlog2, &k->vlog2, &k->v, &k->vw, k->kv);
+    } else if (f->type == PTX_F_BILINEAR) {
+        ptxk_bilinear_axis(u, uw, fulog2, &k->ulog2, &k->u, &k->uw, k->ku);
+        ptxk_bilinear_axis(v, vw, fvlog2, &k->vlog2, &k->v, &k->vw, k->kv);
+    } else {
+        ptxk_width4_axis(f, u, uw, fulog2, &k->ulog2, &k->u, &k->uw, k->ku);
+        ptxk_width4_axis(f, v, vw, fvlog2, &k->vlog2, &k->v, &k->vw, k->kv);
+    }
+}
+
+/* The kernel of one lookup on face f (19.2-19.3): footprint widths uw, vw
+ * scaled by width and widened by blur, subfaces handled, zero taps
+ * stripped.  Both filters start here. */
+static inline void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k,
+                                      float u, float v, float uw, float vw, float width, float blur)
+{
+    if (f->flags & PTX_FACE_SUBFACE) {
+        /* a subface is filtered as half of its parent quad, at twice its
+         * resolution, then addressed back at its own */
+        uw = uw * width + blur * 2.0f;
+        vw = vw * width + blur * 2.0f;
+        ptxk_build(kf, k, u * 0.5f, v * 0.5f, uw * 0.5f, vw * 0.5f, f->ulog2 + 1, f->vlog2 + 1);
+        if (k->ulog2 == 0)
+            ptxk_upres_u(k);
+        if (k->vlog2 == 0)
+            ptxk_upres_v(k);
+        k->ulog2--;
+        k->vlog2--;
+    } else {
+        uw = uw * width + blur;
+        vw = vw * width + blur;
+        ptxk_build(kf, k, u, v, uw, vw, f->ulog2, f->vlog2);
+    }
+    ptxk_strip_zeros(k);
+}
 
 #endif

@@ -7,7 +7,10 @@
  * favours plainness over speed: every texel is converted and weighted one
  * at a time, in the order the public library sums them, so its results
  * are that library's to the last bit.  The fast filter (ptx_filter_fast.c)
- * must agree with this one.
+ * must agree with this one.  The box and bilinear kernels, the kernel of
+ * one lookup and the small helpers of 19.3 are inline in
+ * ptx_filter_int.h, being a large part of every lookup; the cubic and
+ * gaussian kernels (ptxk_width4_axis) are here.
  *
  * A kernel is a resolution (ulog2, vlog2), a first texel (u, v) that may
  * lie outside the face, weights ku[0..uw) and kv[0..vw), and a rotation
@@ -19,33 +22,6 @@
 #include "ptx_filter_int.h"
 
 /* --- kernel operations (19.4, 19.6) -------------------------------------------- */
-
-
-static void strip_zeros(ptxk_kernel *k)
-{
-    int s = 0;
-    while (s < k->uw && k->ku[s] == 0)
-        s++;
-    if (s) {
-        memmove(k->ku, k->ku + s, (size_t)(k->uw - s) * sizeof(float));
-        k->u += s;
-        k->uw -= s;
-    }
-    while (k->uw > 0 && k->ku[k->uw - 1] == 0)
-        k->uw--;
-    s = 0;
-    while (s < k->vw && k->kv[s] == 0)
-        s++;
-    if (s) {
-        memmove(k->kv, k->kv + s, (size_t)(k->vw - s) * sizeof(float));
-        k->v += s;
-        k->vw -= s;
-    }
-    while (k->vw > 0 && k->kv[k->vw - 1] == 0)
-        k->vw--;
-}
-
-
 
 /* Merging folds the weights beyond an edge without a neighbour onto the
  * last texel inside (clamp, periodic) or drops them (black). */
@@ -268,34 +244,14 @@ void ptxk_downres_v(ptxk_kernel *k)
     k->vlog2--;
 }
 
-static void upres_u(ptxk_kernel *k)
-{
-    for (int i = k->uw - 1; i >= 0; i--)
-        k->ku[2 * i] = k->ku[2 * i + 1] = k->ku[i] / 2;
-    k->uw *= 2;
-    k->u *= 2;
-    k->ulog2++;
-}
-
-static void upres_v(ptxk_kernel *k)
-{
-    for (int i = k->vw - 1; i >= 0; i--)
-        k->kv[2 * i] = k->kv[2 * i + 1] = k->kv[i] / 2;
-    k->vw *= 2;
-    k->v *= 2;
-    k->vlog2++;
-}
-
-void ptxk_upres_u(ptxk_kernel *k) { upres_u(k); }
-
 /* 19.6 main -> sub for edge e: returns whether the piece lands on the
  * primary subface. */
 static int main_to_sub(ptxk_kernel *k, int e)
 {
     if (k->ulog2 == 0)
-        upres_u(k);
+        ptxk_upres_u(k);
     if (k->vlog2 == 0)
-        upres_v(k);
+        ptxk_upres_v(k);
     if (k->ulog2 > 0)
         k->ulog2--;
     if (k->vlog2 > 0)
@@ -369,46 +325,8 @@ static float make_symmetric(ptxk_kernel *k, float initial)
     return nw;
 }
 
-/* --- kernel construction (19.3) ------------------------------------------------- */
-
-static void box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw, float *ku)
-{
-    w = ptxk_at_most(w, 1.0f);
-    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
-    int r = ptxk_res_of(w);
-    float R = (float)(1 << r);
-    *reslog2 = r;
-    float p = u * R, q = w * R;
-    float a = p - 0.5f * q, b = p + 0.5f * q;
-    float af = ptxk_floor(a), bc = ptxk_ceil(b);
-    *k0 = (int)af;
-    *kw = (int)bc - *k0;
-    float f1 = 1.0f - (a - af), f2 = 1.0f - (bc - b);
-    if (*kw == 1) {
-        ku[0] = f1 + f2 - 1.0f;
-    } else {
-        ku[0] = f1;
-        for (int i = 1; i < *kw - 1; i++)
-            ku[i] = 1.0f;
-        ku[*kw - 1] = f2;
-    }
-}
-
-static void bilinear_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw,
-                          float *ku)
-{
-    w = ptxk_at_most(w, 1.0f);
-    w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
-    int r = ptxk_res_of(w);
-    *reslog2 = r;
-    float p = u * (float)(1 << r) - 0.5f;
-    float pf = ptxk_floor(p);
-    *k0 = (int)pf;
-    *kw = 2;
-    float frac = p - pf;
-    ku[0] = 1.0f - frac;
-    ku[1] = frac;
-}
+/* --- kernel construction (19.3; box, bilinear and the lookup's kernel are in
+ * ptx_filter_int.h) ------------------------------------------------------------ */
 
 /* The cubic with B = 1 - sharpness, C = sharpness / 2, as coefficients. */
 void ptxk_cubic_coeffs(float sharpness, float c[7])
@@ -496,22 +414,6 @@ void ptxk_width4_axis(const ptxk_filter *f, float u, float w, int facelog2, int 
         *kw = i1 - i0;
         float x1 = ((float)i0 - p) / q, step = 1.0f / q;
         f->taps(f, x1, step, *kw, ku);
-    }
-}
-
-void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, float v, float uw, float vw,
-                int fulog2, int fvlog2)
-{
-    memset(k, 0, sizeof *k);
-    if (f->type == PTX_F_BOX) {
-        box_axis(u, uw, fulog2, &k->ulog2, &k->u, &k->uw, k->ku);
-        box_axis(v, vw, fvlog2, &k->vlog2, &k->v, &k->vw, k->kv);
-    } else if (f->type == PTX_F_BILINEAR) {
-        bilinear_axis(u, uw, fulog2, &k->ulog2, &k->u, &k->uw, k->ku);
-        bilinear_axis(v, vw, fvlog2, &k->vlog2, &k->v, &k->vw, k->kv);
-    } else {
-        ptxk_width4_axis(f, u, uw, fulog2, &k->ulog2, &k->u, &k->uw, k->ku);
-        ptxk_width4_axis(f, v, vw, fvlog2, &k->vlog2, &k->v, &k->vw, k->kv);
     }
 }
 
@@ -637,7 +539,6 @@ void ptxk_apply_ref(ptxk_ctx *c, ptxk_kernel *k, int faceid)
 }
 
 /* --- crossing edges and corners (19.4, 19.5) ---------------------------------------- */
-
 
 static int is_sub(const ptx_faceinfo *f) { return (f->flags & PTX_FACE_SUBFACE) != 0; }
 
@@ -892,29 +793,6 @@ void ptxi_ref_eval(ptx_filter *flt, float *result, int firstchan, int nchan, int
     float scale = 1.0f / (c.weight * ptxi_one_value(c.dt));
     for (int ch = 0; ch < c.nchan; ch++)
         result[ch] = c.result[ch] * scale;
-}
-
-void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k, float u,
-                        float v, float uw, float vw, float width, float blur)
-{
-    if (f->flags & PTX_FACE_SUBFACE) {
-        /* a subface is filtered as half of its parent quad, at twice its
-         * resolution, then addressed back at its own */
-        uw = uw * width + blur * 2.0f;
-        vw = vw * width + blur * 2.0f;
-        ptxk_build(kf, k, u * 0.5f, v * 0.5f, uw * 0.5f, vw * 0.5f, f->ulog2 + 1, f->vlog2 + 1);
-        if (k->ulog2 == 0)
-            upres_u(k);
-        if (k->vlog2 == 0)
-            upres_v(k);
-        k->ulog2--;
-        k->vlog2--;
-    } else {
-        uw = uw * width + blur;
-        vw = vw * width + blur;
-        ptxk_build(kf, k, u, v, uw, vw, f->ulog2, f->vlog2);
-    }
-    strip_zeros(k);
 }
 
 int ptxk_border_centre(const ptxk_ctx *c, float *u, float *v)
