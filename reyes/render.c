@@ -696,16 +696,22 @@ static void collect(worker *w, int bx, int by, gnode *n)
  * depth are tested too.  Whether that second test runs depends on no
  * timing (the grid exists by then) and, being exact, it changes nothing
  * counted: hits are samples a micropolygon won. */
+/* The time of the stages a bucket's hiding may run inside it. */
+static double inner_stages(const worker *w)
+{
+    return w->st.t[RY_T_BOUND] + w->st.t[RY_T_DICE] + w->st.t[RY_T_DISPLACE] + w->st.t[RY_T_SHADE];
+}
+
 static void hide_leaves(worker *w)
 {
     frame *f = w->f;
     if (w->nleaves > 1)
         qsort(w->leaves, (size_t)w->nleaves, sizeof *w->leaves, leaf_cmp);
     int cull = !f->ro->no_occlusion, hidden;
-    /* Timed as a whole, less the dicing and shading done inside: one
-     * clock read per bucket rather than two per grid visit. */
-    double t0 = ry_now();
-    double made0 = w->st.t[RY_T_DICE] + w->st.t[RY_T_DISPLACE] + w->st.t[RY_T_SHADE];
+    /* Timed as a whole, less the stages timed inside it (making grids
+     * dices and shades them, and stitching may bound neighbours' nodes):
+     * one clock read per bucket rather than two per grid visit. */
+    double t0 = ry_now(), made0 = inner_stages(w);
     for (int k = 0; k < w->nleaves; k++) {
         gnode *n = w->leaves[k].n;
         const ry_rbound *b = &n->bound;
@@ -721,8 +727,7 @@ static void hide_leaves(worker *w)
         }
         cache_release(f, n);
     }
-    double made = w->st.t[RY_T_DICE] + w->st.t[RY_T_DISPLACE] + w->st.t[RY_T_SHADE] - made0;
-    w->st.t[RY_T_HIDE] += ry_now() - t0 - made;
+    w->st.t[RY_T_HIDE] += ry_now() - t0 - (inner_stages(w) - made0);
     w->nleaves = 0;
 }
 

@@ -346,7 +346,7 @@ static void fast_apply(ptxk_ctx *c, ptxk_kernel *k, int faceid)
 /* --- single lookups ------------------------------------------------------------ */
 
 /* The centre rule of 19.2 on one axis; returns 0 for a black-border miss. */
-static int border_axis(ptx_border mode, float *x)
+static inline int border_axis(ptx_border mode, float *x)
 {
     switch (mode) {
     case PTX_BORDER_CLAMP: *x = *x < 0.0f ? 0.0f : *x > 1.0f ? 1.0f : *x; return 1;

@@ -201,8 +201,8 @@ static inline void ptxk_upres_v(ptxk_kernel *k)
 
 /* One axis of a box kernel: whole texels weigh 1, the partly covered ends
  * their covered fraction. */
-static inline void ptxk_box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw,
-                                 float *ku)
+static inline __attribute__((always_inline)) void
+ptxk_box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw, float *ku)
 {
     w = ptxk_at_most(w, 1.0f);
     w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
@@ -226,8 +226,8 @@ static inline void ptxk_box_axis(float u, float w, int facelog2, int *reslog2, i
 }
 
 /* One axis of a bilinear kernel: the two texels around u, by distance. */
-static inline void ptxk_bilinear_axis(float u, float w, int facelog2, int *reslog2, int *k0,
-                                      int *kw, float *ku)
+static inline __attribute__((always_inline)) void
+ptxk_bilinear_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw, float *ku)
 {
     w = ptxk_at_most(w, 1.0f);
     w = ptxk_at_least(w, ptxk_recip_pow2(facelog2));
@@ -244,8 +244,9 @@ static inline void ptxk_bilinear_axis(float u, float w, int facelog2, int *reslo
 
 /* The kernel of filter f at (u, v) with footprint (uw, vw) on a face of
  * 2^fulog2 x 2^fvlog2 texels. */
-static inline void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, float v, float uw,
-                              float vw, int fulog2, int fvlog2)
+static inline __attribute__((always_inline)) void ptxk_build(const ptxk_filter *f, ptxk_kernel *k,
+                                                             float u, float v, float uw, float vw,
+                                                             int fulog2, int fvlog2)
 {
     /* the weights past uw and vw are never read */
     memset(k, 0, offsetof(ptxk_kernel, ku));
@@ -264,8 +265,9 @@ static inline void ptxk_build(const ptxk_filter *f, ptxk_kernel *k, float u, flo
 /* The kernel of one lookup on face f (19.2-19.3): footprint widths uw, vw
  * scaled by width and widened by blur, subfaces handled, zero taps
  * stripped.  Both filters start here. */
-static inline void ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k,
-                                      float u, float v, float uw, float vw, float width, float blur)
+static inline __attribute__((always_inline)) void
+ptxk_lookup_kernel(const ptxk_filter *kf, const ptx_faceinfo *f, ptxk_kernel *k, float u, float v,
+                   float uw, float vw, float width, float blur)
 {
     if (f->flags & PTX_FACE_SUBFACE) {
         /* a subface is filtered as half of its parent quad, at twice its
