@@ -440,9 +440,10 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
         return;
     }
     if (!(fi->flags & PTX_FACE_SUBFACE))
-        /* box and bilinear kernels reach a texel from the centre, the others two */
+        /* box and bilinear kernels reach a texel from the centre, the
+         * others up to 4 (2q taps each side, q = footprint in texels < 2) */
         warm_up(t, fi, faceid, u, v, uw * width + blur, vw * width + blur,
-                kf->type == PTX_F_BOX || kf->type == PTX_F_BILINEAR ? 1 : 2);
+                kf->type == PTX_F_BOX || kf->type == PTX_F_BILINEAR ? 1 : 4);
     ptxk_kernel k;
     ptxk_lookup_kernel(kf, fi, &k, u, v, uw, vw, width, blur);
     if (k.uw <= 0 || k.vw <= 0)
