@@ -234,7 +234,8 @@ static void cubic_taps_sse2(const ptxk_filter *f, float x1, float step, int n, f
         __m128 jf = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(j), _mm_setr_epi32(0, 1, 2, 3)));
         __m128 x = _mm_and_ps(_mm_add_ps(vx1, _mm_mul_ps(jf, vstep)), absmask);
         /* (c0 x + c1) x x + c2 below 1, ((c3 x + c4) x + c5) x + c6 below 2 */
-        __m128 near = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_add_ps(_mm_mul_ps(c0, x), c1), x), x), c2);
+        __m128 near =
+            _mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_add_ps(_mm_mul_ps(c0, x), c1), x), x), c2);
         __m128 far = _mm_add_ps(c3x(c3, c4, c5, x), c6);
         __m128 lt1 = _mm_cmplt_ps(x, one), lt2 = _mm_cmplt_ps(x, two);
         __m128 r = _mm_or_ps(_mm_and_ps(lt1, near), _mm_andnot_ps(lt1, _mm_and_ps(lt2, far)));
@@ -355,7 +356,6 @@ static inline int border_axis(ptx_border mode, float *x)
     }
 }
 
-
 static void ctx_init(ptxk_ctx *c, ptx_filter *f, int firstchan, int nchan)
 {
     ptx_texture *t = f->tex;
@@ -449,7 +449,8 @@ void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int 
     if (k.uw <= 0 || k.vw <= 0)
         return;
     float weight = ptxk_weight(&k), one = ptxi_one_value(t->info.datatype);
-    int inside = k.u >= 0 && k.v >= 0 && k.u + k.uw <= (1 << k.ulog2) && k.v + k.vw <= (1 << k.vlog2);
+    int inside =
+        k.u >= 0 && k.v >= 0 && k.u + k.uw <= (1 << k.ulog2) && k.v + k.vw <= (1 << k.vlog2);
     if (inside && nchan <= 4) {
         /* the common case, without a lookup context: fast_apply's packed
          * branch for one face (no edge, so no rotation) */

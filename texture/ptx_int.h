@@ -242,7 +242,10 @@ ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2)
 }
 
 /* ptx_dtype_size for a texture's (checked) data type, inline. */
-static inline int ptxi_esize(ptx_dtype dt) { return dt == PTX_DT_UINT8 ? 1 : dt == PTX_DT_FLOAT ? 4 : 2; }
+static inline int ptxi_esize(ptx_dtype dt)
+{
+    return dt == PTX_DT_UINT8 ? 1 : dt == PTX_DT_FLOAT ? 4 : 2;
+}
 
 /* half -> float, exact; the common case (normal numbers) without a call. */
 static inline float ptxi_h2f(uint16_t h)
@@ -250,7 +253,8 @@ static inline float ptxi_h2f(uint16_t h)
     uint32_t e = h & 0x7c00u;
     if (e == 0 || e == 0x7c00u)
         return ptx_half_to_float(h);
-    uint32_t bits = ((uint32_t)(h & 0x8000u) << 16) | (((uint32_t)(h & 0x7fffu) << 13) + 0x38000000u);
+    uint32_t bits =
+        ((uint32_t)(h & 0x8000u) << 16) | (((uint32_t)(h & 0x7fffu) << 13) + 0x38000000u);
     float f;
     memcpy(&f, &bits, 4);
     return f;

@@ -173,8 +173,8 @@ static int read_tables(ptx_texture *t, ptx_err *err)
                         t->path, t->constdatasize, nf);
     }
     t->constdata = malloc((size_t)nf * ps);
-    if (!raw || !t->faces || !t->rfaceid || !t->edit_of || !t->facedata || !t->native || !t->warned ||
-        !t->levels || !t->constdata) {
+    if (!raw || !t->faces || !t->rfaceid || !t->edit_of || !t->facedata || !t->native ||
+        !t->warned || !t->levels || !t->constdata) {
         free(raw);
         return ptxi_err(err, PTX_ENOMEM, "%s: out of memory for %d faces", t->path, nf);
     }
