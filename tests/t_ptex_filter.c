@@ -781,6 +781,20 @@ Test(ptex_filter, every_instruction_set_gives_the_same_bits)
     tu_list_free(&files);
 }
 
+/* A one-face quad texture of 2^ul x 2^vl texels at path (clamp borders). */
+static void write_one_face(const char *path, ptx_dtype dt, int nc, int ul, int vl, int mipmaps,
+                           const void *data)
+{
+    ptx_writer_opts o = {sizeof o, PTX_MESH_QUAD, dt, nc, -1, 1, mipmaps,
+                         PTX_BORDER_CLAMP, PTX_BORDER_CLAMP, PTX_EDGE_NONE};
+    ptx_writer *w;
+    ptx_err e;
+    cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
+    ptx_faceinfo info = {(int8_t)ul, (int8_t)vl, 0, 0, {-1, -1, -1, -1}};
+    cr_assert_eq(ptx_writer_face(w, 0, &info, data, 0, &e), 0, "%s", e.msg);
+    cr_assert_eq(ptx_writer_close(w, &e), 0, "%s", e.msg);
+}
+
 /* Every one of the 65536 halves, as texels of a 2-channel texture, read
  * back through a box footprint of exactly one texel (weight 1, so the
  * result is 0 + the texel's float): each instruction set's conversion must
@@ -793,17 +807,10 @@ Test(ptex_filter, every_half_converts_exactly_on_every_instruction_set)
     char path[1400];
     snprintf(path, sizeof path, "%s/halves.ptx", dir);
     const int UL = 7, VL = 8, W = 1 << UL, H = 1 << VL, NC = 2;
-    ptx_writer_opts o = {sizeof o, PTX_MESH_QUAD, PTX_DT_HALF, NC, -1, 1, 0,
-                         PTX_BORDER_CLAMP, PTX_BORDER_CLAMP, PTX_EDGE_NONE};
-    ptx_writer *w;
-    ptx_err e;
-    cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
     uint16_t *data = malloc(sizeof(uint16_t) * (size_t)(W * H * NC));
     for (int i = 0; i < W * H * NC; i++)
         data[i] = (uint16_t)i;
-    ptx_faceinfo info = {(int8_t)UL, (int8_t)VL, 0, 0, {-1, -1, -1, -1}};
-    cr_assert_eq(ptx_writer_face(w, 0, &info, data, 0, &e), 0, "%s", e.msg);
-    cr_assert_eq(ptx_writer_close(w, &e), 0, "%s", e.msg);
+    write_one_face(path, PTX_DT_HALF, NC, UL, VL, 0, data);
     texset s;
     ts_open(&s, path);
     pq_config box = {PTX_F_BOX, 0, 0, 0, 0};
@@ -1101,17 +1108,11 @@ Test(ptex_filter, box_footprint_of_one_texel_reads_that_level)
     char path[1400];
     snprintf(path, sizeof path, "%s/levels.ptx", dir);
     const int UL = 6, VL = 5, W = 1 << UL, H = 1 << VL, NC = 3;
-    ptx_writer_opts o = {sizeof o, PTX_MESH_QUAD, PTX_DT_FLOAT, NC, -1, 1, 1,
-                         PTX_BORDER_CLAMP, PTX_BORDER_CLAMP, PTX_EDGE_NONE};
-    ptx_writer *w;
-    ptx_err e;
-    cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
     float *data = malloc(sizeof(float) * (size_t)(W * H * NC));
     for (int i = 0; i < W * H * NC; i++)
         data[i] = hash_unit((uint64_t)i * 7919u + 1);
-    ptx_faceinfo info = {(int8_t)UL, (int8_t)VL, 0, 0, {-1, -1, -1, -1}};
-    cr_assert_eq(ptx_writer_face(w, 0, &info, data, 0, &e), 0, "%s", e.msg);
-    cr_assert_eq(ptx_writer_close(w, &e), 0, "%s", e.msg);
+    write_one_face(path, PTX_DT_FLOAT, NC, UL, VL, 1, data);
+    ptx_err e;
     texset s;
     ts_open(&s, path);
     pq_config box = {PTX_F_BOX, 0, 0, 0, 1};

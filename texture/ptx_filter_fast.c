@@ -186,8 +186,9 @@ DEF_TYPE(f, float, CONV_F)
 typedef void (*apply_fn)(const void *, int, int, int, int, int, int, int, const float *,
                          const float *, float *);
 
-/* [isa][data type][channels: n, 1, 2, 3, 4] */
-static const apply_fn apply_table[3][4][5] = {
+/* [scalar, vector][data type][channels: n, 1, 2, 3, 4]; with F16C only the
+ * half loops change. */
+static const apply_fn apply_table[2][4][5] = {
     {
         {apply_u8_n, apply_u8_1, apply_u8_2s, apply_u8_3s, apply_u8_4s},
         {apply_u16_n, apply_u16_1, apply_u16_2s, apply_u16_3s, apply_u16_4s},
@@ -200,17 +201,16 @@ static const apply_fn apply_table[3][4][5] = {
         {apply_h_n, apply_h_1, apply_h_2, apply_h_3, apply_h_4},
         {apply_f_n, apply_f_1, apply_f_2, apply_f_3, apply_f_4},
     },
-    {
-        {apply_u8_n, apply_u8_1, apply_u8_2, apply_u8_3, apply_u8_4},
-        {apply_u16_n, apply_u16_1, apply_u16_2, apply_u16_3, apply_u16_4},
-        {apply_h_n, apply_h_1, apply_hc_2, apply_hc_3, apply_hc_4},
-        {apply_f_n, apply_f_1, apply_f_2, apply_f_3, apply_f_4},
-    },
 };
+static const apply_fn apply_half_f16c[5] = {apply_h_n, apply_h_1, apply_hc_2, apply_hc_3,
+                                            apply_hc_4};
 
 static apply_fn pick(int isa, ptx_dtype dt, int nch)
 {
-    return apply_table[isa][dt][nch >= 1 && nch <= 4 ? nch : 0];
+    int k = nch >= 1 && nch <= 4 ? nch : 0;
+    if (isa == PTXF_ISA_F16C && dt == PTX_DT_HALF)
+        return apply_half_f16c[k];
+    return apply_table[isa != PTXF_ISA_SCALAR][dt][k];
 }
 
 #if defined(__SSE2__)
