@@ -799,7 +799,7 @@ static void write_one_face(const char *path, ptx_dtype dt, int nc, int ul, int v
  * back through a box footprint of exactly one texel (weight 1, so the
  * result is 0 + the texel's float): each instruction set's conversion must
  * equal ptx_half_to_float, zeros, subnormals, infinities and NaNs
- * included. */
+ * included; and so must the point filter's, for 1 and 2 channels. */
 Test(ptex_filter, every_half_converts_exactly_on_every_instruction_set)
 {
     char *dir = tu_tmpdir("ptex_filter");
@@ -837,6 +837,26 @@ Test(ptex_filter, every_half_converts_exactly_on_every_instruction_set)
             }
         cr_expect_eq(fails, 0, "instruction set %d: %d halves converted wrongly", isa, fails);
     }
+    /* the point filter converts the texel itself (no sum: -0 stays -0) */
+    pq_config point = {PTX_F_POINT, 0, 0, 0, 0};
+    ptx_filter *fp = ts_filter(&s, &point, PTX_IMPL_FAST);
+    int fails = 0;
+    for (int j = 0; j < H; j++)
+        for (int i = 0; i < W; i++)
+            for (int nc = 1; nc <= NC; nc++) {
+                float got[NC];
+                ptx_filter_eval(fp, got, 0, nc, 0, ((float)i + 0.5f) * du, ((float)j + 0.5f) * dv,
+                                0, 0, 0, 0, 1, 0);
+                for (int c = 0; c < nc; c++) {
+                    uint16_t h = data[(j * W + i) * NC + c];
+                    float want = ptx_half_to_float(h);
+                    int ok = isnan(want) ? isnan(got[c]) : same_bits(got[c], want);
+                    if (!ok && fails++ < 4)
+                        cr_log_error("point, %d channels: half 0x%04x reads as %.9g, not %.9g", nc,
+                                     h, got[c], want);
+                }
+            }
+    cr_expect_eq(fails, 0, "point filter: %d halves converted wrongly", fails);
     free(data);
     ts_close(&s);
     unlink(path);

@@ -20,7 +20,7 @@ static ptxi_fdata *fd_new(size_t extra)
 
 ptxi_fdata *ptxi_fd_const(int pixelsize, const void *pixel)
 {
-    ptxi_fdata *fd = fd_new((size_t)pixelsize);
+    ptxi_fdata *fd = fd_new((size_t)pixelsize + PTXI_TEXEL_PAD);
     if (!fd)
         return NULL;
     fd->kind = PTXI_FD_CONST;

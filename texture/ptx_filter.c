@@ -92,6 +92,22 @@ static inline void texel_to_float(float *out, const uint8_t *p, ptx_dtype dt, in
 {
     switch (dt) {
     case PTX_DT_HALF:
+#if defined(__SSE2__)
+        if (n <= 4) {
+            /* four at once, stored as far as n (texels are padded) */
+            __m128 v = ptxi_h2f4((const uint16_t *)(const void *)p);
+            switch (n) {
+            case 4: _mm_storeu_ps(out, v); break;
+            case 3:
+                _mm_storel_pi((__m64 *)(void *)out, v);
+                _mm_store_ss(out + 2, _mm_movehl_ps(v, v));
+                break;
+            case 2: _mm_storel_pi((__m64 *)(void *)out, v); break;
+            default: _mm_store_ss(out, v); break;
+            }
+            break;
+        }
+#endif
         for (int i = 0; i < n; i++)
             out[i] = ptxi_h2f(((const uint16_t *)(const void *)p)[i]);
         break;

@@ -68,24 +68,7 @@
  * the last texel are read (PTXI_TEXEL_PAD keeps them inside the block);
  * lanes past the channel count are never stored. */
 
-/* Four halves to floats, exactly (zeros, subnormals, inf and NaN too). */
-static inline __m128 vload_h(const uint16_t *p)
-{
-    __m128i h = _mm_unpacklo_epi16(_mm_loadl_epi64((const __m128i *)(const void *)p),
-                                   _mm_setzero_si128());
-    __m128i sign = _mm_slli_epi32(_mm_and_si128(h, _mm_set1_epi32(0x8000)), 16);
-    __m128i em = _mm_and_si128(h, _mm_set1_epi32(0x7fff));
-    /* normal: rebias the exponent; inf/NaN: rebias twice, to all ones */
-    __m128i bias = _mm_add_epi32(
-        _mm_set1_epi32(0x38000000),
-        _mm_and_si128(_mm_cmpgt_epi32(em, _mm_set1_epi32(0x7bff)), _mm_set1_epi32(0x38000000)));
-    __m128i normal = _mm_add_epi32(_mm_slli_epi32(em, 13), bias);
-    /* subnormal (and zero): mantissa x 2^-24, exact in float */
-    __m128i sub = _mm_castps_si128(_mm_mul_ps(_mm_cvtepi32_ps(em), _mm_set1_ps(0x1p-24f)));
-    __m128i is_sub = _mm_cmplt_epi32(em, _mm_set1_epi32(0x0400));
-    __m128i bits = _mm_or_si128(_mm_andnot_si128(is_sub, normal), _mm_and_si128(is_sub, sub));
-    return _mm_castsi128_ps(_mm_or_si128(bits, sign));
-}
+static inline __m128 vload_h(const uint16_t *p) { return ptxi_h2f4(p); }
 
 static inline __m128 vload_f(const float *p) { return _mm_loadu_ps(p); }
 

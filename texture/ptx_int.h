@@ -60,9 +60,9 @@ struct ptxi_fdata {
  * misses overlap. */
 static inline uint8_t *ptxi_fd_texels(const ptxi_fdata *fd) { return (uint8_t *)(uintptr_t)(fd + 1); }
 
-/* Bytes kept readable after every block of texels (packed entries and
- * tiles): the fast filter loads a texel's channels as one 16-byte vector,
- * which may run past the last texel. */
+/* Bytes kept readable after every block of texels (entries and tiles,
+ * constant ones too): the filters load a texel's channels as one 16-byte
+ * vector, which may run past the last texel. */
 #define PTXI_TEXEL_PAD 16
 
 /* A face's slots: resolution (u, v) for 0 <= u < nu, 0 <= v < nv at
@@ -205,6 +205,31 @@ static inline void ptxi_reader_quiesce(ptx_cache *c, ptxi_reader *r)
                           memory_order_release);
 }
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+
+/* Four halves to floats, exactly (zeros, subnormals, inf and NaN too), in
+ * one SSE2 register; reads 8 bytes (PTXI_TEXEL_PAD keeps them readable). */
+static inline __m128 ptxi_h2f4(const uint16_t *p)
+{
+    __m128i h = _mm_unpacklo_epi16(_mm_loadl_epi64((const __m128i *)(const void *)p),
+                                   _mm_setzero_si128());
+    __m128i sign = _mm_slli_epi32(_mm_and_si128(h, _mm_set1_epi32(0x8000)), 16);
+    __m128i em = _mm_and_si128(h, _mm_set1_epi32(0x7fff));
+    /* normal: rebias the exponent; inf/NaN: rebias twice, to all ones */
+    __m128i bias = _mm_add_epi32(
+        _mm_set1_epi32(0x38000000),
+        _mm_and_si128(_mm_cmpgt_epi32(em, _mm_set1_epi32(0x7bff)), _mm_set1_epi32(0x38000000)));
+    __m128i normal = _mm_add_epi32(_mm_slli_epi32(em, 13), bias);
+    /* subnormal (and zero): mantissa x 2^-24, exact in float */
+    __m128i sub = _mm_castps_si128(_mm_mul_ps(_mm_cvtepi32_ps(em), _mm_set1_ps(0x1p-24f)));
+    __m128i is_sub = _mm_cmplt_epi32(em, _mm_set1_epi32(0x0400));
+    __m128i bits = _mm_or_si128(_mm_andnot_si128(is_sub, normal), _mm_and_si128(is_sub, sub));
+    return _mm_castsi128_ps(_mm_or_si128(bits, sign));
+}
+
+#endif
+
 /* ptxi_get's answer when it is not resident: loaded or computed. */
 const ptxi_fdata *ptxi_get_miss(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2);
 
@@ -244,7 +269,7 @@ ptxi_get(ptx_texture *t, ptxi_reader *r, int faceid, int ulog2, int vlog2)
 /* ptx_dtype_size for a texture's (checked) data type, inline. */
 static inline int ptxi_esize(ptx_dtype dt)
 {
-    return dt == PTX_DT_UINT8 ? 1 : dt == PTX_DT_FLOAT ? 4 : 2;
+    return (int)(0x4221u >> (4 * ((unsigned)dt & 3)) & 0xf); /* 1, 2, 2, 4 */
 }
 
 /* half -> float, exact; the common case (normal numbers) without a call. */
