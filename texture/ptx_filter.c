@@ -186,15 +186,6 @@ static void tri_point(ptx_filter *f, float *result, int firstchan, int nchan, in
         get_pixel(f, faceid, m1 - vi, m1 - ui, result, firstchan, nchan);
 }
 
-void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
-                     float v)
-{
-    if (f->tex->info.meshtype == PTX_MESH_QUAD)
-        quad_point(f, result, firstchan, nchan, faceid, u, v);
-    else
-        tri_point(f, result, firstchan, nchan, faceid, u, v);
-}
-
 void ptx_filter_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                      float v, float uw1, float vw1, float uw2, float vw2, float width, float blur)
 {

@@ -362,8 +362,6 @@ void ptxi_ref_eval(ptx_filter *f, float *result, int firstchan, int nchan, int f
                    float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
 void ptxi_tri_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                    float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
-void ptxi_point_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
-                     float v);
 /* The fast implementation (ptx_filter_fast.c). */
 void ptxi_fast_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                     float v, float uw1, float vw1, float uw2, float vw2, float width, float blur);
