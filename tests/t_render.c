@@ -1618,7 +1618,8 @@ static json_value *square_stats(const char *dir, const char *extra)
 Test(cli, stats_json_has_the_documented_keys_and_counts)
 {
     char *dir = tu_tmpdir("stats");
-    json_value *v = square_stats(dir, "--threads 1");
+    /* 16 x 16 buckets, which the counts below are worked out for */
+    json_value *v = square_stats(dir, "--threads 1 --bucket 16x16");
     cr_assert_eq(v->type, JSON_OBJECT);
     const json_value *t = json_get(v, "times");
     cr_assert_eq(json_len(t), 10);
