@@ -214,7 +214,7 @@ static int grow(ry_samples *s, int n)
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
     RE(s->sx, n + 4); RE(s->sy, n + 4); /* + 4: ry_hide_grid reads four at a time */
-    RE(s->z, n); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
+    RE(s->z, n + 4); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
     RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);
@@ -284,8 +284,10 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
                 }
             }
         }
-    for (int i = n; i < n + 4; i++)
+    for (int i = n; i < n + 4; i++) {
         s->sx[i] = s->sy[i] = 0; /* the padding ry_hide_grid reads */
+        s->z[i] = INFINITY;
+    }
     /* Only what is read before it is written: colour, opacity and matte
      * of a sample are read only once its depth says it was hit. */
     for (int i = 0; i < n; i++) {
@@ -353,6 +355,9 @@ typedef struct tri_setup {
     float inv;         /* 1 / twice the area */
     int v[3];          /* point indices; e[k] is the weight of v[k] */
     int ok;
+    /* A, B, C, thr and inv in every lane, for covers4() and hit4_opaque():
+     * broadcast once per triangle, not once per four samples */
+    v4 A4[3], B4[3], C4[3], thr4[3], inv4;
 } tri_setup;
 
 /* Edge functions are computed from the edge's lower-numbered point and
@@ -388,7 +393,12 @@ setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
         t->C[k] = sgn * C;
         t->tie[k] = sgn * dy > 0 || (dy == 0 && sgn * dx < 0);
         t->thr[k] = t->tie[k] ? -0x1p-149f : 0.0f;
+        t->A4[k] = (v4){t->A[k], t->A[k], t->A[k], t->A[k]};
+        t->B4[k] = (v4){t->B[k], t->B[k], t->B[k], t->B[k]};
+        t->C4[k] = (v4){t->C[k], t->C[k], t->C[k], t->C[k]};
+        t->thr4[k] = (v4){t->thr[k], t->thr[k], t->thr[k], t->thr[k]};
     }
+    t->inv4 = (v4){t->inv, t->inv, t->inv, t->inv};
 }
 
 typedef int v4i __attribute__((vector_size(16)));
@@ -396,13 +406,16 @@ typedef int v4i __attribute__((vector_size(16)));
 /* inside() for four samples at once, as a 4-bit mask: the same
  * arithmetic lane by lane (no fused multiply-adds, -ffp-contract=off),
  * so the same answers.  Edge values are finite, so no NaN case. */
-static inline unsigned covers4(const tri_setup *t, v4 x, v4 y)
+static inline __attribute__((always_inline)) unsigned
+covers4(const tri_setup *t, v4 x, v4 y, v4 e[2])
 {
     v4i in = {-1, -1, -1, -1};
 #pragma GCC unroll 3
     for (int k = 0; k < 3; k++) {
-        v4 e = t->A[k] * x + t->B[k] * y + t->C[k];
-        in &= e > t->thr[k];
+        v4 ek = t->A4[k] * x + t->B4[k] * y + t->C4[k];
+        in &= ek > t->thr4[k];
+        if (k < 2)
+            e[k] = ek;
     }
 #ifdef __SSE__
     return (unsigned)__builtin_ia32_movmskps((v4)in); /* lane sign bits: 1 instruction */
@@ -475,6 +488,54 @@ hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const f
     }
     s->matte[i] = 0;
     return 1;
+}
+
+/* hit_opaque() for the samples k .. k + 3 of one lattice row that mask m
+ * says t covers, given their edge values e[0], e[1] from covers4(): the
+ * same arithmetic lane by lane, so the same floats.  The depth test is
+ * four wide; only the samples that pass are written, one by one (colour
+ * is stored interleaved).  Reads z[k + 3] at most, which grow() pads. */
+static inline __attribute__((always_inline)) int
+hit4_opaque(ry_samples *s, const ry_mpgrid *g, int k, const tri_setup *t, const v4 e[2],
+            unsigned m, int unit)
+{
+    v4 w0 = e[0] * t->inv4, w1 = e[1] * t->inv4, w2 = 1.0f - w0 - w1;
+    const ry_vec3 *R = g->R;
+    int a = t->v[0], b = t->v[1], c = t->v[2];
+    v4 z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z, zbuf;
+    memcpy(&zbuf, &s->z[k], sizeof zbuf);
+#ifdef __SSE__
+    m &= (unsigned)__builtin_ia32_movmskps((v4)(z < zbuf));
+#else
+    v4i closer = z < zbuf;
+    m &= (unsigned)(closer[0] & 1) | (unsigned)(closer[1] & 2) | (unsigned)(closer[2] & 4) |
+         (unsigned)(closer[3] & 8);
+#endif
+    if (!m)
+        return 0;
+    const ry_vec3 *C = g->C, *O = g->O;
+    v4 cr = w0 * C[a].x + w1 * C[b].x + w2 * C[c].x;
+    v4 cg = w0 * C[a].y + w1 * C[b].y + w2 * C[c].y;
+    v4 cb = w0 * C[a].z + w1 * C[b].z + w2 * C[c].z;
+    v4 alpha = {1, 1, 1, 1};
+    if (!unit) {
+        v4 o0 = w0 * O[a].x + w1 * O[b].x + w2 * O[c].x;
+        v4 o1 = w0 * O[a].y + w1 * O[b].y + w2 * O[c].y;
+        v4 o2 = w0 * O[a].z + w1 * O[b].z + w2 * O[c].z;
+        alpha = (o0 + o1 + o2) * (1.0f / 3);
+    }
+    int n = 0;
+    for (; m; m &= m - 1, n++) {
+        int l = __builtin_ctz(m), i = k + l;
+        s->z[i] = z[l];
+        float *dc = &s->C[3 * i];
+        dc[0] = cr[l];
+        dc[1] = cg[l];
+        dc[2] = cb[l];
+        s->A[i] = alpha[l];
+        s->matte[i] = 0;
+    }
+    return n;
 }
 
 static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
@@ -630,16 +691,28 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                 for (int gy = gy0, bit = 0; gy <= gy1; gy++, bit += ncol) {
                     const float *sx = &s->sx[gy * sw], *sy = &s->sy[gy * sw];
                     for (int col = 0; col < ncol; col += 4) {
-                        v4 x, y;
+                        v4 x, y, e1[2], e2[2];
                         memcpy(&x, &sx[gx0 + col], sizeof x);
                         memcpy(&y, &sy[gx0 + col], sizeof y);
                         unsigned lanes = ncol - col >= 4 ? 15u : (1u << (ncol - col)) - 1;
-                        unsigned c1 = t1.ok ? covers4(&t1, x, y) & lanes : 0;
-                        unsigned c2 = t2.ok && c1 != lanes ? covers4(&t2, x, y) & lanes & ~c1 : 0;
+                        unsigned c1 = t1.ok ? covers4(&t1, x, y, e1) & lanes : 0;
+                        unsigned c2 =
+                            t2.ok && c1 != lanes ? covers4(&t2, x, y, e2) & lanes & ~c1 : 0;
+                        if (fast) {
+                            /* the common case goes four samples at a time */
+                            int k = gy * sw + gx0 + col;
+                            if (c1)
+                                hits += hit4_opaque(s, g, k, &t1, e1, c1, unit);
+                            if (c2)
+                                hits += hit4_opaque(s, g, k, &t2, e2, c2, unit);
+                            continue;
+                        }
                         in1 |= (uint64_t)c1 << (bit + col);
                         in2 |= (uint64_t)c2 << (bit + col);
                     }
                 }
+                if (fast)
+                    continue;
                 /* row by row, so a cell's sample needs no division */
                 uint64_t any = in1 | in2, row_bits = (1ull << ncol) - 1;
                 for (int gy = gy0, bit = 0; bit < 64 && (any >> bit); gy++, bit += ncol) {
