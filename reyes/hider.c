@@ -20,6 +20,7 @@
 
 
 typedef float v4 __attribute__((vector_size(16)));
+typedef int v4i __attribute__((vector_size(16)));
 
 #define BLOCK 4 /* pixels a side of the occlusion test's coarse level */
 
@@ -75,6 +76,13 @@ struct ry_samples {
     int caph;
     float *res;           /* [4 * n] composited rgba */
     int capf;
+    /* ry_samples_begin's scratch for one lattice row: each pixel's
+     * sequence state, each cell's jitter bits, its pixel's x and stratum
+     * column as floats */
+    uint64_t *rstate;
+    uint32_t *rjx, *rjy;
+    float *rX, *rkx;
+    int caprow;
 };
 
 /* splitmix64-style finaliser: a well-mixed 64-bit hash of the sample id. */
@@ -204,6 +212,7 @@ void ry_samples_free(ry_samples *s)
     free(s->res); free(s->pzmax); free(s->pstale); free(s->bzmax); free(s->bstale);
     free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s->wx); free(s->wy); free(s->hrow);
+    free(s->rstate); free(s->rjx); free(s->rjy); free(s->rX); free(s->rkx);
     free(s);
 }
 
@@ -221,6 +230,91 @@ static int grow(ry_samples *s, int n)
 #undef RE
     s->cap = n;
     return 0;
+}
+
+/* Sample k of pixel (X, Y) lies at X + (kx + jx) / xs, Y + (ky + jy) / ys
+ * for its stratum (kx, ky) and jitter (jx, jy) = jitter_of(value k of the
+ * pixel's sequence), k running along stratum rows.  Placed one lattice row
+ * at a time: the hashes one by one (64-bit multiplies), then the
+ * conversions and arithmetic four cells at a time, the same operations
+ * lane by lane as for one sample, so the same floats. */
+static int place_samples(ry_samples *s, int x0, int y0, int w, int h)
+{
+    int xs = s->cfg.xs, ys = s->cfg.ys, sw = s->sw;
+    if (sw + 4 > s->caprow) {
+        int cap = sw + 4;
+        uint64_t *st = realloc(s->rstate, (size_t)cap * sizeof *st);
+        if (st)
+            s->rstate = st;
+        uint32_t *jx = realloc(s->rjx, (size_t)cap * sizeof *jx);
+        if (jx)
+            s->rjx = jx;
+        uint32_t *jy = realloc(s->rjy, (size_t)cap * sizeof *jy);
+        if (jy)
+            s->rjy = jy;
+        float *X = realloc(s->rX, (size_t)cap * sizeof *X);
+        if (X)
+            s->rX = X;
+        float *kx = realloc(s->rkx, (size_t)cap * sizeof *kx);
+        if (kx)
+            s->rkx = kx;
+        if (!st || !jx || !jy || !X || !kx)
+            return RY_ENOMEM;
+        s->caprow = cap;
+    }
+    for (int c = 0; c < sw + 4; c++) {
+        /* past sw: padding, so the last group of four reads set values */
+        s->rX[c] = c < sw ? (float)(x0 + c / xs) : 0;
+        s->rkx[c] = c < sw ? (float)(c % xs) : 0;
+        s->rjx[c] = s->rjy[c] = 1u << 23; /* 0.5: the stratum's centre */
+    }
+    const float ix = 1.0f / (float)xs, iy = 1.0f / (float)ys, unit = 1.0f / 16777216.0f;
+    for (int py = 0; py < h; py++) {
+        float Y = (float)(y0 + py);
+        if (s->cfg.jitter)
+            for (int px = 0; px < w; px++)
+                s->rstate[px] = pixel_seed(x0 + px, y0 + py, s->cfg.frame);
+        for (int ky = 0; ky < ys; ky++) {
+            if (s->cfg.jitter)
+                for (int px = 0, c = 0; px < w; px++)
+                    for (int kx = 0; kx < xs; kx++, c++) {
+                        /* 24 bits each (jitter_of) */
+                        uint64_t hv = next_sample(&s->rstate[px]);
+                        s->rjx[c] = (uint32_t)(hv & 0xffffff);
+                        s->rjy[c] = (uint32_t)((hv >> 24) & 0xffffff);
+                    }
+            float *sx = &s->sx[(py * ys + ky) * sw], *sy = &s->sy[(py * ys + ky) * sw];
+            float fky = (float)ky;
+            int c = 0;
+            for (; c + 4 <= sw; c += 4) {
+                v4i bx, by;
+                v4 X, kx;
+                memcpy(&bx, &s->rjx[c], sizeof bx);
+                memcpy(&by, &s->rjy[c], sizeof by);
+                memcpy(&X, &s->rX[c], sizeof X);
+                memcpy(&kx, &s->rkx[c], sizeof kx);
+                /* the bits are below 2^24: signed conversion is exact */
+                v4 jx = __builtin_convertvector(bx, v4) * unit;
+                v4 jy = __builtin_convertvector(by, v4) * unit;
+                v4 vx = X + (kx + jx) * ix, vy = Y + (fky + jy) * iy;
+                memcpy(&sx[c], &vx, sizeof vx);
+                memcpy(&sy[c], &vy, sizeof vy);
+            }
+            for (; c < sw; c++) {
+                float jx = (float)s->rjx[c] * unit, jy = (float)s->rjy[c] * unit;
+                sx[c] = s->rX[c] + (s->rkx[c] + jx) * ix;
+                sy[c] = Y + (fky + jy) * iy;
+            }
+        }
+    }
+    return 0;
+}
+
+void ry_samples_position(const ry_samples *s, int px, int py, int k, float *x, float *y)
+{
+    int xs = s->cfg.xs, i = (py * s->cfg.ys + k / xs) * s->sw + px * xs + k % xs;
+    *x = s->sx[i];
+    *y = s->sy[i];
 }
 
 int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
@@ -268,22 +362,8 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
     s->ux0 = 0; s->ux1 = s->sw - 1;
     s->uy0 = 0; s->uy1 = s->sh - 1;
     s->npool = 0;
-    float ix = 1.0f / (float)xs, iy = 1.0f / (float)ys;
-    for (int py = 0; py < h; py++)
-        for (int px = 0; px < w; px++) {
-            int X = x0 + px, Y = y0 + py;
-            uint64_t st = pixel_seed(X, Y, s->cfg.frame);
-            for (int ky = 0; ky < ys; ky++) {
-                int i = (py * ys + ky) * s->sw + px * xs;
-                for (int kx = 0; kx < xs; kx++, i++) {
-                    float jx = 0.5f, jy = 0.5f;
-                    if (s->cfg.jitter)
-                        jitter_of(next_sample(&st), &jx, &jy);
-                    s->sx[i] = (float)X + ((float)kx + jx) * ix;
-                    s->sy[i] = (float)Y + ((float)ky + jy) * iy;
-                }
-            }
-        }
+    if (place_samples(s, x0, y0, w, h))
+        return RY_ENOMEM;
     for (int i = n; i < n + 4; i++) {
         s->sx[i] = s->sy[i] = 0; /* the padding ry_hide_grid reads */
         s->z[i] = INFINITY;
@@ -400,8 +480,6 @@ setup(tri_setup *t, const ry_vec3 *R, int ia, int ib, int ic)
     }
     t->inv4 = (v4){t->inv, t->inv, t->inv, t->inv};
 }
-
-typedef int v4i __attribute__((vector_size(16)));
 
 /* inside() for four samples at once, as a 4-bit mask: the same
  * arithmetic lane by lane (no fused multiply-adds, -ffp-contract=off),

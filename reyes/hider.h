@@ -102,4 +102,10 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
 /* The sample position hash, exposed for tests: offsets in [0, 1). */
 void ry_sample_jitter(int x, int y, int k, int frame, float *jx, float *jy);
 
+/* The raster position ry_samples_begin gave sample k (stratum k % xs,
+ * k / xs) of the region's pixel (px, py), counted from the region's
+ * corner: pixel x0 + px + (k % xs + jx) / xs, and the same in y, with
+ * (jx, jy) from ry_sample_jitter (or 0.5, 0.5 without jitter). */
+void ry_samples_position(const ry_samples *s, int px, int py, int k, float *x, float *y);
+
 #endif

@@ -150,6 +150,54 @@ Test(jitter, range_determinism_and_spread)
     cr_assert_lt(chi, 400, "chi-square %g", chi);
 }
 
+/* The buffer places its samples by rows of four, apart from the hash:
+ * every sample must still be where the definition puts it, for any
+ * region corner (negative too), width (not a multiple of four) and
+ * strata, with and without jitter. */
+Test(jitter, the_buffer_places_each_sample_where_the_hash_says)
+{
+    const struct { int xs, ys, jitter, frame, x0, y0, w, h; } cases[] = {
+        {4, 4, 1, 0, 0, 0, 34, 34}, {3, 2, 1, 5, -7, -3, 13, 5}, {1, 1, 1, 2, 100, 40, 7, 3},
+        {5, 3, 0, 0, -2, 9, 6, 4},  {2, 7, 1, 1, 61, -20, 3, 9},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof *cases; c++) {
+        ry_hider_cfg cfg;
+        memset(&cfg, 0, sizeof cfg);
+        cfg.xs = cases[c].xs;
+        cfg.ys = cases[c].ys;
+        cfg.jitter = cases[c].jitter;
+        cfg.frame = cases[c].frame;
+        cfg.othreshold = 0.996f;
+        cfg.filter = RY_PF_BOX;
+        cfg.xwidth = cfg.ywidth = 1;
+        ry_samples *s = ry_samples_new(&cfg);
+        cr_assert_not_null(s);
+        /* twice: the second region reuses the buffer's scratch */
+        for (int pass = 0; pass < 2; pass++) {
+            int x0 = cases[c].x0 + pass, y0 = cases[c].y0 - pass;
+            int w = cases[c].w + pass, h = cases[c].h;
+            cr_assert_eq(ry_samples_begin(s, x0, y0, w, h), 0);
+            for (int py = 0; py < h; py++)
+                for (int px = 0; px < w; px++)
+                    for (int k = 0; k < cfg.xs * cfg.ys; k++) {
+                        float jx = 0.5f, jy = 0.5f, x, y;
+                        if (cfg.jitter)
+                            ry_sample_jitter(x0 + px, y0 + py, k, cfg.frame, &jx, &jy);
+                        /* one sample at a time, as the buffer used to place them */
+                        float ix = 1.0f / (float)cfg.xs, iy = 1.0f / (float)cfg.ys;
+                        float wx = (float)(x0 + px) + ((float)(k % cfg.xs) + jx) * ix;
+                        float wy = (float)(y0 + py) + ((float)(k / cfg.xs) + jy) * iy;
+                        ry_samples_position(s, px, py, k, &x, &y);
+                        cr_assert(x == wx && y == wy,
+                                  "case %zu pixel (%d, %d) sample %d at (%.9g, %.9g), want "
+                                  "(%.9g, %.9g)",
+                                  c, px, py, k, x, y, wx, wy);
+                    }
+        }
+        ry_samples_free(s);
+    }
+}
+
 Test(jitter, every_argument_changes_the_position)
 {
     float ax, ay, bx, by;
