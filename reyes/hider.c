@@ -758,39 +758,54 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             }
             int fast = opaque && g->smooth && !na && s->cfg.depthfilter != RY_DEPTH_MIDPOINT;
             int ncol = gx1 - gx0 + 1;
+            if (fast && ncol <= 16 && ncol * (gy1 - gy0 + 1) <= 64) {
+                /* The usual micropolygon, a few cells a side, opaque:
+                 * which triangle covers each cell, four cells at a time,
+                 * then depth and colour for the cells it covers, four at a
+                 * time too.  Whether a sample is hit is a coin toss no
+                 * branch predictor learns; this way the branches are per
+                 * four cells.  The sample rows are padded (grow), so
+                 * reading past gx1 is safe. */
+                int ngroups = (ncol + 3) >> 2;
+                unsigned tail = (1u << (((ncol - 1) & 3) + 1)) - 1; /* lanes of the last group */
+                for (int gy = gy0; gy <= gy1; gy++) {
+                    int k = gy * sw + gx0;
+                    for (int gi = 1; gi <= ngroups; gi++, k += 4) {
+                        v4 x, y, e[2];
+                        memcpy(&x, &s->sx[k], sizeof x);
+                        memcpy(&y, &s->sy[k], sizeof y);
+                        unsigned lanes = gi < ngroups ? 15u : tail;
+                        unsigned c1 = t1.ok ? covers4(&t1, x, y, e) & lanes : 0;
+                        if (c1)
+                            hits += hit4_opaque(s, g, k, &t1, e, c1, unit);
+                        if (c1 != lanes && t2.ok) {
+                            unsigned c2 = covers4(&t2, x, y, e) & lanes & ~c1;
+                            if (c2)
+                                hits += hit4_opaque(s, g, k, &t2, e, c2, unit);
+                        }
+                    }
+                }
+                continue;
+            }
             if (ncol <= 16 && ncol * (gy1 - gy0 + 1) <= 64) {
-                /* The usual micropolygon, a few cells a side: which
-                 * triangle covers each cell, four cells at a time into
-                 * bit masks, then only the hits.  Whether a sample is hit
-                 * is a coin toss no branch predictor learns; this way
-                 * there is a branch per hit, not per cell.  The sample
-                 * rows are padded (grow), so reading past gx1 is safe. */
+                /* The same for the other cases: the cells each triangle
+                 * covers into bit masks, then only the hits, one by one
+                 * (a branch per hit, not per cell). */
                 uint64_t in1 = 0, in2 = 0;
                 for (int gy = gy0, bit = 0; gy <= gy1; gy++, bit += ncol) {
                     const float *sx = &s->sx[gy * sw], *sy = &s->sy[gy * sw];
                     for (int col = 0; col < ncol; col += 4) {
-                        v4 x, y, e1[2], e2[2];
+                        v4 x, y, e[2];
                         memcpy(&x, &sx[gx0 + col], sizeof x);
                         memcpy(&y, &sy[gx0 + col], sizeof y);
                         unsigned lanes = ncol - col >= 4 ? 15u : (1u << (ncol - col)) - 1;
-                        unsigned c1 = t1.ok ? covers4(&t1, x, y, e1) & lanes : 0;
+                        unsigned c1 = t1.ok ? covers4(&t1, x, y, e) & lanes : 0;
                         unsigned c2 =
-                            t2.ok && c1 != lanes ? covers4(&t2, x, y, e2) & lanes & ~c1 : 0;
-                        if (fast) {
-                            /* the common case goes four samples at a time */
-                            int k = gy * sw + gx0 + col;
-                            if (c1)
-                                hits += hit4_opaque(s, g, k, &t1, e1, c1, unit);
-                            if (c2)
-                                hits += hit4_opaque(s, g, k, &t2, e2, c2, unit);
-                            continue;
-                        }
+                            t2.ok && c1 != lanes ? covers4(&t2, x, y, e) & lanes & ~c1 : 0;
                         in1 |= (uint64_t)c1 << (bit + col);
                         in2 |= (uint64_t)c2 << (bit + col);
                     }
                 }
-                if (fast)
-                    continue;
                 /* row by row, so a cell's sample needs no division */
                 uint64_t any = in1 | in2, row_bits = (1ull << ncol) - 1;
                 for (int gy = gy0, bit = 0; bit < 64 && (any >> bit); gy++, bit += ncol) {
@@ -800,10 +815,7 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                         const tri_setup *t = (in1 >> (bit + col)) & 1 ? &t1 : &t2;
                         float e[3];
                         edges01(t, s->sx[k], s->sy[k], e);
-                        if (fast)
-                            hits += hit_opaque(s, g, k, t, e, unit);
-                        else
-                            hits += hit(s, g, k, t, e, ia, opaque);
+                        hits += hit(s, g, k, t, e, ia, opaque);
                     }
                 }
                 continue;
