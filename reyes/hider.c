@@ -59,7 +59,7 @@ struct ry_samples {
     uint8_t *bstale;
     int bw, bh, capb;
     frag *pool;
-    int npool, cappool;
+    int npool, cappool;   /* fragments in the pool; head[] is set only when npool > 0 */
     /* pixel filter: its taps, one per stratum within reach of a pixel,
      * weighted by the filter at the stratum's centre (see ry_samples_new) */
     int mx, my;           /* pixels of margin the filter reaches */
@@ -369,11 +369,10 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
         s->z[i] = INFINITY;
     }
     /* Only what is read before it is written: colour, opacity and matte
-     * of a sample are read only once its depth says it was hit. */
-    for (int i = 0; i < n; i++) {
+     * of a sample are read only once its depth says it was hit, and the
+     * fragment lists only once there are fragments (push_frag). */
+    for (int i = 0; i < n; i++)
         s->z[i] = INFINITY;
-        s->head[i] = -1;
-    }
     if (s->cfg.depthfilter == RY_DEPTH_MIDPOINT)
         for (int i = 0; i < n; i++)
             s->z2[i] = INFINITY;
@@ -411,6 +410,9 @@ int ry_samples_begin_for(ry_samples *s, int x0, int y0, int w, int h)
 
 static int push_frag(ry_samples *s)
 {
+    if (s->npool == 0) /* the region's first: the lists start empty */
+        for (int i = 0; i < s->n; i++)
+            s->head[i] = -1;
     if (s->npool == s->cappool) {
         int nc = s->cappool ? 2 * s->cappool : 4096;
         frag *np = realloc(s->pool, (size_t)nc * sizeof *np);
@@ -1005,9 +1007,27 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
         s->capf = s->n;
     }
     /* only the cells the taps read (ry_samples_begin_for's window) */
-    for (int cy = s->uy0; cy <= s->uy1; cy++)
-        for (int i = cy * s->sw + s->ux0; i <= cy * s->sw + s->ux1; i++)
-            composite(s, i, &s->res[4 * i]);
+    for (int cy = s->uy0; cy <= s->uy1; cy++) {
+        int i0 = cy * s->sw + s->ux0, i1 = cy * s->sw + s->ux1;
+        if (s->npool) {
+            for (int i = i0; i <= i1; i++)
+                composite(s, i, &s->res[4 * i]);
+            continue;
+        }
+        /* no fragments: composite()'s common case, at most one opaque hit */
+        for (int i = i0; i <= i1; i++) {
+            float *o = &s->res[4 * i];
+            if (s->z[i] < INFINITY && !s->matte[i]) {
+                const float *c = &s->C[3 * i];
+                o[0] = c[0];
+                o[1] = c[1];
+                o[2] = c[2];
+                o[3] = s->A[i];
+            } else {
+                o[0] = o[1] = o[2] = o[3] = 0;
+            }
+        }
+    }
     /* The taps of this region's lattice: sample offsets from a pixel's
      * first sample and their weights (the filter at the strata centres). */
     int *tap = s->tap_off;
