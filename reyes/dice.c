@@ -121,68 +121,71 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
                            int nv, lattice_sizes *ls)
 {
     int w = nu + 1, np = w * (nv + 1);
-    float *u = malloc((size_t)np * 2 * sizeof(float));
+    /* a lattice evaluates from its columns' u and rows' v; single points
+     * need every point's pair */
+    int grid = o->ops->eval_grid && nv < 512;
+    float *u = malloc((size_t)(grid ? w + nv + 1 : 2 * np) * sizeof(float));
     ry_vec3 *P = malloc((size_t)np * sizeof *P);
     if (!u || !P) {
         free(u);
         free(P);
         return RY_ENOMEM;
     }
-    float *v = u + np, du = (p->u1 - p->u0) / nu, dv = (p->v1 - p->v0) / nv;
-    for (int j = 0; j <= nv; j++)
-        for (int i = 0; i <= nu; i++) {
-            u[j * w + i] = i == nu ? p->u1 : p->u0 + i * du;
-            v[j * w + i] = j == nv ? p->v1 : p->v0 + j * dv;
-        }
+    float du = (p->u1 - p->u0) / nu, dv = (p->v1 - p->v0) / nv;
     int rc;
-    if (o->ops->eval_grid) {
-        float rows[513];
-        if (nv >= 512) {
-            rc = o->ops->eval(o, p->face, np, u, v, P, NULL, NULL);
-        } else {
-            for (int j = 0; j <= nv; j++)
-                rows[j] = v[j * w];
-            rc = o->ops->eval_grid(o, p->face, nu, nv, u, rows, P, NULL, NULL);
-        }
+    if (grid) {
+        float *rows = u + w;
+        for (int i = 0; i <= nu; i++)
+            u[i] = i == nu ? p->u1 : p->u0 + i * du;
+        for (int j = 0; j <= nv; j++)
+            rows[j] = j == nv ? p->v1 : p->v0 + j * dv;
+        rc = o->ops->eval_grid(o, p->face, nu, nv, u, rows, P, NULL, NULL);
     } else {
+        float *v = u + np;
+        for (int j = 0; j <= nv; j++)
+            for (int i = 0; i <= nu; i++) {
+                u[j * w + i] = i == nu ? p->u1 : p->u0 + i * du;
+                v[j * w + i] = j == nv ? p->v1 : p->v0 + j * dv;
+            }
         rc = o->ops->eval(o, p->face, np, u, v, P, NULL, NULL);
     }
     memset(ls, 0, sizeof *ls);
     if (!rc) {
         for (int k = 0; k < np; k++)
             P[k] = ry_camera_raster(cam, ry_xform_point(&o->to_camera, P[k]));
-#define AT(i, j) P[(j) * w + (i)]
 /* Squared raster lengths (far from float overflow, so no hypotf); the
  * maxima are taken squared and rooted once, which gives the same floats
- * as rooting each (sqrtf is monotonic and correctly rounded). */
+ * as rooting each (sqrtf is monotonic and correctly rounded).  Each
+ * maximum visits its sides row by row, left to right. */
 #define SIDE(a, b) (((b).x - (a).x) * ((b).x - (a).x) + ((b).y - (a).y) * ((b).y - (a).y))
-        for (int j = 0; j <= nv; j++)
-            for (int i = 0; i <= nu; i++) {
-                if (i < nu)
-                    ls->su = ry_maxf(ls->su, SIDE(AT(i, j), AT(i + 1, j)));
-                if (j < nv)
-                    ls->sv = ry_maxf(ls->sv, SIDE(AT(i, j), AT(i, j + 1)));
-                if (nu >= 2 && i % 2 == 0 && i < nu) {
-                    ls->su2 = ry_maxf(ls->su2, SIDE(AT(i, j), AT(i + 2, j)));
-                    if (j < nv) {
-                        float a = quad_area(AT(i, j), AT(i + 2, j), AT(i + 2, j + 1), AT(i, j + 1));
-                        ls->area_u2 = ry_maxf(ls->area_u2, a);
-                    }
+        float su = 0, sv = 0, su2 = 0, sv2 = 0, au2 = 0, av2 = 0;
+        for (int j = 0; j <= nv; j++) {
+            const ry_vec3 *r = P + (size_t)j * w, *up = r + w, *up2 = r + 2 * w;
+            for (int i = 0; i < nu; i++)
+                su = ry_maxf(su, SIDE(r[i], r[i + 1]));
+            if (j < nv)
+                for (int i = 0; i <= nu; i++)
+                    sv = ry_maxf(sv, SIDE(r[i], up[i]));
+            if (nu >= 2)
+                for (int i = 0; i < nu; i += 2) {
+                    su2 = ry_maxf(su2, SIDE(r[i], r[i + 2]));
+                    if (j < nv)
+                        au2 = ry_maxf(au2, quad_area(r[i], r[i + 2], up[i + 2], up[i]));
                 }
-                if (nv >= 2 && j % 2 == 0 && j < nv) {
-                    ls->sv2 = ry_maxf(ls->sv2, SIDE(AT(i, j), AT(i, j + 2)));
-                    if (i < nu) {
-                        float a = quad_area(AT(i, j), AT(i + 1, j), AT(i + 1, j + 2), AT(i, j + 2));
-                        ls->area_v2 = ry_maxf(ls->area_v2, a);
-                    }
-                }
+            if (nv >= 2 && j % 2 == 0 && j < nv) {
+                for (int i = 0; i <= nu; i++)
+                    sv2 = ry_maxf(sv2, SIDE(r[i], up2[i]));
+                for (int i = 0; i < nu; i++)
+                    av2 = ry_maxf(av2, quad_area(r[i], r[i + 1], up2[i + 1], up2[i]));
             }
-#undef AT
+        }
 #undef SIDE
-        ls->su = sqrtf(ls->su);
-        ls->sv = sqrtf(ls->sv);
-        ls->su2 = sqrtf(ls->su2);
-        ls->sv2 = sqrtf(ls->sv2);
+        ls->su = sqrtf(su);
+        ls->sv = sqrtf(sv);
+        ls->su2 = sqrtf(su2);
+        ls->sv2 = sqrtf(sv2);
+        ls->area_u2 = au2;
+        ls->area_v2 = av2;
     }
     free(u);
     free(P);
