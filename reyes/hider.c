@@ -74,7 +74,7 @@ struct ry_samples {
     int gx0, gy0, nwx, nwy;
     v4 *hrow;             /* [sh * w]: the x pass, per sample row and pixel column */
     int caph;
-    float *res;           /* [4 * n] composited rgba */
+    float *res;           /* [4 * sw] one composited lattice row (ry_samples_filter) */
     int capf;
     /* ry_samples_begin's scratch for one lattice row: each pixel's
      * sequence state, each cell's jitter bits, its pixel's x and stratum
@@ -989,6 +989,27 @@ static void composite(const ry_samples *s, int i, float out[4])
     out[3] = A;
 }
 
+/* Composites cells [c0, c1] of the lattice row starting at sample `first`
+ * into row[c0 .. c1], premultiplied rgba. */
+static void composite_row(const ry_samples *s, int first, int c0, int c1, v4 *row)
+{
+    if (s->npool) {
+        for (int c = c0; c <= c1; c++)
+            composite(s, first + c, (float *)(void *)&row[c]);
+        return;
+    }
+    /* no fragments: composite()'s common case, at most one opaque hit */
+    for (int c = c0; c <= c1; c++) {
+        int i = first + c;
+        if (s->z[i] < INFINITY && !s->matte[i]) {
+            const float *col = &s->C[3 * i];
+            row[c] = (v4){col[0], col[1], col[2], s->A[i]};
+        } else {
+            row[c] = (v4){0, 0, 0, 0};
+        }
+    }
+}
+
 static float sample_depth(const ry_samples *s, int i)
 {
     if (s->cfg.depthfilter == RY_DEPTH_MIDPOINT && s->z2[i] < INFINITY)
@@ -999,41 +1020,20 @@ static float sample_depth(const ry_samples *s, int i)
 int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
 {
     int xs = s->cfg.xs, ys = s->cfg.ys, na = s->cfg.naov;
-    if (s->n > s->capf) {
-        float *r = realloc(s->res, (size_t)s->n * 4 * sizeof *r);
+    /* the composited row the x pass reads, one lattice row at a time */
+    if (s->sw > s->capf) {
+        float *r = realloc(s->res, (size_t)s->sw * 4 * sizeof *r);
         if (!r)
             return RY_ENOMEM;
         s->res = r;
-        s->capf = s->n;
-    }
-    /* only the cells the taps read (ry_samples_begin_for's window) */
-    for (int cy = s->uy0; cy <= s->uy1; cy++) {
-        int i0 = cy * s->sw + s->ux0, i1 = cy * s->sw + s->ux1;
-        if (s->npool) {
-            for (int i = i0; i <= i1; i++)
-                composite(s, i, &s->res[4 * i]);
-            continue;
-        }
-        /* no fragments: composite()'s common case, at most one opaque hit */
-        for (int i = i0; i <= i1; i++) {
-            float *o = &s->res[4 * i];
-            if (s->z[i] < INFINITY && !s->matte[i]) {
-                const float *c = &s->C[3 * i];
-                o[0] = c[0];
-                o[1] = c[1];
-                o[2] = c[2];
-                o[3] = s->A[i];
-            } else {
-                o[0] = o[1] = o[2] = o[3] = 0;
-            }
-        }
+        s->capf = s->sw;
     }
     /* The taps of this region's lattice: sample offsets from a pixel's
      * first sample and their weights (the filter at the strata centres). */
     int *tap = s->tap_off;
     for (int t = 0; t < s->ntaps; t++)
         tap[t] = s->tap_dy[t] * s->sw + s->tap_dx[t];
-    const v4 *res4 = (const v4 *)(const void *)s->res;
+    v4 *row = (v4 *)(void *)s->res;
     float inv = s->tap_sum != 0 ? 1.0f / s->tap_sum : 0;
     float acc_aov[64];
     /* Colour and alpha in two passes, the weights being a product: along
@@ -1050,14 +1050,18 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
         s->hrow = h;
         s->caph = (r1 - r0) * W;
     }
-    for (int r = r0; r < r1; r++)
+    /* the cells the x pass reads in a row: [cx0, cx1] */
+    int cx0 = rx0 * xs + s->tx_lo, cx1 = (rx0 + W - 1) * xs + s->tx_lo + nx - 1;
+    for (int r = r0; r < r1; r++) {
+        composite_row(s, r * s->sw, cx0, cx1, row);
         for (int px = 0; px < W; px++) {
-            const v4 *src = &res4[r * s->sw + (rx0 + px) * xs + s->tx_lo];
+            const v4 *src = &row[(rx0 + px) * xs + s->tx_lo];
             v4 acc = {0, 0, 0, 0};
             for (int i = 0; i < nx; i++)
                 acc += src[i] * wx[i];
             s->hrow[(r - r0) * W + px] = acc;
         }
+    }
     for (int py = 0; py < out->h; py++)
         for (int px = 0; px < W; px++) {
             const v4 *src = &s->hrow[(size_t)(py * ys) * W + px];
