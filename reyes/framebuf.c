@@ -6,6 +6,7 @@
  * (gain, gamma) applies to colour before quantization, never to alpha,
  * depth or AOVs. */
 #include "framebuf.h"
+#include "slab.h"
 
 #include <ctype.h>
 #include <math.h>
@@ -13,7 +14,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 
 static const struct { const char *name; ry_aov_source src; int n; int nearest; } known[] = {
     {"N", RY_AOV_N, 3, 0},         {"Ng", RY_AOV_NG, 3, 0},   {"P", RY_AOV_P, 3, 0},
@@ -78,44 +78,11 @@ static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
     return 0;
 }
 
-/* Blocks are carved from slabs of a few megabytes, zeroed by calloc (fresh
- * pages: nothing written) and advised onto huge pages: a frame's blocks
+/* Blocks come from slabs of a few megabytes (slab.h): a frame's blocks
  * then fault in a few dozen times, not thousands. */
-typedef struct ry_fb_slab {
-    struct ry_fb_slab *next;
-    size_t used, cap; /* floats */
-    float data[];
-} ry_fb_slab;
-
 static float *block_alloc(ry_framebuf *fb)
 {
-    size_t need = (size_t)fb->bw * fb->bh * fb->stride;
-    pthread_mutex_lock(&fb->slab_mu);
-    ry_fb_slab *sl = fb->slabs;
-    if (!sl || sl->cap - sl->used < need) {
-        size_t huge = (size_t)2 << 20;
-        size_t cap = ((size_t)8 << 20) / sizeof(float);
-        if (cap < need)
-            cap = need;
-        ry_fb_slab *ns = calloc(1, sizeof *ns + cap * sizeof(float));
-        if (!ns) {
-            pthread_mutex_unlock(&fb->slab_mu);
-            return NULL;
-        }
-#ifdef MADV_HUGEPAGE
-        uintptr_t lo = ((uintptr_t)ns->data + huge - 1) / huge * huge;
-        uintptr_t hi = ((uintptr_t)(ns->data + cap)) / huge * huge;
-        if (hi > lo)
-            madvise((void *)lo, hi - lo, MADV_HUGEPAGE); /* advice only: fine if refused */
-#endif
-        ns->cap = cap;
-        ns->next = sl;
-        fb->slabs = sl = ns;
-    }
-    float *p = sl->data + sl->used;
-    sl->used += need;
-    pthread_mutex_unlock(&fb->slab_mu);
-    return p;
+    return ry_slabs_alloc(fb->slabs, (size_t)fb->bw * fb->bh * fb->stride * sizeof(float));
 }
 
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
@@ -140,9 +107,9 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
     fb->nbx = (fb->w + fb->bw - 1) / fb->bw;
     fb->nby = (fb->h + fb->bh - 1) / fb->bh;
     fb->stride = 4 + fb->has_z + fb->naov;
-    pthread_mutex_init(&fb->slab_mu, NULL);
+    fb->slabs = ry_slabs_new((size_t)8 << 20);
     fb->blk = calloc((size_t)fb->nbx * fb->nby, sizeof *fb->blk);
-    if (!fb->blk) {
+    if (!fb->blk || !fb->slabs) {
         ry_framebuf_free(fb);
         return ry_errf(err, RY_ENOMEM, "out of memory for a %dx%d frame buffer", fb->w, fb->h);
     }
@@ -151,15 +118,10 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
 
 void ry_framebuf_free(ry_framebuf *fb)
 {
-    for (ry_fb_slab *sl = fb->slabs, *nx; sl; sl = nx) {
-        nx = sl->next;
-        free(sl);
-    }
+    ry_slabs_free(fb->slabs);
     fb->slabs = NULL;
     free(fb->blk);
     fb->blk = NULL;
-    if (fb->stride) /* set once the lock is made */
-        pthread_mutex_destroy(&fb->slab_mu);
     fb->stride = 0;
 }
 

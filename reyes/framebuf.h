@@ -9,7 +9,6 @@
 #ifndef RY_FRAMEBUF_H
 #define RY_FRAMEBUF_H
 
-#include <pthread.h>
 #include <stdint.h>
 
 #include "camera.h"
@@ -49,8 +48,7 @@ typedef struct ry_framebuf {
     int bw, bh, nbx, nby;     /* the buckets, so the blocks */
     int stride;               /* floats per pixel in a block: rgba, z if has_z, AOVs */
     float **blk;              /* [nbx * nby]: a bucket's bw x bh pixels, NULL until put */
-    struct ry_fb_slab *slabs; /* where blocks come from (framebuf.c) */
-    pthread_mutex_t slab_mu;
+    struct ry_slabs *slabs;   /* where blocks come from (slab.h) */
     ry_aov_slot slot[RY_MAX_AOV];
     int nslots;
     uint8_t nearest[RY_MAX_AOV * 4]; /* per AOV float: from the slots */

@@ -42,6 +42,7 @@
 #include "pixfilter.h"
 #include "prim.h"
 #include "progress.h"
+#include "slab.h"
 
 #define NLOCKS 64
 
@@ -83,6 +84,7 @@ typedef struct frame {
     int *nbroots;
     gnode **table;
     size_t tmask;
+    ry_slabs *nodes;           /* where nodes and the table come from: all freed with the frame */
     /* a line each: neighbouring locks guard unrelated nodes, and threads
      * taking them must not bounce one line between cores */
     struct { pthread_mutex_t mu; char pad[64 - sizeof(pthread_mutex_t) % 64]; } locks[NLOCKS];
@@ -198,11 +200,12 @@ static gnode *cache_find(frame *f, const ry_prim *p, uint64_t h)
     return NULL;
 }
 
+/* Frees the node's grid; the node itself goes with the frame's slabs. */
 static void node_free(frame *f, gnode *n)
 {
     atomic_fetch_sub(&f->grid_bytes, n->bytes);
     free(n->mem);
-    free(n);
+    n->mem = NULL;
 }
 
 /* Drops one bucket's reference; the last one frees the node's grid.  The
@@ -396,7 +399,9 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
 {
     frame *f = w->f;
     const ry_robj *o = &f->objs[p->obj];
-    gnode *n = calloc(1, sizeof *n);
+    /* from slabs: a frame keeps every node it made to its end (tens of
+     * thousands for a frame like the torus benchmark's) */
+    gnode *n = ry_slabs_alloc(f->nodes, sizeof *n);
     if (!n) {
         fail(f, RY_ENOMEM, "out of memory for a primitive");
         return NULL;
@@ -1014,14 +1019,11 @@ static int setup_roots(frame *f, ry_err *err)
 
 static void frame_release(frame *f)
 {
-    if (f->table) {
+    if (f->table)
         for (size_t k = 0; k <= f->tmask; k++)
-            for (gnode *n = f->table[k], *nx; n; n = nx) {
-                nx = n->next;
+            for (gnode *n = f->table[k]; n; n = n->next)
                 node_free(f, n);
-            }
-        free(f->table);
-    }
+    ry_slabs_free(f->nodes);
     for (int k = 0; k < NLOCKS; k++)
         pthread_mutex_destroy(&f->locks[k].mu);
     pthread_mutex_destroy(&f->err_mu);
@@ -1152,7 +1154,8 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     if (!rc && ry_framebuf_needs_image_library(&f->opt, ro->output))
         ry_img_preload();
     size_t tsize = 1u << 18; /* nodes stay for the frame */
-    f->table = calloc(tsize, sizeof *f->table);
+    f->nodes = ry_slabs_new((size_t)8 << 20);
+    f->table = f->nodes ? ry_slabs_alloc(f->nodes, tsize * sizeof *f->table) : NULL;
     f->tmask = tsize - 1;
     if (!rc && !f->table)
         rc = ry_errf(err, RY_ENOMEM, "out of memory");
