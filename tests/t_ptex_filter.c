@@ -837,26 +837,32 @@ Test(ptex_filter, every_half_converts_exactly_on_every_instruction_set)
             }
         cr_expect_eq(fails, 0, "instruction set %d: %d halves converted wrongly", isa, fails);
     }
-    /* the point filter converts the texel itself (no sum: -0 stays -0) */
+    /* the point filter converts the texel itself (no sum: -0 stays -0),
+     * with F16C too where the CPU has it */
     pq_config point = {PTX_F_POINT, 0, 0, 0, 0};
     ptx_filter *fp = ts_filter(&s, &point, PTX_IMPL_FAST);
-    int fails = 0;
-    for (int j = 0; j < H; j++)
-        for (int i = 0; i < W; i++)
-            for (int nc = 1; nc <= NC; nc++) {
-                float got[NC];
-                ptx_filter_eval(fp, got, 0, nc, 0, ((float)i + 0.5f) * du, ((float)j + 0.5f) * dv,
-                                0, 0, 0, 0, 1, 0);
-                for (int c = 0; c < nc; c++) {
-                    uint16_t h = data[(j * W + i) * NC + c];
-                    float want = ptx_half_to_float(h);
-                    int ok = isnan(want) ? isnan(got[c]) : same_bits(got[c], want);
-                    if (!ok && fails++ < 4)
-                        cr_log_error("point, %d channels: half 0x%04x reads as %.9g, not %.9g", nc,
-                                     h, got[c], want);
+    for (int isa = 0; isa <= best; isa++) {
+        ptxf_set_isa(fp, isa);
+        int fails = 0;
+        for (int j = 0; j < H; j++)
+            for (int i = 0; i < W; i++)
+                for (int nc = 1; nc <= NC; nc++) {
+                    float got[NC];
+                    ptx_filter_eval(fp, got, 0, nc, 0, ((float)i + 0.5f) * du,
+                                    ((float)j + 0.5f) * dv, 0, 0, 0, 0, 1, 0);
+                    for (int c = 0; c < nc; c++) {
+                        uint16_t h = data[(j * W + i) * NC + c];
+                        float want = ptx_half_to_float(h);
+                        int ok = isnan(want) ? isnan(got[c]) : same_bits(got[c], want);
+                        if (!ok && fails++ < 4)
+                            cr_log_error("point, isa %d, %d channels: half 0x%04x reads as %.9g, "
+                                         "not %.9g",
+                                         isa, nc, h, got[c], want);
+                    }
                 }
-            }
-    cr_expect_eq(fails, 0, "point filter: %d halves converted wrongly", fails);
+        cr_expect_eq(fails, 0, "point filter, instruction set %d: %d halves converted wrongly", isa,
+                     fails);
+    }
     free(data);
     ts_close(&s);
     unlink(path);

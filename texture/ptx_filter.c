@@ -87,15 +87,18 @@ static int texel_index(float x, int n)
     return i < 0 ? 0 : i > n - 1 ? n - 1 : i;
 }
 
-/* A texel's channels as floats, in the reference's normalisation. */
-static inline void texel_to_float(float *out, const uint8_t *p, ptx_dtype dt, int n)
+/* A texel's channels as floats, in the reference's normalisation; f16c:
+ * the CPU has F16C (ptx_filter.f16c). */
+static inline __attribute__((always_inline)) void texel_to_float(float *out, const uint8_t *p,
+                                                                ptx_dtype dt, int n, int f16c)
 {
     switch (dt) {
     case PTX_DT_HALF:
 #if defined(__SSE2__)
         if (n <= 4) {
             /* four at once, stored as far as n (texels are padded) */
-            __m128 v = ptxi_h2f4((const uint16_t *)(const void *)p);
+            const uint16_t *h = (const uint16_t *)(const void *)p;
+            __m128 v = f16c ? ptxi_h2f4_f16c(h) : ptxi_h2f4(h);
             switch (n) {
             case 4: _mm_storeu_ps(out, v); break;
             case 3:
@@ -158,7 +161,7 @@ static inline __attribute__((always_inline)) void get_pixel(ptx_filter *f, int f
         p = fd->tile_const[ti] ? fd->tile[ti]
                                : fd->tile[ti] + ((size_t)(vi % th) * tw + (size_t)(ui % tw)) * ps;
     }
-    texel_to_float(result, p + (size_t)firstchan * es, t->info.datatype, nchan);
+    texel_to_float(result, p + (size_t)firstchan * es, t->info.datatype, nchan, f->f16c);
 }
 
 static inline __attribute__((always_inline)) void quad_point(ptx_filter *f, float *result,

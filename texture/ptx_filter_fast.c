@@ -481,6 +481,7 @@ void ptxf_set_isa(ptx_filter *f, int isa)
     ptxf_state *s = ptxi_fast_state(f);
     s->isa = isa < 0 ? 0 : isa > best ? best : isa;
     set_taps(f->scratch, s->isa);
+    f->f16c = s->isa >= PTXF_ISA_F16C;
 }
 
 void ptxf_release(ptxf_state *s)

@@ -228,6 +228,17 @@ static inline __m128 ptxi_h2f4(const uint16_t *p)
     return _mm_castsi128_ps(_mm_or_si128(bits, sign));
 }
 
+/* The same with F16C's vcvtph2ps, only for a CPU that has it (the point
+ * filter asks ptx_filter.f16c).  Written as assembly so its callers need
+ * not be compiled for F16C: the binary still runs on any x86-64. */
+typedef uint64_t __attribute__((may_alias, aligned(1))) ptxi_u64u;
+static inline __m128 ptxi_h2f4_f16c(const uint16_t *p)
+{
+    __m128 v;
+    __asm__("vcvtph2ps %1, %0" : "=x"(v) : "m"(*(const ptxi_u64u *)(const void *)p));
+    return v;
+}
+
 #endif
 
 /* ptxi_get's answer when it is not resident: loaded or computed. */
@@ -355,6 +366,7 @@ struct ptx_filter {
     ptx_filter_impl impl;
     ptxi_reader *reader;
     void *scratch;             /* per implementation */
+    int f16c;                  /* the point filter converts halves with F16C (ptxf_set_isa) */
 };
 
 /* The reference implementations (ptx_filter_ref.c, ptx_tri.c). */
