@@ -77,7 +77,7 @@ void ptx_filter_free(ptx_filter *f)
 ptxf_state *ptxi_fast_state(ptx_filter *f) { return &((filter_box *)f)->fast; }
 
 /* int(x) clamped to [0, n-1], without undefined behaviour for huge x. */
-static int texel_index(float x, int n)
+static inline __attribute__((always_inline)) int texel_index(float x, int n)
 {
     if (!(x > -1.0f))
         return 0;
@@ -164,6 +164,53 @@ static inline __attribute__((always_inline)) void get_pixel(ptx_filter *f, int f
     texel_to_float(result, p + (size_t)firstchan * es, t->info.datatype, nchan, f->f16c);
 }
 
+/* quad_point's common case, where it returns 1: half texels, at most four
+ * channels, all of them in the texture, the face's full resolution
+ * resident and not constant.  No calls and few registers, so the lookup
+ * saves none (a point lookup is so short that the next lookups' cache
+ * misses overlap with it only if it is); anything else returns 0 having
+ * done nothing. */
+static inline __attribute__((always_inline)) int quad_point_half(ptx_filter *f, float *result,
+                                                                int firstchan, int nchan,
+                                                                int faceid, float u, float v)
+{
+#if defined(__SSE2__)
+    ptx_texture *t = f->tex;
+    if (t->info.datatype != PTX_DT_HALF || nchan > 4 || nchan > t->info.nchannels - firstchan)
+        return 0;
+    const ptx_faceinfo *fi = &t->faces[faceid];
+    if ((fi->flags & PTX_FACE_CONSTANT) || (fi->ulog2 == 0 && fi->vlog2 == 0))
+        return 0;
+    ptxi_fdata *fd = atomic_load_explicit(&t->native[faceid], memory_order_acquire);
+    if (!fd || fd->kind != PTXI_FD_PACKED)
+        return 0;
+    /* what ptxi_get does for a resident entry */
+    if (!atomic_load_explicit(&fd->referenced, memory_order_relaxed))
+        atomic_store_explicit(&fd->referenced, 1, memory_order_relaxed);
+    if (f->reader)
+        ptxi_count(&f->reader->hits);
+    int ru = 1 << fi->ulog2, rv = 1 << fi->vlog2;
+    int ui = texel_index(u * (float)ru, ru), vi = texel_index(v * (float)rv, rv);
+    const uint16_t *h = (const uint16_t *)(const void *)ptxi_fd_texels(fd) +
+                        ((size_t)vi * (size_t)ru + (size_t)ui) * (size_t)t->info.nchannels +
+                        firstchan;
+    __m128 x = f->f16c ? ptxi_h2f4_f16c(h) : ptxi_h2f4(h);
+    switch (nchan) {
+    case 4: _mm_storeu_ps(result, x); break;
+    case 3:
+        _mm_storel_pi((__m64 *)(void *)result, x);
+        _mm_store_ss(result + 2, _mm_movehl_ps(x, x));
+        break;
+    case 2: _mm_storel_pi((__m64 *)(void *)result, x); break;
+    default: _mm_store_ss(result, x); break;
+    }
+    return 1;
+#else
+    (void)f, (void)result, (void)firstchan, (void)nchan, (void)faceid, (void)u, (void)v;
+    return 0;
+#endif
+}
+
 static inline __attribute__((always_inline)) void quad_point(ptx_filter *f, float *result,
                                                             int firstchan, int nchan, int faceid,
                                                             float u, float v)
@@ -174,9 +221,17 @@ static inline __attribute__((always_inline)) void quad_point(ptx_filter *f, floa
               firstchan, nchan);
 }
 
+/* Every other quad point lookup, out of line so the common one saves no
+ * registers for it. */
+static __attribute__((noinline)) void quad_point_any(ptx_filter *f, float *result, int firstchan,
+                                                     int nchan, int faceid, float u, float v)
+{
+    quad_point(f, result, firstchan, nchan, faceid, u, v);
+}
+
 /* 19.9: the micro-triangle under (u, v) */
-static void tri_point(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
-                      float v)
+static __attribute__((noinline)) void tri_point(ptx_filter *f, float *result, int firstchan,
+                                                int nchan, int faceid, float u, float v)
 {
     const ptx_faceinfo *fi = &f->tex->faces[faceid];
     int res = 1 << fi->ulog2, m1 = res - 1;
@@ -189,6 +244,17 @@ static void tri_point(ptx_filter *f, float *result, int firstchan, int nchan, in
         get_pixel(f, faceid, m1 - vi, m1 - ui, result, firstchan, nchan);
 }
 
+/* A point lookup, its own function: ptx_filter_eval then only tests and
+ * jumps, and the common case here saves no registers. */
+static __attribute__((noinline)) void point_lookup(ptx_filter *f, float *result, int firstchan,
+                                                   int nchan, int faceid, float u, float v)
+{
+    if (f->tex->info.meshtype != PTX_MESH_QUAD)
+        tri_point(f, result, firstchan, nchan, faceid, u, v);
+    else if (!quad_point_half(f, result, firstchan, nchan, faceid, u, v))
+        quad_point_any(f, result, firstchan, nchan, faceid, u, v);
+}
+
 void ptx_filter_eval(ptx_filter *f, float *result, int firstchan, int nchan, int faceid, float u,
                      float v, float uw1, float vw1, float uw2, float vw2, float width, float blur)
 {
@@ -197,11 +263,7 @@ void ptx_filter_eval(ptx_filter *f, float *result, int firstchan, int nchan, int
         return;
     ptxi_reader_quiesce(t->cache, f->reader);
     if (f->opts.type == PTX_F_POINT) {
-        /* inline here: a point lookup is short enough that calls show */
-        if (t->info.meshtype == PTX_MESH_QUAD)
-            quad_point(f, result, firstchan, nchan, faceid, u, v);
-        else
-            tri_point(f, result, firstchan, nchan, faceid, u, v);
+        point_lookup(f, result, firstchan, nchan, faceid, u, v);
     } else if (t->info.meshtype == PTX_MESH_TRIANGLE) {
         ptxi_tri_eval(f, result, firstchan, nchan, faceid, u, v, uw1, vw1, uw2, vw2, width, blur);
     } else if (f->impl == PTX_IMPL_FAST) {
