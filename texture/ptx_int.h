@@ -351,7 +351,12 @@ void ptxi_average(const void *src, int sstride, int uw, int vw, void *dst, ptx_d
                   int nchan);
 /* Converts n values to float (normalised). */
 void ptxi_to_float(float *out, const void *src, ptx_dtype dt, int n);
-float ptxi_one_value(ptx_dtype dt);
+/* The value a texel of full intensity stores: 255, 65535, or 1 for half
+ * and float.  Inline: every filter lookup divides by it. */
+static inline float ptxi_one_value(ptx_dtype dt)
+{
+    return dt == PTX_DT_UINT8 ? 255.0f : dt == PTX_DT_UINT16 ? 65535.0f : 1.0f;
+}
 /* Reduction order (section 11.1): rfaceid[face] = slot. */
 void ptxi_rfaceids(const ptx_faceinfo *faces, int nfaces, uint32_t *rfaceid, uint32_t *order);
 /* Computes a face's data at a resolution from the next larger one. */

@@ -35,11 +35,6 @@ const char *ptx_meta_type_name(ptx_metatype t)
     return (unsigned)t < 6 ? n[t] : "unknown";
 }
 
-float ptxi_one_value(ptx_dtype dt)
-{
-    return dt == PTX_DT_UINT8 ? 255.0f : dt == PTX_DT_UINT16 ? 65535.0f : 1.0f;
-}
-
 static float one_inv(ptx_dtype dt)
 {
     return dt == PTX_DT_UINT8 ? 1.0f / 255.0f : dt == PTX_DT_UINT16 ? 1.0f / 65535.0f : 1.0f;
