@@ -15,6 +15,9 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef __SSE__
+#include <xmmintrin.h>
+#endif
 
 #include "err.h"
 
@@ -223,8 +226,9 @@ static int grow(ry_samples *s, int n)
     int na = s->cfg.naov;
 #define RE(p, cnt) do { void *q = realloc((p), (size_t)(cnt) * sizeof *(p)); if (!q) return RY_ENOMEM; (p) = q; } while (0)
     RE(s->sx, n + 4); RE(s->sy, n + 4); /* + 4: ry_hide_grid reads four at a time */
-    RE(s->z, n + 4); RE(s->z2, n); RE(s->C, 3 * n); RE(s->A, n);
-    RE(s->matte, n); RE(s->head, n); RE(s->aovz, n);
+    /* z, C, A and matte + 4 too: opaque hits are written four at a time */
+    RE(s->z, n + 4); RE(s->z2, n); RE(s->C, 3 * (n + 4)); RE(s->A, n + 4);
+    RE(s->matte, n + 4); RE(s->head, n); RE(s->aovz, n);
     if (na > 0)
         RE(s->aov, (size_t)na * n);
 #undef RE
@@ -570,11 +574,40 @@ hit_opaque(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const f
     return 1;
 }
 
+/* Per 4-bit lane mask m: [0] the lanes, [1..3] the same spread over three
+ * samples' interleaved colours (lanes 0 0 0 1 | 1 1 2 2 | 2 3 3 3). */
+#define LANE(m, l) (-(int)(((m) >> (l)) & 1))
+#define LANE_MASKS(m)                                                                      \
+    {{LANE(m, 0), LANE(m, 1), LANE(m, 2), LANE(m, 3)},                                     \
+     {LANE(m, 0), LANE(m, 0), LANE(m, 0), LANE(m, 1)},                                     \
+     {LANE(m, 1), LANE(m, 1), LANE(m, 2), LANE(m, 2)},                                     \
+     {LANE(m, 2), LANE(m, 3), LANE(m, 3), LANE(m, 3)}}
+static const v4i lane_masks[16][4] = {
+    LANE_MASKS(0),  LANE_MASKS(1),  LANE_MASKS(2),  LANE_MASKS(3),
+    LANE_MASKS(4),  LANE_MASKS(5),  LANE_MASKS(6),  LANE_MASKS(7),
+    LANE_MASKS(8),  LANE_MASKS(9),  LANE_MASKS(10), LANE_MASKS(11),
+    LANE_MASKS(12), LANE_MASKS(13), LANE_MASKS(14), LANE_MASKS(15),
+};
+/* the same for four bytes (matte), little-endian */
+#define BYTE_MASK(m)                                                                       \
+    ((((m) & 1u) ? 0xffu : 0u) | (((m) & 2u) ? 0xff00u : 0u) | (((m) & 4u) ? 0xff0000u : 0u) | \
+     (((m) & 8u) ? 0xff000000u : 0u))
+static const uint32_t byte_masks[16] = {
+    BYTE_MASK(0u),  BYTE_MASK(1u),  BYTE_MASK(2u),  BYTE_MASK(3u),  BYTE_MASK(4u),  BYTE_MASK(5u),
+    BYTE_MASK(6u),  BYTE_MASK(7u),  BYTE_MASK(8u),  BYTE_MASK(9u),  BYTE_MASK(10u), BYTE_MASK(11u),
+    BYTE_MASK(12u), BYTE_MASK(13u), BYTE_MASK(14u), BYTE_MASK(15u),
+};
+#undef LANE
+#undef LANE_MASKS
+#undef BYTE_MASK
+
+/* a where m is set, else b */
+static inline v4 blend4(v4i m, v4 a, v4 b) { return (v4)((m & (v4i)a) | (~m & (v4i)b)); }
+
 /* hit_opaque() for the samples k .. k + 3 of one lattice row that mask m
  * says t covers, given their edge values e[0], e[1] from covers4(): the
  * same arithmetic lane by lane, so the same floats.  The depth test is
- * four wide; only the samples that pass are written, one by one (colour
- * is stored interleaved).  Reads z[k + 3] at most, which grow() pads. */
+ * four wide, and so are the writes of the samples that pass. */
 static inline __attribute__((always_inline)) int
 hit4_opaque(ry_samples *s, const ry_mpgrid *g, int k, const tri_setup *t, const v4 e[2],
             unsigned m, int unit)
@@ -604,6 +637,47 @@ hit4_opaque(ry_samples *s, const ry_mpgrid *g, int k, const tri_setup *t, const 
         v4 o2 = w0 * O[a].z + w1 * O[b].z + w2 * O[c].z;
         alpha = (o0 + o1 + o2) * (1.0f / 3);
     }
+#ifdef __SSE__
+    /* Written four at a time, blended into what the samples held: how
+     * many of the four are hit is a coin toss no branch predictor learns,
+     * so no loop over them.  Colour is interleaved (r g b per sample): the
+     * four colours become three vectors r0 g0 b0 r1 | g1 b1 r2 g2 |
+     * b2 r3 g3 b3, blended under the hit mask spread the same way.  The
+     * lanes past the hits are written back as read (grow() pads every
+     * array for the four). */
+    const v4i *lm = lane_masks[m];
+    v4 old;
+    memcpy(&old, &s->z[k], sizeof old);
+    old = blend4(lm[0], z, old);
+    memcpy(&s->z[k], &old, sizeof old);
+    memcpy(&old, &s->A[k], sizeof old);
+    old = blend4(lm[0], alpha, old);
+    memcpy(&s->A[k], &old, sizeof old);
+    uint32_t mat;
+    memcpy(&mat, &s->matte[k], sizeof mat);
+    mat &= ~byte_masks[m];
+    memcpy(&s->matte[k], &mat, sizeof mat);
+    __m128 t0 = _mm_unpacklo_ps(cr, cg), t1 = _mm_unpackhi_ps(cr, cg); /* r0 g0 r1 g1, r2 g2 r3 g3 */
+    __m128 v0 = _mm_shuffle_ps(t0, _mm_shuffle_ps(cb, t0, _MM_SHUFFLE(2, 2, 0, 0)),
+                               _MM_SHUFFLE(2, 0, 1, 0));
+    __m128 v1 = _mm_shuffle_ps(_mm_shuffle_ps(t0, cb, _MM_SHUFFLE(1, 1, 3, 3)), t1,
+                               _MM_SHUFFLE(1, 0, 2, 0));
+    __m128 v2 = _mm_shuffle_ps(_mm_shuffle_ps(cb, t1, _MM_SHUFFLE(2, 2, 2, 2)),
+                               _mm_shuffle_ps(t1, cb, _MM_SHUFFLE(3, 3, 3, 3)),
+                               _MM_SHUFFLE(2, 0, 2, 0));
+    float *dc = &s->C[3 * k];
+    v4 c0, c1, c2;
+    memcpy(&c0, dc, sizeof c0);
+    memcpy(&c1, dc + 4, sizeof c1);
+    memcpy(&c2, dc + 8, sizeof c2);
+    c0 = blend4(lm[1], (v4)v0, c0);
+    c1 = blend4(lm[2], (v4)v1, c1);
+    c2 = blend4(lm[3], (v4)v2, c2);
+    memcpy(dc, &c0, sizeof c0);
+    memcpy(dc + 4, &c1, sizeof c1);
+    memcpy(dc + 8, &c2, sizeof c2);
+    return __builtin_popcount(m);
+#else
     int n = 0;
     for (; m; m &= m - 1, n++) {
         int l = __builtin_ctz(m), i = k + l;
@@ -616,6 +690,7 @@ hit4_opaque(ry_samples *s, const ry_mpgrid *g, int k, const tri_setup *t, const 
         s->matte[i] = 0;
     }
     return n;
+#endif
 }
 
 static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
