@@ -8,6 +8,20 @@
 
 #define LINE 64
 
+/* Under AddressSanitizer a slab's free part is poisoned and each block
+ * unpoisoned as it is handed out, with a poisoned line after it, so an
+ * overrun of a block is caught as it would be for malloc. */
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/asan_interface.h>
+#define REDZONE LINE
+#define POISON(p, n) ASAN_POISON_MEMORY_REGION((p), (n))
+#define UNPOISON(p, n) ASAN_UNPOISON_MEMORY_REGION((p), (n))
+#else
+#define REDZONE 0
+#define POISON(p, n) ((void)(p), (void)(n))
+#define UNPOISON(p, n) ((void)(p), (void)(n))
+#endif
+
 typedef struct slab {
     struct slab *next;
     size_t size;    /* of the mapping, this header included */
@@ -57,12 +71,13 @@ static slab *slab_new(size_t bytes)
     sl->size = size;
     sl->at = base + (sizeof(slab) + LINE - 1) / LINE * LINE;
     sl->end = base + size;
+    POISON(sl->at, (size_t)(sl->end - sl->at));
     return sl;
 }
 
 void *ry_slabs_alloc(ry_slabs *s, size_t bytes)
 {
-    size_t need = (bytes + LINE - 1) / LINE * LINE;
+    size_t need = (bytes + LINE - 1) / LINE * LINE + REDZONE;
     if (need < bytes)
         return NULL; /* overflow */
     pthread_mutex_lock(&s->mu);
@@ -78,6 +93,7 @@ void *ry_slabs_alloc(ry_slabs *s, size_t bytes)
     }
     void *p = sl->at;
     sl->at += need;
+    UNPOISON(p, bytes);
     pthread_mutex_unlock(&s->mu);
     return p;
 }
@@ -88,6 +104,7 @@ void ry_slabs_free(ry_slabs *s)
         return;
     for (slab *sl = s->head, *nx; sl; sl = nx) {
         nx = sl->next;
+        UNPOISON(sl, sl->size); /* the addresses may be mapped again */
         munmap(sl, sl->size);
     }
     pthread_mutex_destroy(&s->mu);

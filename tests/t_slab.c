@@ -83,3 +83,20 @@ Test(slab, threads_get_disjoint_blocks)
     }
     ry_slabs_free(s);
 }
+
+#if defined(__SANITIZE_ADDRESS__)
+/* Under AddressSanitizer a write just past a block is caught, as it would
+ * be for malloc (the slab poisons what it has not handed out, and a line
+ * after each block).  ASan reports it and exits with status 1. */
+Test(slab, an_overrun_is_caught_under_asan, .exit_code = 1)
+{
+    ry_slabs *s = ry_slabs_new(1 << 16);
+    cr_assert_not_null(s);
+    ry_slabs_alloc(s, 10);
+    volatile char *p = ry_slabs_alloc(s, 100);
+    cr_assert_not_null((char *)p);
+    p[99] = 1; /* the block's own last byte: fine */
+    p[100] = 1;
+    ry_slabs_free(s);
+}
+#endif
