@@ -79,9 +79,9 @@ struct ry_samples {
     int caph;
     float *res;           /* [4 * sw] one composited lattice row (ry_samples_filter) */
     int capf;
-    /* ry_samples_begin's scratch for one lattice row: each pixel's
-     * sequence state, each cell's jitter bits, its pixel's x and stratum
-     * column as floats */
+    /* ry_samples_begin's scratch for one lattice row, in one block from
+     * rstate: each pixel's sequence state, each cell's jitter bits, its
+     * pixel's x and stratum column as floats */
     uint64_t *rstate;
     uint32_t *rjx, *rjy;
     float *rX, *rkx;
@@ -215,7 +215,7 @@ void ry_samples_free(ry_samples *s)
     free(s->res); free(s->pzmax); free(s->pstale); free(s->bzmax); free(s->bstale);
     free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s->wx); free(s->wy); free(s->hrow);
-    free(s->rstate); free(s->rjx); free(s->rjy); free(s->rX); free(s->rkx);
+    free(s->rstate); /* rjx, rjy, rX and rkx share its block */
     free(s);
 }
 
@@ -246,25 +246,17 @@ static int place_samples(ry_samples *s, int x0, int y0, int w, int h)
 {
     int xs = s->cfg.xs, ys = s->cfg.ys, sw = s->sw;
     if (sw + 4 > s->caprow) {
-        int cap = sw + 4;
-        uint64_t *st = realloc(s->rstate, (size_t)cap * sizeof *st);
-        if (st)
-            s->rstate = st;
-        uint32_t *jx = realloc(s->rjx, (size_t)cap * sizeof *jx);
-        if (jx)
-            s->rjx = jx;
-        uint32_t *jy = realloc(s->rjy, (size_t)cap * sizeof *jy);
-        if (jy)
-            s->rjy = jy;
-        float *X = realloc(s->rX, (size_t)cap * sizeof *X);
-        if (X)
-            s->rX = X;
-        float *kx = realloc(s->rkx, (size_t)cap * sizeof *kx);
-        if (kx)
-            s->rkx = kx;
-        if (!st || !jx || !jy || !X || !kx)
+        /* one block: the states (8 bytes each) first, then four arrays of 4 */
+        size_t cap = (size_t)sw + 4;
+        uint64_t *st = realloc(s->rstate, cap * (sizeof(uint64_t) + 4 * sizeof(uint32_t)));
+        if (!st)
             return RY_ENOMEM;
-        s->caprow = cap;
+        s->rstate = st;
+        s->rjx = (uint32_t *)(void *)(st + cap);
+        s->rjy = s->rjx + cap;
+        s->rX = (float *)(void *)(s->rjy + cap);
+        s->rkx = s->rX + cap;
+        s->caprow = (int)cap;
     }
     for (int c = 0; c < sw + 4; c++) {
         /* past sw: padding, so the last group of four reads set values */

@@ -87,6 +87,22 @@ static inline __attribute__((always_inline)) int texel_index(float x, int n)
     return i < 0 ? 0 : i > n - 1 ? n - 1 : i;
 }
 
+#if defined(__SSE2__)
+/* The first n (1 to 4) lanes of v to out, and nothing past them. */
+static inline __attribute__((always_inline)) void store_lanes(float *out, __m128 v, int n)
+{
+    switch (n) {
+    case 4: _mm_storeu_ps(out, v); break;
+    case 3:
+        _mm_storel_pi((__m64 *)(void *)out, v);
+        _mm_store_ss(out + 2, _mm_movehl_ps(v, v));
+        break;
+    case 2: _mm_storel_pi((__m64 *)(void *)out, v); break;
+    default: _mm_store_ss(out, v); break;
+    }
+}
+#endif
+
 /* A texel's channels as floats, in the reference's normalisation; f16c:
  * the CPU has F16C (ptx_filter.f16c). */
 static inline __attribute__((always_inline)) void texel_to_float(float *out, const uint8_t *p,
@@ -98,16 +114,7 @@ static inline __attribute__((always_inline)) void texel_to_float(float *out, con
         if (n <= 4) {
             /* four at once, stored as far as n (texels are padded) */
             const uint16_t *h = (const uint16_t *)(const void *)p;
-            __m128 v = f16c ? ptxi_h2f4_f16c(h) : ptxi_h2f4(h);
-            switch (n) {
-            case 4: _mm_storeu_ps(out, v); break;
-            case 3:
-                _mm_storel_pi((__m64 *)(void *)out, v);
-                _mm_store_ss(out + 2, _mm_movehl_ps(v, v));
-                break;
-            case 2: _mm_storel_pi((__m64 *)(void *)out, v); break;
-            default: _mm_store_ss(out, v); break;
-            }
+            store_lanes(out, f16c ? ptxi_h2f4_f16c(h) : ptxi_h2f4(h), n);
             break;
         }
 #endif
@@ -194,16 +201,7 @@ static inline __attribute__((always_inline)) int quad_point_half(ptx_filter *f, 
     const uint16_t *h = (const uint16_t *)(const void *)ptxi_fd_texels(fd) +
                         ((size_t)vi * (size_t)ru + (size_t)ui) * (size_t)t->info.nchannels +
                         firstchan;
-    __m128 x = f->f16c ? ptxi_h2f4_f16c(h) : ptxi_h2f4(h);
-    switch (nchan) {
-    case 4: _mm_storeu_ps(result, x); break;
-    case 3:
-        _mm_storel_pi((__m64 *)(void *)result, x);
-        _mm_store_ss(result + 2, _mm_movehl_ps(x, x));
-        break;
-    case 2: _mm_storel_pi((__m64 *)(void *)result, x); break;
-    default: _mm_store_ss(result, x); break;
-    }
+    store_lanes(result, f->f16c ? ptxi_h2f4_f16c(h) : ptxi_h2f4(h), nchan);
     return 1;
 #else
     (void)f, (void)result, (void)firstchan, (void)nchan, (void)faceid, (void)u, (void)v;
