@@ -215,14 +215,18 @@ ptxk_box_axis(float u, float w, int facelog2, int *reslog2, int *k0, int *kw, fl
     *k0 = (int)af;
     *kw = (int)bc - *k0;
     float f1 = 1.0f - (a - af), f2 = 1.0f - (bc - b);
-    if (*kw == 1) {
-        ku[0] = f1 + f2 - 1.0f;
-    } else {
-        ku[0] = f1;
-        for (int i = 1; i < *kw - 1; i++)
-            ku[i] = 1.0f;
-        ku[*kw - 1] = f2;
-    }
+    /* q = w R is in [1, 2) (w is clamped to [2^-facelog2, 1] and R is the
+     * power of two that puts it there), so the kernel spans 1 to 3 texels,
+     * 4 at most after rounding: written without the loop, whose trip count
+     * is a coin toss from lookup to lookup.  The inner ones are written
+     * for any width, before the end weight that may replace one (ku is
+     * PTXK_MAX long); the loop stays for widths that cannot happen. */
+    float first = *kw == 1 ? f1 + f2 - 1.0f : f1;
+    ku[1] = ku[2] = 1.0f;
+    for (int i = 3; i < *kw - 1; i++)
+        ku[i] = 1.0f;
+    ku[*kw - 1] = f2;
+    ku[0] = first;
 }
 
 /* One axis of a bilinear kernel: the two texels around u, by distance. */
