@@ -60,7 +60,7 @@ static const char help_text[] =
     "    --threads N           worker threads (default: all cores)\n"
     "    --samples N           N x N pixel samples, replacing PixelSamples\n"
     "    --shading-rate R      micropolygon area in pixels, replacing ShadingRate\n"
-    "    --bucket WxH          bucket size in pixels (default 32x32)\n"
+    "    --bucket WxH          bucket size in pixels (default 16x16)\n"
     "    --shader-path P       directories searched first for NAME.so shaders\n"
     "    --texture-path P      directories searched first for texture files\n"
     "    --texture-memory MB   texture cache size (default: Option \"limits\"\n"

@@ -25,7 +25,7 @@ void ry_options_default(ry_options *o)
     o->jitter = 1;
     o->depthfilter = RY_DEPTH_MIN;
     o->othreshold[0] = o->othreshold[1] = o->othreshold[2] = 0.996f;
-    o->bucket_w = o->bucket_h = 32;
+    o->bucket_w = o->bucket_h = 16;
     o->gridsize = 256;
     o->eyesplits = 10;
     o->texture_memory = (size_t)256 << 20;

@@ -63,7 +63,7 @@ typedef struct ry_options {
     int jitter;              /* Hider "jitter"; default 1 */
     ry_depthfilter depthfilter;
     float othreshold[3];     /* Option "limits" "othreshold", default 0.996 */
-    int bucket_w, bucket_h;  /* Option "limits" "bucketsize", default 32 32 */
+    int bucket_w, bucket_h;  /* Option "limits" "bucketsize", default 16 16 */
     int gridsize;            /* Option "limits" "gridsize", default 256 */
     int eyesplits;           /* Option "limits" "eyesplits", default 10 */
     size_t texture_memory;   /* Option "limits" "texturememory" in bytes (RIB gives KiB) */
