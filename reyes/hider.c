@@ -668,7 +668,9 @@ hit4_opaque(ry_samples *s, const ry_mpgrid *g, int k, const tri_setup *t, const 
     memcpy(dc, &c0, sizeof c0);
     memcpy(dc + 4, &c1, sizeof c1);
     memcpy(dc + 8, &c2, sizeof c2);
-    return __builtin_popcount(m);
+    /* the hits: m's bits counted from a table of nibbles (baseline x86-64
+     * has no POPCNT, so __builtin_popcount is a call into libgcc) */
+    return (int)((0x4332322132212110ull >> (4 * m)) & 15);
 #else
     int n = 0;
     for (; m; m &= m - 1, n++) {
