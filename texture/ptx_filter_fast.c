@@ -88,28 +88,58 @@ static inline __m128 vload_u8(const uint8_t *p)
     return _mm_cvtepi32_ps(b);
 }
 
+/* A kernel row is 1 to 8 taps wide, and its width changes from lookup to
+ * lookup, so a loop over the taps mispredicts its exit about once per
+ * texel row.  Each width gets its own unrolled row loop instead: one
+ * indirect jump per lookup picks it.  The sums are formed in the same
+ * order, so the bits do not change. */
 #define DEF_APPLY_V(ATTR, NAME, T, VLOAD, N)                                               \
-    ATTR static void NAME(const void *data, int W, int ntx, int nch, int u0, int v0, int uw,   \
-                     int vw, const float *ku, const float *kv, float *res)                 \
+    static inline __attribute__((always_inline)) ATTR __m128 NAME##_rows(                  \
+        const T *base, int W, int ntx, int u0, int v0, int uw, int vw, const float *ku,    \
+        const float *kv, __m128 a)                                                         \
     {                                                                                      \
-        (void)nch;                                                                         \
-        const T *base = data;                                                              \
-        for (int j = 0; j < vw; j++) {                                                     \
-            const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
-            __builtin_prefetch(p);                                                         \
-            __builtin_prefetch(p + (size_t)uw * ntx - 1);                                  \
-        }                                                                                  \
-        float io[4] = {0, 0, 0, 0};                                                        \
-        memcpy(io, res, N * sizeof(float));                                                \
-        __m128 a = _mm_loadu_ps(io);                                                       \
         for (int j = 0; j < vw; j++) {                                                     \
             const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
             __m128 r = _mm_mul_ps(VLOAD(p), _mm_set1_ps(ku[0]));                           \
-            for (int i = 1; i < uw; i++) {                                                 \
+            _Pragma("GCC unroll 8") for (int i = 1; i < uw; i++)                           \
+            {                                                                              \
                 p += ntx;                                                                  \
                 r = _mm_add_ps(r, _mm_mul_ps(VLOAD(p), _mm_set1_ps(ku[i])));               \
             }                                                                              \
             a = _mm_add_ps(a, _mm_mul_ps(r, _mm_set1_ps(kv[j])));                          \
+        }                                                                                  \
+        return a;                                                                          \
+    }                                                                                      \
+    ATTR static void NAME(const void *data, int W, int ntx, int nch, int u0, int v0, int uw,   \
+                          int vw, const float *ku, const float *kv, float *res)            \
+    {                                                                                      \
+        (void)nch;                                                                         \
+        const T *base = data;                                                              \
+        /* a lookup's rows: at least 8, the last one repeated, so the trip count is the   \
+         * same from lookup to lookup and the loop's exit is predicted; the grid's one     \
+         * row at a time: that row */                                                      \
+        const T *pf = base + ((size_t)v0 * W + u0) * ntx;                                  \
+        const size_t stride = (size_t)W * ntx, tail = (size_t)uw * ntx - 1;                \
+        const int npf = vw == 1 ? 1 : vw > 8 ? vw : 8;                                     \
+        _Pragma("GCC unroll 8") for (int j = 0; j < npf; j++)                              \
+        {                                                                                  \
+            __builtin_prefetch(pf);                                                        \
+            __builtin_prefetch(pf + tail);                                                 \
+            pf += stride & -(size_t)(j + 1 < vw);                                          \
+        }                                                                                  \
+        float io[4] = {0, 0, 0, 0};                                                        \
+        memcpy(io, res, N * sizeof(float));                                                \
+        __m128 a = _mm_loadu_ps(io);                                                       \
+        switch (uw) {                                                                      \
+        case 1: a = NAME##_rows(base, W, ntx, u0, v0, 1, vw, ku, kv, a); break;            \
+        case 2: a = NAME##_rows(base, W, ntx, u0, v0, 2, vw, ku, kv, a); break;            \
+        case 3: a = NAME##_rows(base, W, ntx, u0, v0, 3, vw, ku, kv, a); break;            \
+        case 4: a = NAME##_rows(base, W, ntx, u0, v0, 4, vw, ku, kv, a); break;            \
+        case 5: a = NAME##_rows(base, W, ntx, u0, v0, 5, vw, ku, kv, a); break;            \
+        case 6: a = NAME##_rows(base, W, ntx, u0, v0, 6, vw, ku, kv, a); break;            \
+        case 7: a = NAME##_rows(base, W, ntx, u0, v0, 7, vw, ku, kv, a); break;            \
+        case 8: a = NAME##_rows(base, W, ntx, u0, v0, 8, vw, ku, kv, a); break;            \
+        default: a = NAME##_rows(base, W, ntx, u0, v0, uw, vw, ku, kv, a); break;          \
         }                                                                                  \
         _mm_storeu_ps(io, a);                                                              \
         memcpy(res, io, N * sizeof(float));                                                \
@@ -213,7 +243,11 @@ static void cubic_taps_sse2(const ptxk_filter *f, float x1, float step, int n, f
     const __m128 c0 = _mm_set1_ps(c[0]), c1 = _mm_set1_ps(c[1]), c2 = _mm_set1_ps(c[2]);
     const __m128 c3 = _mm_set1_ps(c[3]), c4 = _mm_set1_ps(c[4]), c5 = _mm_set1_ps(c[5]);
     const __m128 c6 = _mm_set1_ps(c[6]);
-    for (int j = 0; j < n; j += 4) {
+    /* 4 to 8 taps for the benchmark's footprints: both blocks of four are
+     * computed whenever n <= 8, so the loop's trip count does not change
+     * from lookup to lookup and its exit is predicted */
+    const int nb = n <= 8 ? 8 : n;
+    for (int j = 0; j < nb; j += 4) {
         __m128 jf = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(j), _mm_setr_epi32(0, 1, 2, 3)));
         __m128 x = _mm_and_ps(_mm_add_ps(vx1, _mm_mul_ps(jf, vstep)), absmask);
         /* (c0 x + c1) x x + c2 below 1, ((c3 x + c4) x + c5) x + c6 below 2 */
@@ -393,9 +427,18 @@ static void warm_up(ptx_texture *t, const ptx_faceinfo *fi, int faceid, float u,
     int u0 = uc - rows < 0 ? 0 : uc - rows, u1 = uc + rows >= W ? W - 1 : uc + rows;
     int j0 = vc - rows < 0 ? 0 : vc - rows, j1 = vc + rows >= H ? H - 1 : vc + rows;
     const uint8_t *base = ptxi_fd_texels(fd);
-    for (int j = j0; j <= j1; j++) {
-        __builtin_prefetch(base + ((size_t)j * W + u0) * px);
-        __builtin_prefetch(base + ((size_t)j * W + u1) * px + px - 1);
+    /* 2 rows + 1 every time, the rows past j1 clamped to it, so the trip
+     * count is the same for every lookup of a filter and the loop's exit is
+     * predicted */
+    const size_t stride = (size_t)W * px;
+    const uint8_t *p0 = base + (size_t)j0 * stride + (size_t)u0 * px;
+    const uint8_t *p1 = base + (size_t)j0 * stride + (size_t)u1 * px + px - 1;
+    for (int j = j0; j <= j0 + 2 * rows; j++) {
+        __builtin_prefetch(p0);
+        __builtin_prefetch(p1);
+        size_t step = stride & -(size_t)(j < j1);
+        p0 += step;
+        p1 += step;
     }
 }
 

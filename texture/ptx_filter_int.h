@@ -29,7 +29,8 @@ struct ptxk_filter {
     float cubic[7];
     /* ku[j] = kernel function at x1 + j * step, 0 <= j < n: ptxk_taps, or
      * the fast filter's vector form of it (same bits), which may write
-     * up to 3 more; ku is a kernel's PTXK_MAX array */
+     * up to 8 entries or n rounded up to 4; ku is a kernel's PTXK_MAX
+     * array */
     void (*taps)(const ptxk_filter *f, float x1, float step, int n, float *ku);
 };
 
