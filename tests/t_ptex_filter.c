@@ -35,6 +35,7 @@
 
 #include "ptex.h"
 #include "ptx_fast.h"
+#include "ptx_vexpf.h"
 #include "ptex_queries.h"
 #include "testutil.h"
 
@@ -706,6 +707,45 @@ Test(ptex_filter, kernel_floor_and_ceil_are_floorf_and_ceilf)
     for (size_t i = 0; i < sizeof special / sizeof special[0]; i++)
         check_floor_ceil(special[i], &fails);
     cr_expect_eq(fails, 0, "%d floats where the helpers differ from floorf/ceilf", fails);
+}
+
+/* The fast gaussian's taps use ptxv_expf4, which must give expf's bits
+ * for every float (it hands those outside its range to expf): checked on
+ * every 97th bit pattern, for each form this CPU can run.  The form the
+ * filter picks must be one that matched, and on x86-64 with glibc it must
+ * be a vector form, or the check that picks it has stopped recognising
+ * the library. */
+Test(ptex_filter, vector_expf_gives_the_c_librarys_bits)
+{
+    int form = ptxv_expf_form();
+    cr_log_info("expf form %d (0 libm, 1 plain, 2 fused)", form);
+#if defined(__x86_64__) && defined(__GLIBC__)
+    cr_expect_neq(form, PTXV_EXPF_LIBM, "no vector form reproduces glibc's expf");
+#endif
+    int forms[2] = {PTXV_EXPF_PLAIN, PTXV_EXPF_FUSED};
+    for (int k = 0; k < 2; k++) {
+        int f = forms[k];
+        if (f == PTXV_EXPF_FUSED &&
+            !(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")))
+            continue;
+        long bad = 0, n = 0;
+        for (uint64_t b = 0; b < (1ull << 32); b += 4 * 97) {
+            float x[4], got[4];
+            for (int l = 0; l < 4; l++) {
+                uint32_t u = (uint32_t)(b + (uint64_t)l * 31);
+                memcpy(&x[l], &u, 4);
+            }
+            ptxv_expf4(f, x, got);
+            for (int l = 0; l < 4; l++, n++) {
+                float want = expf(x[l]);
+                if (!same_bits(want, got[l]) && bad++ < 3)
+                    cr_log_warn("form %d: expf(%a) = %a, vector %a", f, x[l], want, got[l]);
+            }
+        }
+        cr_log_info("form %d: %ld of %ld floats differ from expf", f, bad, n);
+        if (f == form)
+            cr_expect_eq(bad, 0, "the chosen form %d differs from expf on %ld floats", f, bad);
+    }
 }
 
 /* --- instruction sets --------------------------------------------------------------- */

@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "ptx_fast.h"
+#include "ptx_vexpf.h"
 
 /* --- element conversion ----------------------------------------------------- */
 
@@ -259,6 +260,22 @@ static void cubic_taps_sse2(const ptxk_filter *f, float x1, float step, int n, f
         _mm_storeu_ps(ku + j, r); /* past n: ku has room (PTXK_MAX) */
     }
 }
+
+/* ptxk_taps for the gaussian, four taps at a time: the arguments formed as
+ * ptxk_kfn forms them, their exponentials by the form of the C library's
+ * expf that gives its bits (ptx_vexpf.c). */
+static void gauss_taps_sse2(const ptxk_filter *f, float x1, float step, int n, float *ku)
+{
+    const __m128 vx1 = _mm_set1_ps(x1), vstep = _mm_set1_ps(step), m2 = _mm_set1_ps(-2.0f);
+    const int nb = n <= 8 ? 8 : n; /* as for the cubics */
+    for (int j = 0; j < nb; j += 4) {
+        __m128 jf = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(j), _mm_setr_epi32(0, 1, 2, 3)));
+        __m128 x = _mm_add_ps(vx1, _mm_mul_ps(jf, vstep));
+        float arg[4];
+        _mm_storeu_ps(arg, _mm_mul_ps(_mm_mul_ps(m2, x), x));
+        ptxv_expf4(f->expf_form, arg, ku + j);
+    }
+}
 #endif
 
 /* The kernel taps a filter of this instruction set computes with. */
@@ -268,6 +285,11 @@ static void set_taps(ptxk_filter *kf, int isa)
 #if defined(__SSE2__)
     if (isa >= PTXF_ISA_SSE2 && !kf->gaussian)
         kf->taps = cubic_taps_sse2;
+    if (isa >= PTXF_ISA_SSE2 && kf->gaussian) {
+        kf->expf_form = ptxv_expf_form();
+        if (kf->expf_form != PTXV_EXPF_LIBM)
+            kf->taps = gauss_taps_sse2;
+    }
 #else
     (void)isa;
 #endif

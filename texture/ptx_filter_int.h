@@ -26,6 +26,7 @@ typedef struct ptxk_filter ptxk_filter;
 struct ptxk_filter {
     ptx_filter_type type;
     int lerp, noedgeblend, gaussian;
+    int expf_form; /* the fast filter's gaussian taps: PTXV_EXPF_* (ptx_vexpf.h) */
     float cubic[7];
     /* ku[j] = kernel function at x1 + j * step, 0 <= j < n: ptxk_taps, or
      * the fast filter's vector form of it (same bits), which may write
