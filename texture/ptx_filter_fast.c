@@ -116,12 +116,12 @@ static inline __m128 vload_u8(const uint8_t *p)
     {                                                                                      \
         (void)nch;                                                                         \
         const T *base = data;                                                              \
-        /* a lookup's rows: at least 8, the last one repeated, so the trip count is the   \
-         * same from lookup to lookup and the loop's exit is predicted; the grid's one     \
-         * row at a time: that row */                                                      \
+        /* the cubics' 4 to 8 rows as 8, the last one repeated, so the trip count is the  \
+         * same from lookup to lookup and the loop's exit is predicted; box and bilinear   \
+         * kernels' 1 to 3 rows, and the grid's one at a time, as they are */              \
         const T *pf = base + ((size_t)v0 * W + u0) * ntx;                                  \
         const size_t stride = (size_t)W * ntx, tail = (size_t)uw * ntx - 1;                \
-        const int npf = vw == 1 ? 1 : vw > 8 ? vw : 8;                                     \
+        const int npf = vw <= 3 || vw > 8 ? vw : 8;                                        \
         _Pragma("GCC unroll 8") for (int j = 0; j < npf; j++)                              \
         {                                                                                  \
             __builtin_prefetch(pf);                                                        \
