@@ -111,7 +111,8 @@ typedef struct worker {
     ry_samples *samples;
     ry_pixels px;
     ry_stats st;
-    struct leaf *leaves;       /* the current bucket's diced nodes (hide_leaves) */
+    struct gnode **leaves;     /* the current bucket's diced nodes (hide_leaves) */
+    uint64_t *order;           /* their leaf_key()s, then room to sort them */
     int nleaves, capleaves;
 } worker;
 
@@ -639,19 +640,58 @@ static int make_grid(worker *w, gnode *n)
     return 1;
 }
 
-/* A diced node that touches the bucket, waiting to be hidden. */
-typedef struct leaf {
-    gnode *n;
-    float zmin;  /* nearest camera depth of its bound */
-    int seq;     /* tree order, which breaks ties */
-} leaf;
-
-static int leaf_cmp(const void *pa, const void *pb)
+/* A diced node's place in its bucket's hiding order, as one integer that
+ * sorts as the pair does: the nearest camera depth of its bound, as an
+ * unsigned number that orders as the float does, then its tree order
+ * (its index among the bucket's leaves), which breaks ties. */
+static uint64_t leaf_key(float zmin, int seq)
 {
-    const leaf *a = pa, *b = pb;
-    if (a->zmin != b->zmin)
-        return a->zmin < b->zmin ? -1 : 1;
-    return (a->seq > b->seq) - (a->seq < b->seq);
+    zmin += 0.0f; /* -0 ties with +0 */
+    uint32_t b;
+    memcpy(&b, &zmin, sizeof b);
+    b = b >> 31 ? ~b : b | 0x80000000u;
+    return (uint64_t)b << 32 | (uint32_t)seq;
+}
+
+/* Sorts a[0..n) ascending, t having room for n: runs of 8 by insertion,
+ * then merged pairwise.  A merge step takes the smaller head with a
+ * select, not a branch: which one it is is a coin toss.  (A bucket has a
+ * hundred or two leaves; qsort's calls to a comparison took 2% of a frame.) */
+static void sort_keys(uint64_t *a, uint64_t *t, int n)
+{
+    for (int s = 0; s < n; s += 8) {
+        int e = s + 8 < n ? s + 8 : n;
+        for (int i = s + 1; i < e; i++) {
+            uint64_t x = a[i];
+            int j = i;
+            for (; j > s && a[j - 1] > x; j--)
+                a[j] = a[j - 1];
+            a[j] = x;
+        }
+    }
+    uint64_t *src = a, *dst = t;
+    for (int w = 8; w < n; w *= 2) {
+        for (int lo = 0; lo < n; lo += 2 * w) {
+            int mid = lo + w < n ? lo + w : n, hi = lo + 2 * w < n ? lo + 2 * w : n;
+            int i = lo, j = mid, k = lo;
+            while (i < mid && j < hi) {
+                uint64_t x = src[i], y = src[j];
+                int take_y = y < x;
+                dst[k++] = take_y ? y : x;
+                j += take_y;
+                i += !take_y;
+            }
+            while (i < mid)
+                dst[k++] = src[i++];
+            while (j < hi)
+                dst[k++] = src[j++];
+        }
+        uint64_t *sw = src;
+        src = dst;
+        dst = sw;
+    }
+    if (src != a)
+        memcpy(a, src, (size_t)n * sizeof *a);
 }
 
 /* Walks n's split tree within the bucket: diced nodes are queued (and
@@ -665,16 +705,20 @@ static void collect(worker *w, int bx, int by, gnode *n)
     if (n->plan.kind == RY_PLAN_DICE) {
         if (w->nleaves == w->capleaves) {
             int nc = w->capleaves ? 2 * w->capleaves : 256;
-            leaf *nl = realloc(w->leaves, (size_t)nc * sizeof *nl);
-            if (!nl) {
+            gnode **nl = realloc(w->leaves, (size_t)nc * sizeof *nl);
+            if (nl)
+                w->leaves = nl;
+            uint64_t *no = nl ? realloc(w->order, 2 * (size_t)nc * sizeof *no) : NULL;
+            if (!no) {
                 fail(f, RY_ENOMEM, "out of memory for a bucket's primitive list");
                 cache_release(f, n);
                 return;
             }
-            w->leaves = nl;
+            w->order = no;
             w->capleaves = nc;
         }
-        w->leaves[w->nleaves] = (leaf){n, n->bound.cam.lo.z, w->nleaves};
+        w->leaves[w->nleaves] = n;
+        w->order[w->nleaves] = leaf_key(n->bound.cam.lo.z, w->nleaves);
         w->nleaves++;
         return;
     }
@@ -710,15 +754,14 @@ static double inner_stages(const worker *w)
 static void hide_leaves(worker *w)
 {
     frame *f = w->f;
-    if (w->nleaves > 1)
-        qsort(w->leaves, (size_t)w->nleaves, sizeof *w->leaves, leaf_cmp);
+    sort_keys(w->order, w->order + w->capleaves, w->nleaves);
     int cull = !f->ro->no_occlusion, hidden;
     /* Timed as a whole, less the stages timed inside it (making grids
      * dices and shades them, and stitching may bound neighbours' nodes):
      * one clock read per bucket rather than two per grid visit. */
     double t0 = ry_now(), made0 = inner_stages(w);
     for (int k = 0; k < w->nleaves; k++) {
-        gnode *n = w->leaves[k].n;
+        gnode *n = w->leaves[(uint32_t)w->order[k]];
         const ry_rbound *b = &n->bound;
         if (atomic_load(&f->failed)) {
             /* still released: the node's other buckets free it */
@@ -828,6 +871,7 @@ static void worker_release(worker *w)
     ry_shade_ctx_release(&w->ctx);
     ry_samples_free(w->samples);
     free(w->leaves);
+    free(w->order);
     free(w->px.rgba);
     free(w->px.z);
     free(w->px.aov);
