@@ -7,6 +7,8 @@
  *   - texel loops specialised by data type and channel count, instead of
  *     a conversion switch per element;
  *   - a lookup that stays inside one face skips the splitting machinery;
+ *   - kernel taps four at a time, the gaussian's with the C library's
+ *     expf redone in vector registers to its bits (ptx_vexpf.c);
  *   - the grid entry point: a shading grid has one face and one du x dv,
  *     so every grid column shares one u kernel and every grid row one v
  *     kernel.  Those are built once per column and row, the horizontal
