@@ -61,6 +61,7 @@
     }
 
 #if defined(__SSE2__)
+#include <cpuid.h>
 #include <immintrin.h>
 
 /* The vector loops below put a texel's channels in the lanes of one SSE
@@ -300,7 +301,11 @@ static void set_taps(ptxk_filter *kf, int isa)
 int ptxf_isa_best(void)
 {
 #if defined(__SSE2__) && defined(__GNUC__)
-    if (__builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c"))
+    /* F16C from CPUID itself: clang's __builtin_cpu_supports has no
+     * "f16c" (so the fuzz build, which is clang's, would not compile).
+     * "avx" says the OS saves the vector registers F16C's VEX form uses. */
+    unsigned a, b, c, d;
+    if (__builtin_cpu_supports("avx") && __get_cpuid(1, &a, &b, &c, &d) && (c & bit_F16C))
         return PTXF_ISA_F16C;
     return PTXF_ISA_SSE2;
 #else
