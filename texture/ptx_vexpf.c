@@ -101,29 +101,22 @@ static void expf4_libm(const float *x, float *out)
         out[i] = expf(x[i]);
 }
 
-static void expf4_plain(const float *x, float *out)
-{
-    __m128 xf = _mm_loadu_ps(x);
-    if (!in_range4(xf)) {
-        expf4_libm(x, out);
-        return;
+/* Four floats by a two-lane form, or by expf() when one is out of its
+ * range. */
+#define DEF_EXPF4(NAME, ATTR, EXPF2)                                                       \
+    static ATTR void NAME(const float *x, float *out)                                      \
+    {                                                                                      \
+        __m128 xf = _mm_loadu_ps(x);                                                       \
+        if (!in_range4(xf)) {                                                              \
+            expf4_libm(x, out);                                                            \
+            return;                                                                        \
+        }                                                                                  \
+        __m128 lo = _mm_cvtpd_ps(EXPF2(_mm_cvtps_pd(xf)));                                 \
+        __m128 hi = _mm_cvtpd_ps(EXPF2(_mm_cvtps_pd(_mm_movehl_ps(xf, xf))));              \
+        _mm_storeu_ps(out, _mm_movelh_ps(lo, hi));                                         \
     }
-    __m128 lo = _mm_cvtpd_ps(expf2_plain(_mm_cvtps_pd(xf)));
-    __m128 hi = _mm_cvtpd_ps(expf2_plain(_mm_cvtps_pd(_mm_movehl_ps(xf, xf))));
-    _mm_storeu_ps(out, _mm_movelh_ps(lo, hi));
-}
-
-static FMA_ATTR void expf4_fused(const float *x, float *out)
-{
-    __m128 xf = _mm_loadu_ps(x);
-    if (!in_range4(xf)) {
-        expf4_libm(x, out);
-        return;
-    }
-    __m128 lo = _mm_cvtpd_ps(expf2_fused(_mm_cvtps_pd(xf)));
-    __m128 hi = _mm_cvtpd_ps(expf2_fused(_mm_cvtps_pd(_mm_movehl_ps(xf, xf))));
-    _mm_storeu_ps(out, _mm_movelh_ps(lo, hi));
-}
+DEF_EXPF4(expf4_plain, , expf2_plain)
+DEF_EXPF4(expf4_fused, FMA_ATTR, expf2_fused)
 
 void ptxv_expf4(int form, const float *x, float *out)
 {
