@@ -48,9 +48,10 @@ LDFLAGS  := $(SANFLAGS) -pthread -rdynamic
 OIIO_CFLAGS = $(shell pkg-config --cflags OpenImageIO 2>/dev/null)
 OIIO_LIBS   = $(shell pkg-config --libs OpenImageIO 2>/dev/null || echo -lOpenImageIO -lOpenImageIO_Util)
 OSD_LIBS    := -losdCPU
-# OpenEXR's C layer writes .exr without loading OpenImageIO (reyes/imgout_exr.c).
+# OpenEXR's C layer writes .exr without loading OpenImageIO, and libdeflate
+# compresses its ZIP chunks (reyes/imgout_exr.c).
 EXR_CFLAGS  := -I/usr/include/OpenEXR
-SYS_LIBS    := -lOpenEXRCore-3_1 -lz -ldl -lm
+SYS_LIBS    := -lOpenEXRCore-3_1 -ldeflate -lz -ldl -lm
 
 # ---------------------------------------------------------------------------
 # Sources

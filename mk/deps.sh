@@ -3,7 +3,7 @@
 # Run by every top-level make goal. When something is missing it installs the
 # Debian packages as root, or prints the exact command for a user who is not.
 # Silent when everything is present, so it costs nothing on a set-up machine.
-PKGS="libosd-dev libopenimageio-dev libopenexr-dev openimageio-tools zlib1g-dev libcriterion-dev"
+PKGS="libosd-dev libopenimageio-dev libopenexr-dev openimageio-tools zlib1g-dev libdeflate-dev libcriterion-dev"
 INSTALL="apt-get update && apt-get install -y --no-install-recommends $PKGS"
 
 missing=""
@@ -12,6 +12,7 @@ have_header opensubdiv/far/topologyRefiner.h || missing="$missing OpenSubdiv"
 have_header OpenImageIO/imageio.h            || missing="$missing OpenImageIO"
 have_header OpenEXR/openexr.h                || missing="$missing OpenEXR"
 have_header zlib.h                           || missing="$missing zlib"
+have_header libdeflate.h                     || missing="$missing libdeflate"
 have_header criterion/criterion.h            || missing="$missing Criterion"
 command -v oiiotool >/dev/null 2>&1          || missing="$missing oiiotool"
 command -v idiff >/dev/null 2>&1             || missing="$missing idiff"

@@ -5,7 +5,8 @@
  * and costs about 120 MB of resident memory and 0.4 s of CPU before the
  * first pixel is written, more than the whole renderer needs for a 1080p
  * frame.  OpenImageIO writes EXR with OpenEXR anyway; OpenEXRCore is that
- * library's own C layer, needs only zlib, and costs nothing to load.
+ * library's own C layer, needs only zlib, and costs nothing to load; its
+ * ZIP chunks are deflated here with libdeflate instead (deflate_chunk).
  *
  * The file matches what OpenImageIO wrote before: one scanline part, ZIP
  * compression (16 rows a chunk) unless the Display asks for another,
@@ -14,12 +15,16 @@
  * to `threads` threads, each takes the next chunk, fills its rows and
  * compresses them; chunks reach the file in order (flush_ready).  A thread
  * holds one chunk's rows, never the image. */
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
+#include <libdeflate.h>
 #include <openexr.h>
 
 #include "imgout_exr.h"
@@ -75,13 +80,101 @@ static exr_result_t no_wait(exr_encode_pipeline_t *enc)
     return EXR_ERR_SUCCESS;
 }
 
+/* What one encoding thread keeps for its ZIP chunks: a libdeflate
+ * compressor and two buffers of a chunk's packed size. */
+typedef struct deflater {
+    struct libdeflate_compressor *c;
+    uint8_t *scratch, *out;
+    size_t cap;
+    size_t n; /* bytes in out for the chunk being encoded, 0 if it did not shrink */
+} deflater;
+
+/* What the pipeline's hooks get for one chunk. */
+typedef struct chunk_ctx {
+    kept *k;
+    deflater *d;
+} chunk_ctx;
+
+/* EXR's ZIP preparation of n packed bytes into dst: the even bytes, then
+ * the odd ones (the two bytes of a half apart), then every byte replaced
+ * by its difference from the one before it plus 128, modulo 256. */
+static void zip_prepare(const uint8_t *src, size_t n, uint8_t *dst)
+{
+    uint8_t *even = dst, *odd = dst + (n + 1) / 2;
+    size_t i = 0;
+#ifdef __SSE2__
+    const __m128i lo = _mm_set1_epi16(0xff);
+    for (; i + 32 <= n; i += 32) {
+        __m128i a = _mm_loadu_si128((const __m128i *)(const void *)(src + i));
+        __m128i b = _mm_loadu_si128((const __m128i *)(const void *)(src + i + 16));
+        _mm_storeu_si128((__m128i *)(void *)(even + i / 2),
+                         _mm_packus_epi16(_mm_and_si128(a, lo), _mm_and_si128(b, lo)));
+        _mm_storeu_si128((__m128i *)(void *)(odd + i / 2),
+                         _mm_packus_epi16(_mm_srli_epi16(a, 8), _mm_srli_epi16(b, 8)));
+    }
+#endif
+    for (; i < n; i += 2) {
+        even[i / 2] = src[i];
+        if (i + 1 < n)
+            odd[i / 2] = src[i + 1];
+    }
+    /* back to front, so each byte's predecessor is still the original */
+    size_t k = n;
+#ifdef __SSE2__
+    const __m128i bias = _mm_set1_epi8((char)0x80);
+    for (; k >= 17; k -= 16) {
+        __m128i cur = _mm_loadu_si128((const __m128i *)(const void *)(dst + k - 16));
+        __m128i prev = _mm_loadu_si128((const __m128i *)(const void *)(dst + k - 17));
+        _mm_storeu_si128((__m128i *)(void *)(dst + k - 16),
+                         _mm_add_epi8(_mm_sub_epi8(cur, prev), bias));
+    }
+#endif
+    for (; k > 1; k--)
+        dst[k - 1] = (uint8_t)(dst[k - 1] - dst[k - 2] + 128);
+}
+
+/* The pipeline's compress step for ZIP and ZIPS.  The library's own (3.1)
+ * runs zlib, which for the torus benchmark's 1080p frame was 11% of a
+ * one-thread render's instructions (writing the image, 15%); libdeflate
+ * writes the same zlib format in about half the time and 2% fewer bytes at
+ * its level 4 (OpenEXR 3.2 moved to it for the same reason).  The result
+ * stays in the deflater for keep_chunk. */
+#define DEFLATE_LEVEL 4
+static exr_result_t deflate_chunk(exr_encode_pipeline_t *enc)
+{
+    chunk_ctx *cc = enc->encoding_user_data;
+    deflater *d = cc->d;
+    size_t n = enc->packed_bytes;
+    d->n = 0;
+    enc->compressed_bytes = 0;
+    if (!d->c && !(d->c = libdeflate_alloc_compressor(DEFLATE_LEVEL)))
+        return EXR_ERR_OUT_OF_MEMORY;
+    if (d->cap < n) {
+        free(d->scratch);
+        free(d->out);
+        d->scratch = malloc(n);
+        d->out = malloc(n);
+        d->cap = d->scratch && d->out ? n : 0;
+        if (!d->cap)
+            return EXR_ERR_OUT_OF_MEMORY;
+    }
+    zip_prepare(enc->packed_buffer, n, d->scratch);
+    /* 0 when it would not fit in n bytes: then the chunk is kept as packed */
+    d->n = libdeflate_zlib_compress(d->c, d->scratch, n, d->out, n);
+    enc->compressed_bytes = d->n;
+    return EXR_ERR_SUCCESS;
+}
+
 /* A chunk that does not shrink is kept as packed, which is how readers
  * tell (packed size == unpacked size) that it is not compressed. */
 static exr_result_t keep_chunk(exr_encode_pipeline_t *enc)
 {
-    kept *k = enc->encoding_user_data;
+    chunk_ctx *cc = enc->encoding_user_data;
+    kept *k = cc->k;
     int compressed = enc->compressed_bytes && enc->compressed_bytes < enc->packed_bytes;
-    const void *src = compressed ? enc->compressed_buffer : enc->packed_buffer;
+    const void *src = !compressed ? enc->packed_buffer
+                      : cc->d->n  ? cc->d->out /* deflate_chunk's */
+                                  : enc->compressed_buffer;
     size_t n = compressed ? enc->compressed_bytes : enc->packed_bytes;
     k->bytes = malloc(n ? n : 1);
     if (!k->bytes)
@@ -106,7 +199,7 @@ static void flush_ready(exr_job *j)
 /* Fills chunk k's rows into buf and encodes them into j->kept[k], which
  * flush_ready writes once the chunks before it are out. */
 static exr_result_t do_chunk(exr_job *j, int k, unsigned char *buf, exr_encode_pipeline_t *enc,
-                             int *started, int *fill_failed)
+                             deflater *d, int *started, int *fill_failed)
 {
     const ry_img_spec *s = j->spec;
     int y0 = k * j->chunk_rows;
@@ -135,7 +228,13 @@ static exr_result_t do_chunk(exr_job *j, int k, unsigned char *buf, exr_encode_p
         return rc;
     enc->yield_until_ready_fn = no_wait;
     enc->write_fn = keep_chunk;
-    enc->encoding_user_data = &j->kept[k];
+    chunk_ctx cc = {&j->kept[k], d};
+    d->n = 0;
+    exr_compression_t comp = EXR_COMPRESSION_NONE;
+    if (exr_get_compression(j->ctx, 0, &comp) == EXR_ERR_SUCCESS &&
+        (comp == EXR_COMPRESSION_ZIP || comp == EXR_COMPRESSION_ZIPS))
+        enc->compress_fn = deflate_chunk;
+    enc->encoding_user_data = &cc;
     return exr_encoding_run(j->ctx, 0, enc);
 }
 
@@ -146,6 +245,7 @@ static void *encode_worker(void *arg)
     unsigned char *buf = malloc((size_t)s->width * s->nchannels * sizeof(float) * j->chunk_rows);
     exr_encode_pipeline_t enc;
     memset(&enc, 0, sizeof enc);
+    deflater d = {0};
     int started = 0;
     for (;;) {
         pthread_mutex_lock(&j->lock);
@@ -157,7 +257,7 @@ static void *encode_worker(void *arg)
         if (k >= j->nchunks)
             break;
         int fill_failed = 0;
-        exr_result_t rc = buf ? do_chunk(j, k, buf, &enc, &started, &fill_failed)
+        exr_result_t rc = buf ? do_chunk(j, k, buf, &enc, &d, &started, &fill_failed)
                               : EXR_ERR_OUT_OF_MEMORY;
         pthread_mutex_lock(&j->lock);
         if (rc == EXR_ERR_SUCCESS) {
@@ -172,6 +272,9 @@ static void *encode_worker(void *arg)
     }
     if (started)
         exr_encoding_destroy(j->ctx, &enc);
+    libdeflate_free_compressor(d.c);
+    free(d.scratch);
+    free(d.out);
     free(buf);
     return NULL;
 }
@@ -253,7 +356,6 @@ int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = on_error;
     init.user_data = &eb;
-    init.zip_level = 4; /* OpenImageIO's level: files of the same size as before */
     exr_context_t ctx = NULL;
     exr_result_t rc = exr_start_write(&ctx, out_path, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rc != EXR_ERR_SUCCESS) {

@@ -146,6 +146,70 @@ Test(imgout, exr_compressions_round_trip)
     }
 }
 
+/* A ZIP chunk that would not shrink is stored as packed (readers tell by
+ * its size), so noise must come back whole from a file a little larger
+ * than its pixels, and a file of noise rows above smooth ones must mix
+ * both kinds of chunk.  Floats from random bits do not compress. */
+static float noise(uint32_t i)
+{
+    uint32_t h = i * 0x9e3779b1u;
+    h ^= h >> 15;
+    h *= 0x85ebca77u;
+    h ^= h >> 13;
+    return ldexpf((float)(h & 0xffffff), -(int)(h >> 28) - 20);
+}
+
+static void noise_round_trip(const char *comp, int noisy_rows)
+{
+    enum { NW = 50, NH = 40, NC = 4 };
+    char *dir = tu_tmpdir("exrnoise");
+    char *path = join(dir, "n.exr");
+    float *px = malloc(sizeof(float) * NW * NH * NC);
+    for (int i = 0; i < NW * NH * NC; i++)
+        px[i] = i / (NW * NC) < noisy_rows ? noise((uint32_t)i) : (float)(i % 7) / 8;
+    ry_img_spec spec;
+    memset(&spec, 0, sizeof spec);
+    spec.width = NW;
+    spec.height = NH;
+    spec.nchannels = NC;
+    spec.alpha_channel = 3;
+    spec.z_channel = -1;
+    spec.type = RY_PIX_FLOAT;
+    spec.threads = 2;
+    spec.compression = comp;
+    ry_err err;
+    cr_assert_eq(ry_img_write(path, &spec, px, &err), 0, "%s", err.msg);
+    int w, h, nch;
+    float *back = NULL;
+    cr_assert_eq(ry_img_read(path, &w, &h, &nch, &back, &err), 0, "%s", err.msg);
+    cr_assert(w == NW && h == NH && nch == NC);
+    for (int i = 0; i < NW * NH * NC; i++)
+        cr_assert(back[i] == px[i], "%s: value %d: %.9g, wrote %.9g", comp, i, back[i], px[i]);
+    size_t len;
+    char *b = tu_read_file(path, &len);
+    cr_assert_not_null(b);
+    size_t raw = sizeof(float) * NW * NH * NC;
+    if (noisy_rows == NH)
+        cr_assert(len > raw, "%s: %zu bytes for %zu of noise: was it compressed?", comp, len, raw);
+    else
+        cr_assert(len < raw, "%s: %zu bytes for %zu: the smooth rows were not compressed", comp,
+                  len, raw);
+    free(b);
+    free(back);
+    free(px);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
+Test(imgout, exr_zip_chunks_that_do_not_shrink_are_stored_whole)
+{
+    noise_round_trip("zip", 40);
+    noise_round_trip("zips", 40);
+    noise_round_trip("zip", 20);
+    noise_round_trip("zips", 20);
+}
+
 Test(imgout, unknown_and_unwritable_exr_compressions_are_refused)
 {
     ry_err err;
