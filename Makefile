@@ -85,12 +85,15 @@ ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_M
 # ---------------------------------------------------------------------------
 # Goals
 
-.PHONY: all deps render test bench fuzz fuzz-replay clean echo
+.PHONY: all deps deps-fuzz render test bench fuzz fuzz-replay clean echo
 
 all: deps $(PTEX_EXE) $(REYES_EXE) $(IMG_SO) $(SHADER_SO)
 
 deps:
 	@sh mk/deps.sh
+
+deps-fuzz:
+	@sh mk/deps.sh fuzz
 
 # The default scene's texture is baked from its own mesh, not committed.
 RENDER_OUT := scenes/default/default.png
@@ -138,7 +141,7 @@ FUZZ_SRC_fuzz_ptex := $(PTEX_SRC)
 FUZZ_SRC_fuzz_rib  := $(wildcard reyes/rib*.c) reyes/ri.c reyes/scene.c reyes/param.c \
                       reyes/log.c reyes/err.c reyes/mathx.c reyes/obj.c
 FUZZ_SRC_fuzz_obj  := reyes/obj.c reyes/scene.c reyes/param.c reyes/err.c reyes/mathx.c
-fuzz: deps $(FUZZ_EXE)
+fuzz: deps-fuzz $(FUZZ_EXE)
 	@for f in $(FUZZ_EXE); do n=$$(basename $$f); mkdir -p $(FUZZ_DIR)/corpus/$$n; \
 	  echo "fuzz: $$n for $(FUZZ_SECONDS) s (new inputs go to $(FUZZ_DIR)/corpus/$$n)"; \
 	  $$f -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 -malloc_limit_mb=512 -timeout=10 \

@@ -3,7 +3,9 @@
 # Run by every top-level make goal. When something is missing it installs the
 # Debian packages as root, or prints the exact command for a user who is not.
 # Silent when everything is present, so it costs nothing on a set-up machine.
+# `mk/deps.sh fuzz` (make fuzz) also wants clang with its libFuzzer runtime.
 PKGS="libosd-dev libopenimageio-dev libopenexr-dev openimageio-tools zlib1g-dev libdeflate-dev libcriterion-dev"
+[ "${1:-}" = fuzz ] && PKGS="$PKGS clang libclang-rt-dev"
 INSTALL="apt-get update && apt-get install -y --no-install-recommends $PKGS"
 
 missing=""
@@ -16,6 +18,13 @@ have_header libdeflate.h                     || missing="$missing libdeflate"
 have_header criterion/criterion.h            || missing="$missing Criterion"
 command -v oiiotool >/dev/null 2>&1          || missing="$missing oiiotool"
 command -v idiff >/dev/null 2>&1             || missing="$missing idiff"
+if [ "${1:-}" = fuzz ]; then
+    if ! command -v clang >/dev/null 2>&1; then
+        missing="$missing clang"
+    elif [ ! -f "$(clang -print-resource-dir)/lib/linux/libclang_rt.fuzzer-x86_64.a" ]; then
+        missing="$missing libFuzzer"
+    fi
+fi
 
 [ -z "$missing" ] && exit 0
 
