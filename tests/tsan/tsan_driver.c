@@ -190,7 +190,8 @@ static int render_test(const char *rib, const char *out1, const char *out3)
     }
     free(p1);
     free(p3);
-    printf("tsan: render with 1 and 3 threads: %s\n", bad ? "DIFFERENT" : "same");
+    printf("tsan: render to %s with 1 and 3 threads: %s\n", strrchr(out1, '.'),
+           bad ? "DIFFERENT" : "same");
     return bad;
 }
 
@@ -203,6 +204,10 @@ int main(int argc, char **argv)
     snprintf(o1, sizeof o1, "%s/tsan_1.tif", dir);
     snprintf(o3, sizeof o3, "%s/tsan_3.tif", dir);
     int bad = cache_test(ptx);
+    bad |= render_test(rib, o1, o3);
+    /* EXR files are compressed on the render's threads (imgout_exr.c) */
+    snprintf(o1, sizeof o1, "%s/tsan_1.exr", dir);
+    snprintf(o3, sizeof o3, "%s/tsan_3.exr", dir);
     bad |= render_test(rib, o1, o3);
     return bad;
 }
