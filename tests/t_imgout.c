@@ -30,6 +30,33 @@ static char *join(const char *dir, const char *name)
 
 static int32_t le32(const unsigned char *v) { return (int32_t)(v[0] | v[1] << 8 | v[2] << 16 | (uint32_t)v[3] << 24); }
 
+/* A spec of w x h pixels, nch channels, no alpha or depth channel. */
+static ry_img_spec plain_spec(int w, int h, int nch, ry_pixtype type, int threads,
+                              const char *comp)
+{
+    ry_img_spec spec;
+    memset(&spec, 0, sizeof spec);
+    spec.width = w;
+    spec.height = h;
+    spec.nchannels = nch;
+    spec.alpha_channel = spec.z_channel = -1;
+    spec.type = type;
+    spec.threads = threads;
+    spec.compression = comp;
+    return spec;
+}
+
+/* Writes px as spec says to path and reads it back through OpenImageIO. */
+static float *write_read(const char *path, const ry_img_spec *spec, const float *px, int *w,
+                         int *h, int *nch)
+{
+    ry_err err;
+    cr_assert_eq(ry_img_write(path, spec, px, &err), 0, "%s", err.msg);
+    float *back = NULL;
+    cr_assert_eq(ry_img_read(path, w, h, nch, &back, &err), 0, "%s", err.msg);
+    return back;
+}
+
 /* Writes the test image as `type` on `threads` threads, with compression
  * `comp` (NULL: the default, ZIP) whose header byte is `comp_byte`:
  * channels named out of alphabetical order (EXR stores them sorted), rows
@@ -47,28 +74,16 @@ static void write_and_check_as(ry_pixtype type, int threads, const char *comp, i
                 px[(y * W + x) * NCH + c] = value(x, y, c);
     static const char *const names[NCH] = {"u", "t", "s"};
     static const ry_img_meta meta[] = {{"reyes:test", "hello"}, {"Software", "t_imgout"}};
-    ry_img_spec spec;
-    memset(&spec, 0, sizeof spec);
-    spec.width = W;
-    spec.height = H;
-    spec.nchannels = NCH;
+    ry_img_spec spec = plain_spec(W, H, NCH, type, threads, comp);
     spec.full_width = 40;
     spec.full_height = 50;
     spec.x_origin = 5;
     spec.y_origin = 7;
     spec.channel_names = names;
-    spec.alpha_channel = spec.z_channel = -1;
-    spec.type = type;
     spec.meta = meta;
     spec.nmeta = 2;
-    spec.threads = threads;
-    spec.compression = comp;
-    ry_err err;
-    cr_assert_eq(ry_img_write(path, &spec, px, &err), 0, "%s", err.msg);
-
     int w, h, nch;
-    float *back = NULL;
-    cr_assert_eq(ry_img_read(path, &w, &h, &nch, &back, &err), 0, "%s", err.msg);
+    float *back = write_read(path, &spec, px, &w, &h, &nch);
     cr_assert_eq(w, W);
     cr_assert_eq(h, H);
     cr_assert_eq(nch, NCH);
@@ -167,21 +182,10 @@ static void noise_round_trip(const char *comp, int noisy_rows)
     float *px = malloc(sizeof(float) * NW * NH * NC);
     for (int i = 0; i < NW * NH * NC; i++)
         px[i] = i / (NW * NC) < noisy_rows ? noise((uint32_t)i) : (float)(i % 7) / 8;
-    ry_img_spec spec;
-    memset(&spec, 0, sizeof spec);
-    spec.width = NW;
-    spec.height = NH;
-    spec.nchannels = NC;
+    ry_img_spec spec = plain_spec(NW, NH, NC, RY_PIX_FLOAT, 2, comp);
     spec.alpha_channel = 3;
-    spec.z_channel = -1;
-    spec.type = RY_PIX_FLOAT;
-    spec.threads = 2;
-    spec.compression = comp;
-    ry_err err;
-    cr_assert_eq(ry_img_write(path, &spec, px, &err), 0, "%s", err.msg);
     int w, h, nch;
-    float *back = NULL;
-    cr_assert_eq(ry_img_read(path, &w, &h, &nch, &back, &err), 0, "%s", err.msg);
+    float *back = write_read(path, &spec, px, &w, &h, &nch);
     cr_assert(w == NW && h == NH && nch == NC);
     for (int i = 0; i < NW * NH * NC; i++)
         cr_assert(back[i] == px[i], "%s: value %d: %.9g, wrote %.9g", comp, i, back[i], px[i]);
