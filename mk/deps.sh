@@ -21,7 +21,7 @@ command -v idiff >/dev/null 2>&1             || missing="$missing idiff"
 if [ "${1:-}" = fuzz ]; then
     if ! command -v clang >/dev/null 2>&1; then
         missing="$missing clang"
-    elif [ ! -f "$(clang -print-resource-dir)/lib/linux/libclang_rt.fuzzer-x86_64.a" ]; then
+    elif [ ! -f "$(clang -print-resource-dir)/lib/linux/libclang_rt.fuzzer-$(uname -m).a" ]; then
         missing="$missing libFuzzer"
     fi
 fi
