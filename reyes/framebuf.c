@@ -418,6 +418,8 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
             continue;
         int rc = ry_img_check_compression(name, format_of(disp, name),
                                           ry_param_string(&disp->params, "compression", NULL), err);
+        if (!rc)
+            rc = ry_img_check_destination(name, err);
         if (rc)
             return rc;
     }

@@ -76,7 +76,8 @@ int ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
 int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_override);
 
 /* What can be known wrong about the displays before the frame renders
- * (an unknown compression), so a typo does not cost a render. */
+ * (an unknown compression, a directory that is not there), so a typo does
+ * not cost a render. */
 int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override, ry_err *err);
 
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,

@@ -8,12 +8,14 @@
  * the build's library directory (compiled in), and beside the executable
  * (../lib). */
 #include <dlfcn.h>
+#include <errno.h>
 #include <limits.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "imgout.h"
@@ -130,6 +132,29 @@ int ry_img_check_compression(const char *path, const char *format, const char *c
                    "%s: %s OpenEXR compression \"%s\" (this build writes none, rle, zips, zip, "
                    "piz, pxr24, b44 and b44a)", path, c == -2 ? "cannot write the" : "unknown",
                    compression);
+}
+
+int ry_img_check_destination(const char *path, ry_err *err)
+{
+    char dir[PATH_MAX];
+    const char *slash = strrchr(path, '/');
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (snprintf(dir, sizeof dir, "%.*s", slash == path ? 1 : (int)(slash - path), path) >=
+             (int)sizeof dir)
+        return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
+    struct stat st;
+    if (stat(dir, &st) != 0)
+        return ry_errf(err, RY_EIO, "%s: cannot write the image: directory %s: %s", path, dir,
+                       strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        return ry_errf(err, RY_EIO, "%s: cannot write the image: %s is not a directory", path, dir);
+    if (access(dir, W_OK | X_OK) != 0)
+        return ry_errf(err, RY_EIO, "%s: cannot write the image: directory %s: %s", path, dir,
+                       strerror(errno));
+    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
+        return ry_errf(err, RY_EIO, "%s: cannot write the image: it is a directory", path);
+    return 0;
 }
 
 int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,

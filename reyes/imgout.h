@@ -79,6 +79,13 @@ int ry_img_needs_library(const char *path, const char *format);
 int ry_img_check_compression(const char *path, const char *format, const char *compression,
                              ry_err *err);
 
+/* Whether an image can be written at `path` at all: its directory exists
+ * and takes new files (the temporary file goes there), and the name is not
+ * a directory.  0, or an error naming path and the reason.  Asked before a
+ * frame renders, so a mistyped directory does not cost a render; the
+ * write itself still reports what only writing finds (a full disk). */
+int ry_img_check_destination(const char *path, ry_err *err);
+
 /* The shim's entry points, as the shared object exports them.  The writer
  * writes to tmp_path and names path in its messages. */
 typedef int (*ry_img_write_fn)(const char *path, const char *tmp_path, const ry_img_spec *,

@@ -356,7 +356,8 @@ static int cmd_render(int argc, char **argv)
     if (!files)
         return 1;
 #define NEED(k) do { if (i + (k) >= argc) { fprintf(stderr, "reyes: %s needs %d value%s\n%s", a, (k), (k) > 1 ? "s" : "", usage_text); goto usage; } } while (0)
-#define BAD() do { fprintf(stderr, "reyes: bad value for %s\n%s", a, usage_text); goto usage; } while (0)
+/* names the value that failed (argv[i]) and what the option takes */
+#define BAD(want) do { fprintf(stderr, "reyes: bad value \"%s\" for %s (want %s)\n%s", argv[i], a, (want), usage_text); goto usage; } while (0)
     for (int i = 0; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
@@ -368,16 +369,20 @@ static int cmd_render(int argc, char **argv)
             char tail;
             if (sscanf(argv[++i], "%dx%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1 ||
                 w > 65536 || h > 65536 || (long)w * h > (1L << 28))
-                BAD();
+                BAD("WxH, each 1 to 65536, at most 2^28 pixels");
             c.ro.xres = w;
             c.ro.yres = h;
         } else if (!strcmp(a, "--crop")) {
             NEED(4);
             for (int k = 0; k < 4; k++)
                 if (parse_float(argv[++i], &c.ro.crop[k]) || c.ro.crop[k] < 0 || c.ro.crop[k] > 1)
-                    BAD();
-            if (c.ro.crop[0] >= c.ro.crop[1] || c.ro.crop[2] >= c.ro.crop[3])
-                BAD();
+                    BAD("X0 X1 Y0 Y1, each in [0, 1]");
+            if (c.ro.crop[0] >= c.ro.crop[1] || c.ro.crop[2] >= c.ro.crop[3]) {
+                fprintf(stderr,
+                        "reyes: bad window for --crop: %s %s %s %s (want X0 < X1 and Y0 < Y1)\n%s",
+                        argv[i - 3], argv[i - 2], argv[i - 1], argv[i], usage_text);
+                goto usage;
+            }
             c.ro.crop_set = 1;
         } else if (!strcmp(a, "--frames")) {
             NEED(1);
@@ -386,30 +391,30 @@ static int cmd_render(int argc, char **argv)
             char buf[64];
             snprintf(buf, sizeof buf, "%.*s", dash ? (int)(dash - v) : (int)strlen(v), v);
             if (parse_int(buf, 0, INT_MAX, &c.rib.frame_first))
-                BAD();
+                BAD("A or A-B, 0 <= A <= B");
             c.rib.frame_last = c.rib.frame_first;
             if (dash && parse_int(dash + 1, c.rib.frame_first, INT_MAX, &c.rib.frame_last))
-                BAD();
+                BAD("A or A-B, 0 <= A <= B");
         } else if (!strcmp(a, "--threads")) {
             NEED(1);
             if (parse_int(argv[++i], 1, 256, &c.ro.threads))
-                BAD();
+                BAD("1 to 256");
         } else if (!strcmp(a, "--samples")) {
             NEED(1);
             if (parse_int(argv[++i], 1, 64, &c.ro.samples))
-                BAD();
+                BAD("1 to 64");
         } else if (!strcmp(a, "--shading-rate")) {
             NEED(1);
             if (parse_float(argv[++i], &c.ro.shading_rate) || !(c.ro.shading_rate >= 0.01f) ||
                 c.ro.shading_rate > 10000)
-                BAD();
+                BAD("0.01 to 10000");
         } else if (!strcmp(a, "--bucket")) {
             NEED(1);
             int w, h;
             char tail;
             if (sscanf(argv[++i], "%dx%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1 || w > 1024 ||
                 h > 1024)
-                BAD();
+                BAD("WxH, each 1 to 1024");
             c.ro.bucket_w = w;
             c.ro.bucket_h = h;
         } else if (!strcmp(a, "--shader-path")) {
@@ -422,7 +427,7 @@ static int cmd_render(int argc, char **argv)
             NEED(1);
             int mb;
             if (parse_int(argv[++i], 1, 1 << 20, &mb))
-                BAD();
+                BAD("megabytes, 1 to 1048576");
             c.ro.texture_memory = (size_t)mb << 20;
         } else if (!strcmp(a, "--progress")) {
             c.ro.progress = 1;

@@ -261,6 +261,64 @@ Test(imgout, a_failed_exr_write_leaves_no_file)
     free(dir);
 }
 
+/* A final name taken by a directory: the image goes to its temporary
+ * name, the rename fails, and the temporary file must not stay behind. */
+Test(imgout, a_failed_rename_leaves_no_temporary_file)
+{
+    char *dir = tu_tmpdir("exrren");
+    char *path = join(dir, "taken.exr");
+    cr_assert_eq(tu_run(NULL, NULL, "mkdir '%s' && touch '%s/inside'", path, path), 0);
+    ry_img_spec spec = plain_spec(W, H, NCH, RY_PIX_HALF, 1, NULL);
+    float *px = calloc((size_t)W * H * NCH, sizeof(float));
+    ry_err err;
+    cr_assert_neq(ry_img_write(path, &spec, px, &err), 0, "the rename onto a directory worked");
+    cr_assert(strstr(err.msg, path), "the message does not name the file: %s", err.msg);
+    char *out = NULL;
+    tu_run(&out, NULL, "ls -A '%s'", dir);
+    cr_assert_str_eq(out, "taken.exr\n", "left behind: %s", out);
+    free(out);
+    free(px);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
+Test(imgout, destinations_are_checked_before_anything_is_written)
+{
+    char *dir = tu_tmpdir("dest");
+    char *file = join(dir, "plain");
+    char *taken = join(dir, "taken.exr");
+    cr_assert_eq(tu_run(NULL, NULL, "touch '%s' && mkdir '%s'", file, taken), 0);
+    char *ok = join(dir, "a.exr"), *missing = join(dir, "no/such/a.exr");
+    char *under_file = join(dir, "plain/a.exr");
+    ry_err err;
+    cr_assert_eq(ry_img_check_destination(ok, &err), 0, "%s", err.msg);
+    cr_assert_eq(ry_img_check_destination("a.exr", &err), 0, "the current directory: %s",
+                 err.msg);
+    struct { const char *path, *says; } bad[] = {
+        {missing, "No such file"},
+        {under_file, "not a directory"},
+        {taken, "is a directory"},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof *bad; k++) {
+        cr_assert_neq(ry_img_check_destination(bad[k].path, &err), 0, "%s was accepted",
+                      bad[k].path);
+        cr_assert(strstr(err.msg, bad[k].path) && strstr(err.msg, bad[k].says),
+                  "%s: expected \"%s\" in: %s", bad[k].path, bad[k].says, err.msg);
+    }
+    char *out = NULL;
+    tu_run(&out, NULL, "ls -A '%s'", dir);
+    cr_assert_str_eq(out, "plain\ntaken.exr\n", "the check wrote something: %s", out);
+    free(out);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(under_file);
+    free(missing);
+    free(ok);
+    free(taken);
+    free(file);
+    free(dir);
+}
+
 /* The point of writing EXR without OpenImageIO is never loading it: some
  * 260 libraries and about 120 MB.  The dynamic loader says what it maps. */
 Test(imgout, an_exr_render_does_not_load_openimageio)

@@ -1440,22 +1440,28 @@ Test(failure, an_unwritable_display_fails_cleanly)
     /* a directory that does not exist */
     char *missing = cat(dir, "no/such/dir/out.exr");
     char *err = NULL;
-    int rc = reyes(&err, "-o %s %s", missing, path);
+    /* --progress reports every 5% of the buckets: refused before any */
+    int rc = reyes(&err, "--progress -o %s %s", missing, path);
     cr_assert_eq(rc, 1, "exit status %d", rc);
     cr_assert_not_null(strstr(err, missing), "the message does not name the image: %s", err);
+    cr_assert_not_null(strstr(err, "No such file"), "the message does not say why: %s", err);
+    cr_assert_null(strstr(err, "R90000"), "buckets were rendered first: %s", err);
     /* said once, not once by the frame buffer and again by the frame */
-    cr_assert_null(strstr(strstr(err, "cannot open for writing") + 1, "cannot open for writing"),
+    cr_assert_not_null(strstr(err, "cannot write"), "%s", err);
+    cr_assert_null(strstr(strstr(err, "cannot write") + 1, "cannot write"),
                    "the error is reported twice: %s", err);
     free(err);
     char *no = cat(dir, "no");
     cr_assert(!tu_exists(no), "the renderer made directories");
-    /* a final name that is a directory: the temporary file is written,
-     * the rename fails, and nothing may be left behind */
+    /* a final name that is a directory: refused before rendering too, and
+     * the directory is left as it was (t_imgout covers the rename that
+     * fails if the name is taken during the render) */
     char *isdir = cat(dir, "taken.exr");
     cr_assert_eq(mkdir(isdir, 0777), 0);
-    rc = reyes(&err, "-o %s %s", isdir, path);
+    rc = reyes(&err, "--progress -o %s %s", isdir, path);
     cr_assert_eq(rc, 1, "exit status %d", rc);
     cr_assert_not_null(strstr(err, isdir), "%s", err);
+    cr_assert_null(strstr(err, "R90000"), "buckets were rendered first: %s", err);
     struct stat st;
     cr_assert(stat(isdir, &st) == 0 && S_ISDIR(st.st_mode));
     cr_assert_eq(count_names(dir, ".tmp-"), 0, "a temporary file was left behind");
@@ -1577,7 +1583,10 @@ Test(cli, usage_errors_exit_2)
         {"render --threads many %s", "--threads"},
         {"render --res 640 %s", "--res"},
         {"render --res 0x10 %s", "--res"},
-        {"render --crop 0.5 0.2 0 1 %s", "--crop"},
+        /* a bad value is named, with what the option takes */
+        {"render --res 100000x100000 %s", "\"100000x100000\" for --res (want WxH, each 1 to 65536"},
+        {"render --samples 99 %s", "\"99\" for --samples (want 1 to 64)"},
+        {"render --crop 0.5 0.2 0 1 %s", "--crop: 0.5 0.2 0 1 (want X0 < X1"},
         {"render --crop 0 1 0 %s", "--crop"},
         {"render --samples 0 %s", "--samples"},
         {"render --shading-rate -1 %s", "--shading-rate"},
