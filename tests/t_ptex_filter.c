@@ -479,6 +479,66 @@ Test(ptex_filter, reference_rows_cli)
     tu_list_free(&files);
 }
 
+/* `ptex bench FILE --queries TSV` times the lookups of a query file: every
+ * row of a reference file (counted here by this file's own reader), with
+ * the filter --filter names.  A damaged file is refused before timing,
+ * naming the file, the line and what is wrong. */
+Test(ptex_filter, bench_replays_the_lookups_of_a_tsv)
+{
+    tu_list files = filter_files();
+    const char *tsv = files.v[0];
+    char *ptx = ptx_of(tsv);
+    ftable tab = read_table(tsv);
+    char *out = NULL, *err = NULL;
+    int rc = tu_run(&out, &err, "'%s' bench '%s' --filter box --passes 1 --queries '%s'",
+                    tu_bin("ptex"), ptx, tsv);
+    cr_assert_eq(rc, 0, "ptex bench %s: exit %d: %s", tsv, rc, err);
+    char want[2200];
+    snprintf(want, sizeof want, "# %s: %d lookups from %s, filter box, impl fast", ptx, tab.n, tsv);
+    cr_assert(!strncmp(out, want, strlen(want)), "want \"%s\", got: %s", want, out);
+    const char *last = strstr(out, "\nbox\tfast\t1\t");
+    cr_assert_not_null(last, "no result line: %s", out);
+    cr_assert_gt(strtod(last + strlen("\nbox\tfast\t1\t"), NULL), 0, "%s", out);
+    free(out);
+    free(err);
+
+    char *dir = tu_tmpdir("benchtsv");
+    const char *head = "faceid\tu\tv\tuw1\tvw1\tuw2\tvw2\twidth\tblur\tfirstchan\tnchan\n";
+    const char *row = "0\t0.5\t0.5\t0.01\t0\t0\t0.01\t1\t0\t0\t3\n";
+    char bodies[4][512];
+    snprintf(bodies[0], sizeof bodies[0], "faceid\tu\tuw1\tvw1\tuw2\tvw2\twidth\tblur\tfirstchan\tnchan\n%s", row);
+    snprintf(bodies[1], sizeof bodies[1], "%s%s0\t0.5\tabc\t0.01\t0\t0\t0.01\t1\t0\t0\t3\n", head, row);
+    snprintf(bodies[2], sizeof bodies[2], "%s# a comment\n%s99999\t0.5\t0.5\t0.01\t0\t0\t0.01\t1\t0\t0\t3\n", head, row);
+    snprintf(bodies[3], sizeof bodies[3], "# only a comment and the header\n%s", head);
+    const char *says[4] = {":1: the header has no \"v\" column", ":3: v \"abc\" is not a finite number",
+                           ":4: faceid 99999 is not a face", ": no lookups"};
+    for (int k = 0; k < 4; k++) {
+        char name[40];
+        snprintf(name, sizeof name, "bad%d.tsv", k);
+        char *path = malloc(strlen(dir) + sizeof name + 2);
+        sprintf(path, "%s/%s", dir, name);
+        cr_assert_eq(tu_write_file(path, bodies[k], strlen(bodies[k])), 0);
+        rc = tu_run(&out, &err, "'%s' bench '%s' --queries '%s'", tu_bin("ptex"), ptx, path);
+        cr_assert_eq(rc, 1, "%s: exit %d: %s", name, rc, err);
+        char place[600];
+        snprintf(place, sizeof place, "%s%s", path, says[k]);
+        cr_assert_not_null(strstr(err, place), "%s: \"%s\" not in: %s", name, place, err);
+        cr_assert_null(strstr(out, "lookups/s"), "%s: timed anyway: %s", name, out);
+        free(out);
+        free(err);
+        free(path);
+    }
+    /* the grid path makes its own grids: a usage error, not a silent ignore */
+    rc = tu_run(NULL, &err, "'%s' bench '%s' --impl grid --queries '%s'", tu_bin("ptex"), ptx, tsv);
+    cr_assert_eq(rc, 2, "exit %d: %s", rc, err);
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+    free_table(&tab);
+    free(ptx);
+    tu_list_free(&files);
+}
+
 /* --- fast vs reference on random queries ----------------------------------------- */
 
 static long env_long(const char *name, long dflt)

@@ -5,6 +5,7 @@
  * the same rows with r0..r3 computed here.  compare runs random queries of
  * the kinds those files contain through both implementations.  bench
  * measures warm-cache lookups per second. */
+#include <errno.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdint.h>
@@ -68,6 +69,22 @@ static int split_tabs(char *line, char **fields, int max)
     return n;
 }
 
+/* Finds the named columns of a *.filter.tsv header line: col[k] is the
+ * field of colnames[k], or -1.  Columns first..last must be there. */
+static void header_columns(char **fields, int nf, int col[NCOL], int first, int last,
+                           const char *src, long lineno)
+{
+    for (int k = 0; k < NCOL; k++) {
+        col[k] = -1;
+        for (int j = 0; j < nf; j++)
+            if (!strcmp(fields[j], colnames[k]))
+                col[k] = j;
+    }
+    for (int k = first; k <= last; k++)
+        if (col[k] < 0)
+            ptool_fail("%s:%ld: the header has no \"%s\" column", src, lineno, colnames[k]);
+}
+
 int ptool_eval(int argc, char **argv)
 {
     const char *file = NULL;
@@ -99,8 +116,6 @@ int ptool_eval(int argc, char **argv)
     cached_filter filters[64];
     int nfilters = 0;
     int col[NCOL];
-    for (int k = 0; k < NCOL; k++)
-        col[k] = -1;
     char *line = NULL;
     size_t cap = 0;
     ssize_t len;
@@ -118,13 +133,7 @@ int ptool_eval(int argc, char **argv)
         char *fields[64];
         int nf = split_tabs(copy, fields, 64);
         if (!have_header) {
-            for (int k = 0; k < NCOL; k++)
-                for (int j = 0; j < nf; j++)
-                    if (!strcmp(fields[j], colnames[k]))
-                        col[k] = j;
-            for (int k = 0; k < C_R0; k++)
-                if (col[k] < 0)
-                    ptool_fail("stdin:%ld: the header has no \"%s\" column", lineno, colnames[k]);
+            header_columns(fields, nf, col, 0, C_R0 - 1, "stdin", lineno);
             have_header = 1;
             ncols = col[C_R0] >= 0 ? col[C_R0] : nf;
             for (int j = 0; j < ncols; j++)
@@ -424,6 +433,79 @@ static void bench_query(ptx_texture *t, uint64_t *s, int grid, query *q)
     }
 }
 
+/* A number of a TSV field, or a failure naming the place. */
+static float tsv_float(const char *f, const char *src, long lineno, const char *col)
+{
+    char *end;
+    float v = strtof(f, &end);
+    if (end == f || *end || !isfinite(v))
+        ptool_fail("%s:%ld: %s \"%s\" is not a finite number", src, lineno, col, f);
+    return v;
+}
+
+/* The lookups of a TSV with the columns of ../shared/ptex-reference/
+ * *.filter.tsv (faceid, u, v, uw1, vw1, uw2, vw2, width, blur, firstchan,
+ * nchan; the others are not read), checked against the texture so the
+ * timed loop sees only valid lookups. */
+static query *tsv_queries(const char *path, ptx_texture *t, long *n)
+{
+    FILE *fp = fopen(path, "r");
+    if (!fp)
+        ptool_fail("%s: cannot open: %s", path, strerror(errno));
+    const ptx_info *in = ptx_texture_info(t);
+    int col[NCOL], have_header = 0;
+    query *qs = NULL;
+    long nq = 0, cap = 0, lineno = 0;
+    char *line = NULL;
+    size_t lcap = 0;
+    ssize_t len;
+    while ((len = getline(&line, &lcap, fp)) > 0) {
+        lineno++;
+        while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r'))
+            line[--len] = 0;
+        if (line[0] == '#' || len == 0)
+            continue;
+        char *fields[64];
+        int nf = split_tabs(line, fields, 64);
+        if (!have_header) {
+            header_columns(fields, nf, col, C_FACE, C_NCHAN, path, lineno);
+            have_header = 1;
+            continue;
+        }
+        for (int k = C_FACE; k <= C_NCHAN; k++)
+            if (col[k] >= nf)
+                ptool_fail("%s:%ld: %d fields, no \"%s\"", path, lineno, nf, colnames[k]);
+        if (nq == cap) {
+            cap = cap ? 2 * cap : 1024;
+            qs = realloc(qs, (size_t)cap * sizeof *qs);
+            if (!qs)
+                ptool_fail("%s: out of memory", path);
+        }
+        query *q = &qs[nq++];
+        float v[C_BLUR - C_FACE + 1];
+        for (int k = C_FACE; k <= C_BLUR; k++)
+            v[k - C_FACE] = tsv_float(fields[col[k]], path, lineno, colnames[k]);
+        float first = tsv_float(fields[col[C_FIRST]], path, lineno, "firstchan");
+        float nchan = tsv_float(fields[col[C_NCHAN]], path, lineno, "nchan");
+        if (v[0] != (int)v[0] || v[0] < 0 || v[0] >= (float)in->nfaces)
+            ptool_fail("%s:%ld: faceid %s is not a face of the texture (it has %d)", path, lineno,
+                       fields[col[C_FACE]], in->nfaces);
+        /* channels past the texture's are allowed: the filter leaves them
+         * unwritten, as the reference files record */
+        if (first != (int)first || first < 0 || first > 255 || nchan != (int)nchan || nchan < 0)
+            ptool_fail("%s:%ld: firstchan %s, nchan %s: want whole numbers, firstchan 0-255",
+                       path, lineno, fields[col[C_FIRST]], fields[col[C_NCHAN]]);
+        *q = (query){(int)v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], (int)first,
+                     nchan > 4 ? 4 : (int)nchan};
+    }
+    free(line);
+    fclose(fp);
+    if (nq == 0)
+        ptool_fail("%s: no lookups (a header line and rows of the *.filter.tsv columns)", path);
+    *n = nq;
+    return qs;
+}
+
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -432,15 +514,20 @@ static int cmp_double(const void *a, const void *b)
 
 int ptool_bench(int argc, char **argv)
 {
-    const char *file = NULL, *filter = "bicubic", *impl_name = "fast";
+    const char *file = NULL, *filter = "bicubic", *impl_name = "fast", *tsv = NULL;
     long n = 100000;
     int threads = 1, passes = 5;
     for (int i = 0; i < argc; i++) {
         if (!strcmp(argv[i], "--filter") && i + 1 < argc)
             filter = argv[++i];
-        else if (!strcmp(argv[i], "--queries") && i + 1 < argc)
-            n = ptool_int("--queries", argv[++i], 1, 1 << 28);
-        else if (!strcmp(argv[i], "--impl") && i + 1 < argc)
+        else if (!strcmp(argv[i], "--queries") && i + 1 < argc) {
+            const char *v = argv[++i];
+            /* a count of random lookups, or a file of them */
+            if (strspn(v, "0123456789") == strlen(v))
+                n = ptool_int("--queries", v, 1, 1 << 28);
+            else
+                tsv = v;
+        } else if (!strcmp(argv[i], "--impl") && i + 1 < argc)
             impl_name = argv[++i];
         else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
             threads = ptool_int("--threads", argv[++i], 1, 64);
@@ -468,14 +555,25 @@ int ptool_bench(int argc, char **argv)
         impl = PTX_IMPL_FAST, grid = 1;
     else
         ptool_usage("--impl is ref, fast or grid");
+    if (grid && tsv)
+        ptool_usage("--impl grid makes its own grids; --queries TSV is for lookups");
     config cfg = {(ptx_filter_type)ft, 0, 0, 0, 1};
     ptx_cache *c = ptool_cache(1);
     ptx_texture *t = ptool_open(c, file);
     long nq = grid ? (n + 288) / 289 : n;
-    query *qs = malloc((size_t)nq * sizeof *qs);
-    uint64_t s = 12345;
-    for (long i = 0; i < nq; i++)
-        bench_query(t, &s, grid, &qs[i]);
+    query *qs;
+    if (tsv) {
+        qs = tsv_queries(tsv, t, &nq);
+    } else {
+        qs = malloc((size_t)nq * sizeof *qs);
+        uint64_t s = 12345;
+        for (long i = 0; i < nq; i++)
+            bench_query(t, &s, grid, &qs[i]);
+    }
+    printf("# %s: %ld %s%s, filter %s, impl %s, %d thread%s, median of %d pass%s\n", file, nq,
+           grid ? "random 16x16 grids" : tsv ? "lookups from " : "lookups of the benchmark mix",
+           tsv ? tsv : "", filter, impl_name, threads, threads > 1 ? "s" : "", passes,
+           passes > 1 ? "es" : "");
     double *rates = malloc((size_t)passes * sizeof *rates);
     for (int p = 0; p < passes; p++) {
         bench_job jobs[64];
