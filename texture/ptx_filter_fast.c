@@ -27,6 +27,14 @@
 
 #define CONV_U8(x) ((float)(x))
 #define CONV_U16(x) ((float)(x))
+/* Texel rows are fetched as non-temporal: a lookup reads its few lines
+ * once, and a texture larger than the caches brings new ones every
+ * lookup.  Fetched the ordinary way they push out of L2 what every lookup
+ * does reuse (face records, slot tables, kernel tables).  Measured on the
+ * issue 4 benchmark (AMD EPYC, 86 MB of face data resident): box +7%,
+ * bicubic +5%, bilinear +3%; no change with the texture cache-resident. */
+#define PREFETCH_TEXELS(p) __builtin_prefetch((p), 0, 0)
+
 #define CONV_H(x) ptxi_h2f(x)
 #define CONV_F(x) (x)
 
@@ -43,8 +51,8 @@
          * them first lets the misses overlap instead of queueing row by row. */          \
         for (int j = 0; j < vw; j++) {                                                     \
             const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
-            __builtin_prefetch(p);                                                         \
-            __builtin_prefetch(p + (size_t)uw * ntx - 1);                                  \
+            PREFETCH_TEXELS(p);                                                            \
+            PREFETCH_TEXELS(p + (size_t)uw * ntx - 1);                                     \
         }                                                                                  \
         for (int j = 0; j < vw; j++) {                                                     \
             const T *p = base + ((size_t)(v0 + j) * W + u0) * ntx;                         \
@@ -127,8 +135,8 @@ static inline __m128 vload_u8(const uint8_t *p)
         const int npf = vw <= 3 || vw > 8 ? vw : 8;                                        \
         _Pragma("GCC unroll 8") for (int j = 0; j < npf; j++)                              \
         {                                                                                  \
-            __builtin_prefetch(pf);                                                        \
-            __builtin_prefetch(pf + tail);                                                 \
+            PREFETCH_TEXELS(pf);                                                           \
+            PREFETCH_TEXELS(pf + tail);                                                    \
             pf += stride & -(size_t)(j + 1 < vw);                                          \
         }                                                                                  \
         float io[4] = {0, 0, 0, 0};                                                        \
@@ -463,8 +471,8 @@ static void warm_up(ptx_texture *t, const ptx_faceinfo *fi, int faceid, float u,
     const uint8_t *p0 = base + (size_t)j0 * stride + (size_t)u0 * px;
     const uint8_t *p1 = base + (size_t)j0 * stride + (size_t)u1 * px + px - 1;
     for (int j = j0; j <= j0 + 2 * rows; j++) {
-        __builtin_prefetch(p0);
-        __builtin_prefetch(p1);
+        PREFETCH_TEXELS(p0);
+        PREFETCH_TEXELS(p1);
         size_t step = stride & -(size_t)(j < j1);
         p0 += step;
         p1 += step;
