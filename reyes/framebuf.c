@@ -336,6 +336,12 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     if (nch == 0)
         return ry_errf(err, RY_EINVAL, "display \"%s\": mode \"%s\" has no channels", name, mode);
     const char *fmt = format_of(d, name);
+    const char *ext = ext_of(name);
+    if (!strcmp(fmt, "tiff") && *ext && !ieq(ext, "tif") && !ieq(ext, "tiff") &&
+        !(d->type && ieq(d->type, "tiff")))
+        ry_log_warn(log, name, 0, 0,
+                    "\"%s\" is not an image extension this renderer knows; writing TIFF (as "
+                    "Display type \"file\" does)", ext);
     int is_float_fmt = !strcmp(fmt, "openexr");
     int depth_only = 1;
     for (int c = 0; c < nch; c++)

@@ -16,6 +16,12 @@ static const struct { const char *name; ry_pixfilter_kind k; } names[] = {
     {"RiGaussianFilter", RY_PF_GAUSSIAN}, {"RiCatmullRomFilter", RY_PF_CATMULLROM},
     {"RiSincFilter", RY_PF_SINC}, {"RiMitchellFilter", RY_PF_MITCHELL},
     {"RiBlackmanHarrisFilter", RY_PF_BLACKMANHARRIS},
+    /* PRMan's names for the separable forms, which Maya exports write
+     * (ptex-legacy/cube/cube.rib); every filter here is separable */
+    {"separable-box", RY_PF_BOX}, {"separable-triangle", RY_PF_TRIANGLE},
+    {"separable-gaussian", RY_PF_GAUSSIAN}, {"separable-catmull-rom", RY_PF_CATMULLROM},
+    {"separable-mitchell", RY_PF_MITCHELL}, {"separable-blackman-harris", RY_PF_BLACKMANHARRIS},
+    {"separable-sinc", RY_PF_SINC},
 };
 
 ry_pixfilter_kind ry_pixfilter_parse(const char *name)

@@ -14,7 +14,8 @@ typedef enum {
 } ry_pixfilter_kind;
 
 /* "box" "triangle" "gaussian" "catmull-rom" "mitchell" "blackman-harris"
- * "sinc" (also the RiXxxFilter spellings); RY_PF_UNKNOWN otherwise. */
+ * "sinc" (also the RiXxxFilter and PRMan's "separable-xxx" spellings);
+ * RY_PF_UNKNOWN otherwise. */
 ry_pixfilter_kind ry_pixfilter_parse(const char *name);
 const char *ry_pixfilter_name(ry_pixfilter_kind k);
 

@@ -379,6 +379,28 @@ int ryi_ri_begin(ryi_ri *ri, const ryi_loc *loc, ryi_blk kind, int frame, ry_err
     }
 }
 
+/* The warning for the n innermost blocks that `what` closes: each named
+ * when there are a few, else one line with the innermost and outermost (a
+ * generated RIB can leave thousands open). */
+static void warn_closed(ryi_ri *ri, const ryi_loc *loc, const char *what, int n)
+{
+    if (n <= 0)
+        return;
+    if (n <= 4) {
+        for (int k = 0; k < n; k++) {
+            const block *b = &ri->stack[ri->nstack - 1 - k];
+            ry_log_warn(ri->log, loc->file, loc->line, 0, "%s closes the %s from %s:%d", what,
+                        blk_name(b->kind, 0), b->loc.file, b->loc.line);
+        }
+        return;
+    }
+    const block *in = &ri->stack[ri->nstack - 1], *out = &ri->stack[ri->nstack - n];
+    ry_log_warn(ri->log, loc->file, loc->line, 0,
+                "%s closes %d blocks left open: the innermost the %s from %s:%d, the outermost "
+                "the %s from %s:%d", what, n, blk_name(in->kind, 0), in->loc.file, in->loc.line,
+                blk_name(out->kind, 0), out->loc.file, out->loc.line);
+}
+
 int ryi_ri_end(ryi_ri *ri, const ryi_loc *loc, ryi_blk kind, ry_err *err)
 {
     /* World and frame ends close forgotten inner blocks with a warning:
@@ -391,14 +413,14 @@ int ryi_ri_end(ryi_ri *ri, const ryi_loc *loc, ryi_blk kind, ry_err *err)
         else if (ri->stack[k].kind == RYI_BLK_WORLD || ri->stack[k].kind == RYI_BLK_FRAME)
             break;
     if (open && (kind == RYI_BLK_WORLD || kind == RYI_BLK_FRAME)) {
-        while (ri->nstack > 0 && ri->stack[ri->nstack - 1].kind != kind &&
-               ri->stack[ri->nstack - 1].kind != RYI_BLK_WORLD &&
-               ri->stack[ri->nstack - 1].kind != RYI_BLK_FRAME) {
-            block *b = &ri->stack[ri->nstack - 1];
-            ry_log_warn(ri->log, loc->file, loc->line, 0, "%s closes the %s from %s:%d",
-                        blk_name(kind, 1), blk_name(b->kind, 0), b->loc.file, b->loc.line);
+        int n = 0;
+        while (n < ri->nstack && ri->stack[ri->nstack - 1 - n].kind != kind &&
+               ri->stack[ri->nstack - 1 - n].kind != RYI_BLK_WORLD &&
+               ri->stack[ri->nstack - 1 - n].kind != RYI_BLK_FRAME)
+            n++;
+        warn_closed(ri, loc, blk_name(kind, 1), n);
+        while (n-- > 0)
             pop(ri);
-        }
     }
     if (ri->nstack == 0 || ri->stack[ri->nstack - 1].kind != kind) {
         if (ri->nstack == 0)
@@ -430,11 +452,9 @@ int ryi_ri_finish(ryi_ri *ri, const ryi_loc *loc, ry_err *err)
                                loc->file, loc->line, loc->col, ri->stack[k].loc.file,
                                ri->stack[k].loc.line);
     }
+    warn_closed(ri, loc, "end of file", ri->nstack);
     while (ri->nstack > 0) {
-        block *b = &ri->stack[ri->nstack - 1];
-        ry_log_warn(ri->log, loc->file, loc->line, 0, "end of file closes the %s from %s:%d",
-                    blk_name(b->kind, 0), b->loc.file, b->loc.line);
-        if (b->kind == RYI_BLK_FRAME)
+        if (ri->stack[ri->nstack - 1].kind == RYI_BLK_FRAME)
             ri->in_frame = 0;
         pop(ri);
     }

@@ -184,6 +184,9 @@ static int lex_string(ryi_lex *lx, ryi_token *tok, ry_err *err)
             advance(lx);
             break;
         }
+        if (c == '\0')
+            return ry_errf(err, RY_EPARSE, "%s:%d:%d: a NUL byte in this string (a name or path "
+                           "would end there)", lx->file, tok->line, tok->col);
         if (c != '\\') {
             int rc = push(lx, &n, c, err);
             if (rc)
@@ -212,6 +215,9 @@ static int lex_string(ryi_lex *lx, ryi_token *tok, ry_err *err)
                     o = o * 8 + (*lx->p - '0');
                     advance(lx);
                 }
+                if ((o & 0xff) == 0)
+                    return ry_errf(err, RY_EPARSE, "%s:%d:%d: a \\0 escape in this string (a "
+                                   "name or path would end there)", lx->file, tok->line, tok->col);
                 int rc = push(lx, &n, (char)(o & 0xff), err);
                 if (rc)
                     return rc;

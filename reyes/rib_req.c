@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "pixfilter.h"
 #include "rib_int.h"
 
 /* ------------------------------------------------------------- helpers */
@@ -220,13 +221,19 @@ static int r_format(ryi_req *q)
     if ((rc = ryi_req_int(q, "xresolution", &x)) || (rc = ryi_req_int(q, "yresolution", &y)) ||
         (rc = ryi_req_float(q, "pixel aspect ratio", &a)) || (rc = ryi_req_done(q)))
         return rc;
-    if (x < 1 || y < 1 || x > 1 << 20 || y > 1 << 20)
-        return ryi_req_fail(q, NULL, RY_EINVAL, "resolution %d x %d is out of range", x, y);
+    /* the limits of --res: a frame buffer of 2^28 pixels is already 4 GB */
+    if (x < 1 || y < 1 || x > 65536 || y > 65536 || (long)x * y > (1L << 28))
+        return ryi_req_fail(q, NULL, RY_EINVAL,
+                            "resolution %d x %d is out of range (each side 1 to 65536, at most "
+                            "2^28 pixels)", x, y);
+    if (!(a > 0) && a != -1)
+        ry_log_warn(q->log, q->loc.file, q->loc.line, 0,
+                    "pixel aspect ratio %g is not positive; using 1", a);
     ry_options *o = ryi_ri_options(q->ri, &q->loc, q->name);
     if (o) {
         o->xres = x;
         o->yres = y;
-        o->pixel_aspect = a > 0 ? a : 1; /* RI: -1 (or 0) asks for the default */
+        o->pixel_aspect = a > 0 ? a : 1; /* RI: -1 asks for the default */
     }
     return RY_OK;
 }
@@ -338,14 +345,9 @@ static int r_clipping(ryi_req *q)
     return RY_OK;
 }
 
-static int samples(ryi_req *q, float v)
-{
-    if (!(v <= 1024))
-        ry_log_warn(q->log, q->loc.file, q->loc.line, 0, "PixelSamples %g is clamped to 1024", v);
-    if (!(v <= 1024))
-        return 1024;
-    return v < 1 ? 1 : (int)ceilf(v);
-}
+/* The hider takes 1 to 64 samples per axis (as --samples does); a value
+ * outside is brought inside. */
+static int samples(float v) { return v >= 1 && v <= 64 ? (int)ceilf(v) : v > 64 ? 64 : 1; }
 
 static int r_pixel_samples(ryi_req *q)
 {
@@ -354,9 +356,13 @@ static int r_pixel_samples(ryi_req *q)
     if (rc || (rc = ryi_req_done(q)))
         return rc;
     ry_options *o = ryi_ri_options(q->ri, &q->loc, q->name);
+    if (!(v[0] >= 1 && v[0] <= 64 && v[1] >= 1 && v[1] <= 64))
+        ry_log_warn(q->log, q->loc.file, q->loc.line, 0,
+                    "PixelSamples %g %g is outside 1 to 64 per axis; using %d %d", v[0], v[1],
+                    samples(v[0]), samples(v[1]));
     if (o) {
-        o->xsamples = samples(q, v[0]);
-        o->ysamples = samples(q, v[1]);
+        o->xsamples = samples(v[0]);
+        o->ysamples = samples(v[1]);
     }
     return RY_OK;
 }
@@ -377,6 +383,12 @@ static int r_pixel_filter(ryi_req *q)
     if (!(w[0] > 0 && w[1] > 0))
         return ryi_req_fail(q, NULL, RY_EINVAL, "filter widths must be positive, got %g %g",
                             w[0], w[1]);
+    if (ry_pixfilter_parse(name) == RY_PF_UNKNOWN) {
+        ry_log_warn(q->log, q->loc.file, q->loc.line, 0,
+                    "unknown PixelFilter \"%s\"; using gaussian 2 2", name);
+        name = "gaussian";
+        w[0] = w[1] = 2;
+    }
     copy_name(o->pixel_filter, sizeof o->pixel_filter, name);
     o->filter_width[0] = w[0];
     o->filter_width[1] = w[1];

@@ -30,6 +30,10 @@ Test(pixfilter, names_round_trip)
     for (int k = 0; k < 7; k++) {
         cr_assert_eq(ry_pixfilter_parse(names[k]), all_kinds[k], "%s", names[k]);
         cr_assert_str_eq(ry_pixfilter_name(all_kinds[k]), names[k]);
+        /* PRMan's separable forms are these filters (all are separable) */
+        char sep[40];
+        snprintf(sep, sizeof sep, "separable-%s", names[k]);
+        cr_assert_eq(ry_pixfilter_parse(sep), all_kinds[k], "%s", sep);
     }
     cr_assert_eq(ry_pixfilter_parse("RiGaussianFilter"), RY_PF_GAUSSIAN);
     cr_assert_eq(ry_pixfilter_parse("RiCatmullRomFilter"), RY_PF_CATMULLROM);

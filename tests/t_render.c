@@ -1392,6 +1392,34 @@ static const char small_scene[] =
     "Format 64 48 1\nWorldBegin\nSurface \"constant\"\n"
     "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n";
 
+/* Display type "file" writes TIFF whatever the name says (RenderMan's
+ * rule); a name whose extension says something else gets a warning, so a
+ * typo like "out.exe" is not silently a TIFF.  No extension: no warning. */
+Test(failure, an_unknown_image_extension_is_written_as_tiff_with_a_warning)
+{
+    char *dir = tu_tmpdir("ext");
+    char *path = put(dir, "s.rib", small_scene);
+    const char *names[2] = {"o.xyz", "o"};
+    for (int k = 0; k < 2; k++) {
+        char *out = cat(dir, names[k]);
+        char *err = NULL;
+        int rc = reyes(&err, "-o %s %s", out, path);
+        cr_assert_eq(rc, 0, "%s", err);
+        int warned = strstr(err, out) && strstr(err, "writing TIFF");
+        cr_assert_eq(warned, k == 0, "%s: %s", names[k], err);
+        size_t len = 0;
+        unsigned char *b = (unsigned char *)tu_read_file(out, &len);
+        cr_assert(b && len > 8 && (!memcmp(b, "II*\0", 4) || !memcmp(b, "MM\0*", 4)),
+                  "%s is not a TIFF", out);
+        free(b);
+        free(err);
+        free(out);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
 /* A compression the EXR writer does not know is refused before the frame
  * renders (a typo must not cost a render), naming the image and the
  * value: --progress, which reports every 5% of the buckets, says nothing. */

@@ -545,6 +545,23 @@ Test(rib_lex, unterminated_string)
     run_free(&r);
 }
 
+/* A NUL would end a name or path early (a shader "ma\0tte" read as "ma"):
+ * an error at the string, raw or escaped. */
+Test(rib_lex, nul_in_a_string)
+{
+    static const char raw[] = "WorldBegin\nSurface \"ma\0tte\"\nWorldEnd\n";
+    run r = {0};
+    read_any(&r, "t.rib", raw, sizeof raw - 1, NULL);
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:2:9:") && strstr(r.err.msg, "NUL"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "WorldBegin\nSurface \"ma\\000tte\"\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:2:9:") && strstr(r.err.msg, "\\0 escape"), "%s",
+              r.err.msg);
+    run_free(&r);
+}
+
 Test(rib_lex, bad_arrays)
 {
     struct { const char *text, *where, *what; } cases[] = {
@@ -1298,6 +1315,59 @@ Test(rib_frames, block_errors)
     assert_ok(&r);
     cr_expect_eq(r.n, 1);
     cr_expect(strstr(r.log, "WorldEnd closes the AttributeBegin from t.rib:2"), "%s", r.log);
+    run_free(&r);
+    /* Thousands left open (a generator's bug): one line, not thousands,
+     * naming how many and where the innermost and outermost began. */
+    size_t n = 5000, len = strlen("AttributeBegin\n");
+    char *text = malloc(n * len + 64);
+    char *p = text + sprintf(text, "WorldBegin\n");
+    for (size_t k = 0; k < n; k++)
+        p += sprintf(p, "AttributeBegin\n");
+    sprintf(p, "WorldEnd\n");
+    read_text(&r, text);
+    assert_ok(&r);
+    cr_expect_eq(r.warnings, 1, "%d warnings", r.warnings);
+    cr_expect(strstr(r.log, "t.rib:5002: warning: WorldEnd closes 5000 blocks left open: the "
+                            "innermost the AttributeBegin from t.rib:5001, the outermost the "
+                            "AttributeBegin from t.rib:2"),
+              "%.300s", r.log);
+    run_free(&r);
+    free(text);
+}
+
+/* Camera values a renderer cannot honour: a resolution beyond --res's
+ * limits is an error at its place; samples outside 1-64, a non-positive
+ * pixel aspect and an unknown pixel filter are replaced, each with one
+ * warning at its line. */
+Test(rib_req, out_of_range_camera_values)
+{
+    run r = {0};
+    read_text(&r, "\n\nFormat 1000000 1000000 1\nWorldBegin\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EINVAL);
+    cr_expect(strstr(r.err.msg, "t.rib:3:1:") && strstr(r.err.msg, "out of range"), "%s",
+              r.err.msg);
+    run_free(&r);
+    read_text(&r, "Format 64 48 0\nPixelSamples 0 100000\nPixelFilter \"nosuch\" 3 3\n"
+                  "WorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.warnings, 3, "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:1: warning: pixel aspect ratio 0 is not positive; using 1"),
+              "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:2: warning: PixelSamples 0 100000 is outside 1 to 64 per "
+                            "axis; using 1 64"),
+              "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:3: warning: unknown PixelFilter \"nosuch\"; using gaussian 2 2"),
+              "%s", r.log);
+    const ry_options *o = &r.s[0]->opt;
+    cr_expect(o->pixel_aspect == 1 && o->xsamples == 1 && o->ysamples == 64);
+    cr_expect_str_eq(o->pixel_filter, "gaussian");
+    cr_expect(o->filter_width[0] == 2 && o->filter_width[1] == 2);
+    run_free(&r);
+    /* in range: no warning (-1 is RI's "the default aspect") */
+    read_text(&r, "Format 64 48 -1\nPixelSamples 64 1\nPixelFilter \"box\" 1 1\n"
+                  "WorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.warnings, 0, "%s", r.log);
     run_free(&r);
 }
 
