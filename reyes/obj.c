@@ -5,8 +5,10 @@
  * (negative ones count back from the points read so far) but checked
  * against the final point count only at the end, since nothing in the
  * format forbids a face naming a point defined below it; the line of every
- * face is kept for that message.  Everything else (vt, vn, g, o, s, usemtl,
- * mtllib, OpenSubdiv's `t` tags, curves) is skipped.  The input may be
+ * face is kept for that message.  `vt` and `vn` lines are only counted, so
+ * that the faces' references to them are checked the same way.  Everything
+ * else (g, o, s, usemtl, mtllib, OpenSubdiv's `t` tags, curves) is
+ * skipped.  The input may be
  * arbitrary bytes: every number is range-checked, every count bounded, and
  * nothing is read past len. */
 #include "obj.h"
@@ -97,9 +99,11 @@ static int parse_float(const char *t, size_t n, float *out)
     return 0;
 }
 
-/* The vertex part of a v, v/vt, v//vn or v/vt/vn reference (the others
- * must be integers too, but are not used). */
-static int parse_ref(const char *t, size_t n, long *v)
+/* A v, v/vt, v//vn or v/vt/vn reference: ref[0] the vertex, ref[1] and
+ * ref[2] the texture coordinate and normal (0 where absent).  Only the
+ * vertex is used, but the others must name lines that exist too: a file
+ * whose indices run past its data is damaged, whichever part it is. */
+static int parse_ref(const char *t, size_t n, long ref[3])
 {
     char buf[96];
     if (n == 0 || n >= sizeof buf)
@@ -108,17 +112,18 @@ static int parse_ref(const char *t, size_t n, long *v)
     buf[n] = 0;
     char *e;
     errno = 0;
-    *v = strtol(buf, &e, 10);
-    if (e == buf || errno || *v == 0)
+    ref[0] = strtol(buf, &e, 10);
+    ref[1] = ref[2] = 0;
+    if (e == buf || errno || ref[0] == 0)
         return -1;
-    for (int part = 0; part < 2 && *e == '/'; part++) {
+    for (int part = 1; part <= 2 && *e == '/'; part++) {
         char *s = e + 1;
         if (*s == '/' || *s == 0) {
             e = s;
             continue;
         }
-        strtol(s, &e, 10);
-        if (e == s || errno)
+        ref[part] = strtol(s, &e, 10);
+        if (e == s || errno || ref[part] == 0)
             return -1;
     }
     return *e ? -1 : 0;
@@ -130,8 +135,9 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
     if (!name)
         name = "<obj>";
     fbuf P = {0};
-    ibuf nverts = {0}, verts = {0}, flines = {0};
-    int rc = 0, line = 0;
+    /* fmax: per face, the largest vt and vn it names, checked at the end */
+    ibuf nverts = {0}, verts = {0}, flines = {0}, fmax = {0};
+    int rc = 0, line = 0, nvt = 0, nvn = 0;
     const char *p = data, *end = data + (data ? len : 0);
     while (p < end && rc == 0) {
         line++;
@@ -156,21 +162,37 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
                 else if (fbuf_push(&P, x))
                     rc = ry_errf(err, RY_ENOMEM, "%s:%d: too many vertices", name, line);
             }
+        } else if (tok_is(t, n, "vt") || tok_is(t, n, "vn")) {
+            if (++*(t[1] == 't' ? &nvt : &nvn) > OBJ_MAX_ITEMS)
+                rc = ry_errf(err, RY_ENOMEM, "%s:%d: too many %.2s lines", name, line, t);
         } else if (tok_is(t, n, "f")) {
             int count = 0, npts = P.n / 3;
+            long most[3] = {0, 0, 0};
             while (rc == 0 && (n = token(&s, eol, &t)) > 0) {
-                long v;
+                long ref[3], v;
                 if (t[0] == '#')
                     break;
-                if (parse_ref(t, n, &v))
+                if (parse_ref(t, n, ref)) {
                     rc = ry_errf(err, RY_EPARSE, "%s:%d: bad vertex reference '%.*s'", name, line,
                                  (int)(n < 40 ? n : 40), t);
-                else if (v < 0 && -v > npts)
-                    rc = ry_errf(err, RY_EINVAL, "%s:%d: vertex %ld reaches before the first of %d vertices",
-                                 name, line, v, npts);
-                else if (v > OBJ_MAX_ITEMS)
-                    rc = ry_errf(err, RY_EINVAL, "%s:%d: vertex index %ld is absurd", name, line, v);
-                else if (++count > OBJ_MAX_FACE_VERTS)
+                    break;
+                }
+                v = ref[0];
+                const int have[3] = {npts, nvt, nvn};
+                static const char *const what[3] = {"vertex", "texture coordinate", "normal"};
+                for (int part = 0; part < 3 && rc == 0; part++) {
+                    if (ref[part] < 0 && -ref[part] > have[part])
+                        rc = ry_errf(err, RY_EINVAL, "%s:%d: %s %ld reaches before the first of %d",
+                                     name, line, what[part], ref[part], have[part]);
+                    else if (ref[part] > OBJ_MAX_ITEMS)
+                        rc = ry_errf(err, RY_EINVAL, "%s:%d: %s index %ld is absurd", name, line,
+                                     what[part], ref[part]);
+                    else if (ref[part] > most[part])
+                        most[part] = ref[part];
+                }
+                if (rc)
+                    break;
+                if (++count > OBJ_MAX_FACE_VERTS)
                     rc = ry_errf(err, RY_ENOMEM, "%s:%d: face has more than %d vertices", name, line,
                                  OBJ_MAX_FACE_VERTS);
                 else if (ibuf_push(&verts, (int)(v < 0 ? npts + v : v - 1)))
@@ -178,7 +200,8 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
             }
             if (rc == 0 && count < 3)
                 rc = ry_errf(err, RY_EINVAL, "%s:%d: face has %d vertices, needs at least 3", name, line, count);
-            if (rc == 0 && (ibuf_push(&nverts, count) || ibuf_push(&flines, line)))
+            if (rc == 0 && (ibuf_push(&nverts, count) || ibuf_push(&flines, line) ||
+                            ibuf_push(&fmax, (int)most[1]) || ibuf_push(&fmax, (int)most[2])))
                 rc = ry_errf(err, RY_ENOMEM, "%s:%d: too many faces", name, line);
         }
         /* Anything else is a statement we do not use. */
@@ -193,7 +216,16 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
                              flines.a[f], verts.a[k + i] + 1, npts);
                 break;
             }
+    for (int f = 0; rc == 0 && f < nverts.n; f++) {
+        if (fmax.a[2 * f] > nvt)
+            rc = ry_errf(err, RY_EINVAL, "%s:%d: texture coordinate %d does not exist (there are %d)",
+                         name, flines.a[f], fmax.a[2 * f], nvt);
+        else if (fmax.a[2 * f + 1] > nvn)
+            rc = ry_errf(err, RY_EINVAL, "%s:%d: normal %d does not exist (there are %d)", name,
+                         flines.a[f], fmax.a[2 * f + 1], nvn);
+    }
     free(flines.a);
+    free(fmax.a);
     if (rc) {
         free(P.a);
         free(nverts.a);

@@ -50,7 +50,7 @@ Test(obj, negative_indices_count_back_from_the_points_so_far)
     /* -1 is the latest point at the time of the face, not at the end. */
     const char *text = "v 0 0 0\nv 1 0 0\nv 1 1 0\n"
                        "f -3 -2 -1\n"
-                       "v 5 5 5\n"
+                       "v 5 5 5\nvt 0 0\nvn 0 0 1\n"
                        "f -4/-1/-1 -2 -1\n";
     ry_mesh m;
     ry_err e;
@@ -66,6 +66,9 @@ Test(obj, forward_references_are_checked_at_the_end)
     ry_mesh m;
     ry_err e;
     cr_assert_eq(parse("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n", &m, &e), 0, "%s", e.msg);
+    ry_mesh_free(&m);
+    cr_assert_eq(parse("f 1/2 2/1 3/1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 1\n", &m, &e), 0,
+                 "%s", e.msg);
     ry_mesh_free(&m);
     cr_assert_eq(parse("v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 4\nv 2 2 2\nf 1 2 6\n", &m, &e), RY_EINVAL);
     cr_assert(strstr(e.msg, "t.obj:7:") && strstr(e.msg, "6"), "message: %s", e.msg);
@@ -97,6 +100,18 @@ Test(obj, errors_name_file_and_line)
     expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 99999999999999999999\n", RY_EPARSE, "t.obj:4:");
     expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 99999999999\n", RY_EINVAL, "t.obj:4:");
     expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 2000000000\n", RY_EINVAL, "t.obj:4:");
+    /* texture coordinate and normal references must name lines that exist
+     * too (checked at the end for forward references, at once for
+     * negative ones), though only the vertices are used */
+    expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/7\n", RY_EINVAL,
+                 "t.obj:5: texture coordinate 7 does not exist (there are 1)");
+    expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nvn 0 0 1\nf 1//1 2//5 3//1\n", RY_EINVAL,
+                 "t.obj:5: normal 5 does not exist (there are 1)");
+    expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1/1 2/1 3/1\n", RY_EINVAL,
+                 "t.obj:4: texture coordinate 1 does not exist (there are 0)");
+    expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/-2 2/1 3/1\n", RY_EINVAL,
+                 "t.obj:5: texture coordinate -2 reaches before the first of 1");
+    expect_error("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/0 2/1 3/1\n", RY_EPARSE, "t.obj:5:");
     expect_error("v 0 0 0\n", RY_EPARSE, "no faces");
     expect_error("", RY_EPARSE, "no faces");
 }
