@@ -227,6 +227,7 @@ static size_t l0_block(const buf *b, int face, uint32_t *fdh_out)
 typedef struct wlog {
     const char *path;
     int n, nfaces, bad_name, bad_face, oom;
+    int meta, adjacent; /* the once-a-file warnings: metadata ignored, neighbours that are not */
     int *per_face;
     char first[512];
 } wlog;
@@ -240,6 +241,14 @@ static void on_warn(void *ud, const char *msg)
         w->bad_name++;
     if (strstr(msg, "out of memory"))
         w->oom++;
+    if (strstr(msg, "(its metadata is ignored)")) {
+        w->meta++;
+        return;
+    }
+    if (strstr(msg, "which does not exist") && strstr(msg, "such edges are read as borders")) {
+        w->adjacent++;
+        return;
+    }
     const char *f = strstr(msg, "face ");
     int id = -1;
     while (f && sscanf(f, "face %d is filled", &id) != 1)
@@ -362,7 +371,10 @@ static outcome exercise(const char *path, const char *label, int premult)
     free(data);
     cr_assert_eq(w.bad_name, 0, "%s: a warning does not name the file: %s", label, w.first);
     cr_assert_eq(w.bad_face, 0, "%s: a warning does not name its face: %s", label, w.first);
-    cr_assert_leq(w.n, in->nfaces, "%s: %d warnings for %d faces", label, w.n, in->nfaces);
+    cr_assert_leq(w.meta, 1, "%s: damaged metadata said %d times", label, w.meta);
+    cr_assert_leq(w.adjacent, 1, "%s: bad neighbours said %d times", label, w.adjacent);
+    cr_assert_leq(w.n - w.meta - w.adjacent, in->nfaces, "%s: %d warnings for %d faces", label,
+                  w.n, in->nfaces);
     oc.warnings = w.n;
     if (w.oom)
         snprintf(oc.msg, sizeof oc.msg, "out of memory: %s", w.first);
@@ -693,6 +705,12 @@ static outcome expect_opens(const char *dir, const char *name, buf *b)
     return oc;
 }
 
+static void ignore_warn(void *ud, const char *msg)
+{
+    (void)ud;
+    (void)msg;
+}
+
 /* The metadata error a file gives (opened through a fresh cache). */
 static int meta_error(const char *dir, buf *b, char *msg, size_t cap)
 {
@@ -700,7 +718,12 @@ static int meta_error(const char *dir, buf *b, char *msg, size_t cap)
     write_buf(path, b);
     ptx_cache *c;
     ptx_err e;
-    cr_assert_eq(ptx_cache_new(NULL, &c, &e), 0);
+    /* the count's warning is exercise()'s to check; here it is the error */
+    ptx_cache_opts o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.warn = ignore_warn;
+    cr_assert_eq(ptx_cache_new(&o, &c, &e), 0);
     ptx_texture *t;
     cr_assert_eq(ptx_cache_get(c, path, &t, &e), 0, "%s", e.msg);
     int n = ptx_meta_count(t);
@@ -804,9 +827,11 @@ Test(ptex_corrupt, bad_metadata_fails_cleanly, .timeout = 30)
         cr_expect_neq(rc, 0, "%s: metadata read without an error", cases[i].name);
         cr_expect(!strstr(msg, "out of memory"), "%s: %s", cases[i].name, msg);
         cr_expect_eq(rc, PTX_EFORMAT, "%s: code %d: %s", cases[i].name, rc, msg);
-        /* and the faces still read */
+        /* and the faces still read: the only warning is the metadata's
+         * (a count of entries cannot return the error, so it says it) */
         outcome oc = expect_opens(dir, cases[i].name, &cases[i].b);
-        cr_expect_eq(oc.warnings, 0, "%s: %s", cases[i].name, oc.msg);
+        cr_expect(oc.warnings == 0 || (oc.warnings == 1 && strstr(oc.msg, "its metadata is ignored")),
+                  "%s: %d warnings: %s", cases[i].name, oc.warnings, oc.msg);
     }
     free(b.p);
     rmdir(dir);
@@ -1046,5 +1071,60 @@ Test(ptex_corrupt, a_string_that_lost_its_nul_still_ends_in_its_buffer)
     free(m);
     free(b.p);
     rmdir(dir);
+    free(dir);
+}
+
+/* Damage the reader reads around (a neighbour that does not exist, a
+ * metadata block that does not parse, a face block that does not inflate)
+ * is said once, naming the file and the place; the `ptex` tool still
+ * prints what it read but exits 1, so a script cannot take a damaged
+ * file's output for a good one's.  The undamaged file is the control. */
+Test(ptex_corrupt, the_ptex_tool_exits_1_on_damage_it_reads_around, .timeout = 60)
+{
+    char *dir = tu_tmpdir("ptex_tool_damage");
+    cr_assert_not_null(dir);
+    buf b = load_ref("cube_u8_rgb_mip.ptx");
+    layout L = parse_layout(&b);
+    typedef struct { const char *name, *cmd, *says; buf b; } dcase;
+    dcase cases[4];
+    cases[0] = (dcase){"undamaged", "info", NULL, bdup(&b)};
+    /* face 0's neighbour across edge 1 (bytes 8..11 of its record): 240 of 6 */
+    hcase h = faceinfo_case(&b, "", 0, 8, 240);
+    cases[1] = (dcase){"neighbour", "info",
+                                  "face 0's neighbour across edge 1 is face 240, which does not exist",
+                                  h.b};
+    uint8_t *m = unzip(b.p + L.pos_meta, L.mz, L.mm);
+    p32(m + 1 + m[0] + 1, L.mm); /* the first item's size: larger than the block */
+    cases[2] = (dcase){"metadata", "info", "its metadata is ignored",
+                                  rezip(&b, L.pos_meta, 56, 60, m, L.mm)};
+    free(m);
+    uint8_t junk[40];
+    memset(junk, 0x77, sizeof junk);
+    cases[3] = (dcase){"face block", "levels", "(face 0 is filled with zeros)",
+                                  replace_l0_block(&b, 0, junk, sizeof junk, 2)};
+    for (int k = 0; k < 4; k++) {
+        char *path = tmp_file(dir, "d.ptx");
+        write_buf(path, &cases[k].b);
+        char *out = NULL, *err = NULL;
+        int rc = tu_run(&out, &err, "'%s' %s '%s'", tu_bin("ptex"), cases[k].cmd, path);
+        cr_assert(out && strlen(out) > 100, "%s: %s printed nothing", cases[k].name, cases[k].cmd);
+        if (!cases[k].says) {
+            cr_assert_eq(rc, 0, "%s: exit %d: %s", cases[k].name, rc, err);
+            cr_assert_null(strstr(err, "warning"), "%s: %s", cases[k].name, err);
+        } else {
+            cr_assert_eq(rc, 1, "%s: exit %d: %s", cases[k].name, rc, err);
+            char *at = strstr(err, path);
+            cr_assert(at && strstr(at, cases[k].says), "%s: \"%s\" after the path not in: %s",
+                      cases[k].name, cases[k].says, err);
+            cr_assert_not_null(strstr(err, "the file is damaged"), "%s: %s", cases[k].name, err);
+        }
+        free(out);
+        free(err);
+        unlink(path);
+        free(path);
+        free(cases[k].b.p);
+    }
+    free(b.p);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }

@@ -70,7 +70,11 @@ static const char help_text[] =
     "        starting with # says what was run; the last gives the rate.\n"
     "\n"
     "EXIT STATUS\n"
-    "    0 success, 1 an error (bad or damaged file), 2 bad usage.\n";
+    "    0 success, 1 an error (bad or damaged file), 2 bad usage.  Damage\n"
+    "    the reader can read around (a face's data that does not inflate is\n"
+    "    read as zeros, damaged metadata as none, a neighbour that does not\n"
+    "    exist as a border) is a warning; the command still prints what it\n"
+    "    read, and exits 1.\n";
 
 void ptool_fail(const char *fmt, ...)
 {
@@ -95,10 +99,22 @@ void ptool_usage(const char *fmt, ...)
     exit(2);
 }
 
+/* Damage the library reads around (a face filled with zeros, metadata
+ * ignored, a neighbour that does not exist) comes as warnings; the command
+ * still prints what it read, but exits 1, so a script never takes a
+ * damaged file's output for a good one.  One counter for the process. */
+static int damage_warnings;
+
 static void quiet_warn(void *ud, const char *msg)
 {
     (void)ud;
-    fprintf(stderr, "ptex: warning: %s\n", msg);
+    /* commands that open a file twice (premultiplied and not) would say
+     * each thing twice, one after the other */
+    static char last[1024];
+    damage_warnings++;
+    if (strncmp(msg, last, sizeof last - 1) != 0)
+        fprintf(stderr, "ptex: warning: %s\n", msg);
+    snprintf(last, sizeof last, "%s", msg);
 }
 
 ptx_cache *ptool_cache(int premult)
@@ -450,18 +466,21 @@ int main(int argc, char **argv)
         fputs(help_text, stdout);
         return 0;
     }
-    if (!strcmp(cmd, "info"))
-        return cmd_info(argc - 2, argv + 2);
-    if (!strcmp(cmd, "levels"))
-        return cmd_levels(argc - 2, argv + 2);
-    if (!strcmp(cmd, "dump"))
-        return cmd_dump(argc - 2, argv + 2);
-    if (!strcmp(cmd, "eval"))
-        return ptool_eval(argc - 2, argv + 2);
-    if (!strcmp(cmd, "compare"))
-        return ptool_compare(argc - 2, argv + 2);
-    if (!strcmp(cmd, "bench"))
-        return ptool_bench(argc - 2, argv + 2);
+    static const struct { const char *name; int (*run)(int, char **); } cmds[] = {
+        {"info", cmd_info},         {"levels", cmd_levels},       {"dump", cmd_dump},
+        {"eval", ptool_eval},       {"compare", ptool_compare},   {"bench", ptool_bench},
+    };
+    for (size_t k = 0; k < sizeof cmds / sizeof *cmds; k++)
+        if (!strcmp(cmd, cmds[k].name)) {
+            int rc = cmds[k].run(argc - 2, argv + 2);
+            fflush(stdout);
+            if (rc == 0 && damage_warnings) {
+                fprintf(stderr, "ptex: %s: the file is damaged (%d warning%s above)\n", cmd,
+                        damage_warnings, damage_warnings > 1 ? "s" : "");
+                return 1;
+            }
+            return rc;
+        }
     ptool_usage("unknown command \"%s\"", cmd);
     return 2;
 }

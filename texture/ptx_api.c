@@ -21,7 +21,18 @@ const void *ptx_texture_const(const ptx_texture *t, int faceid)
 
 int ptx_meta_count(ptx_texture *t)
 {
-    return ptxi_load_meta(t, NULL) == 0 ? t->nmeta : 0;
+    ptx_err e;
+    if (ptxi_load_meta(t, &e) == 0)
+        return t->nmeta;
+    /* a count cannot carry an error: it is said once, as damaged face data
+     * is, rather than passed off as a file without metadata */
+    pthread_mutex_lock(&t->meta_mu);
+    int first = !t->meta_warned;
+    t->meta_warned = 1;
+    pthread_mutex_unlock(&t->meta_mu);
+    if (first)
+        ptxi_warn(t->cache, "%s (its metadata is ignored)", e.msg);
+    return 0;
 }
 
 static const int meta_esize[] = {1, 1, 2, 4, 4, 8};

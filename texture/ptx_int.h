@@ -154,6 +154,8 @@ struct ptx_texture {
 
     pthread_mutex_t meta_mu;
     int meta_loaded;
+    int meta_warned;           /* a damaged metadata block was reported (ptx_meta_count) */
+    int bad_adjacent;          /* neighbours naming faces that do not exist (warned once) */
     ptxi_meta_entry *meta;
     int nmeta;
 

@@ -47,8 +47,14 @@ static int check_face(ptx_texture *t, int id, ptx_faceinfo *f, ptx_err *err)
         return ptxi_err(err, PTX_EFORMAT, "%s: triangle face %d is not square (2^%d x 2^%d)",
                         t->path, id, f->ulog2, f->vlog2);
     for (int k = 0; k < 4; k++)
-        if (f->adjfaces[k] < -1 || f->adjfaces[k] >= t->info.nfaces)
-            f->adjfaces[k] = -1; /* a neighbour that does not exist: treat as a border */
+        if (f->adjfaces[k] < -1 || f->adjfaces[k] >= t->info.nfaces) {
+            /* a neighbour that does not exist: a border, said once a file */
+            if (t->bad_adjacent++ == 0)
+                ptxi_warn(t->cache, "%s: face %d's neighbour across edge %d is face %d, which "
+                          "does not exist (the file has %d); such edges are read as borders",
+                          t->path, id, k, (int)f->adjfaces[k], t->info.nfaces);
+            f->adjfaces[k] = -1;
+        }
     if (t->info.meshtype == PTX_MESH_TRIANGLE)
         f->adjfaces[3] = -1;
     return 0;
