@@ -107,7 +107,11 @@ static const char help_text[] =
     "\n"
     "EXIT STATUS\n"
     "    0 success (warnings may have been printed), 1 an error, 2 bad usage.\n"
-    "    A failed render never leaves an image that looks complete.\n"
+    "    A failed render never leaves an image that looks complete; the\n"
+    "    frames a file finished before a later error in it are kept, each\n"
+    "    whole, and the status is still 1.  A scene file that renders no\n"
+    "    frame at all is an error (with --frames, only a warning: one file\n"
+    "    of a shot may hold none of the frames asked for).\n"
     "\n"
     "EXAMPLES\n"
     "    reyes render scenes/default/default.rib\n"
@@ -483,9 +487,15 @@ static int cmd_render(int argc, char **argv)
         if (rc < 0) {
             ry_log_error(r.env.log, NULL, 0, 0, "%s", err.msg);
             r.failed = 1;
+        } else if (r.frames == before && c.rib.frame_last) {
+            /* one file of a shot may well hold none of the frames asked for */
+            ry_log_warn(r.env.log, files[k], 0, 0, "no frame to render (no WorldEnd in the "
+                        "--frames range)");
         } else if (r.frames == before) {
-            ry_log_warn(r.env.log, files[k], 0, 0, "no frame to render (no WorldEnd%s)",
-                        c.rib.frame_last ? " in the --frames range" : "");
+            /* a scene that renders nothing is a broken export, not a success */
+            ry_log_error(r.env.log, files[k], 0, 0, "no frame to render (no WorldEnd); nothing "
+                         "was written");
+            r.failed = 1;
         }
     }
     int failed = r.failed || ry_log_errors(r.env.log) > 0;

@@ -1420,6 +1420,30 @@ Test(failure, an_unknown_image_extension_is_written_as_tiff_with_a_warning)
     free(dir);
 }
 
+/* A scene file that renders nothing (empty, or a fragment without
+ * WorldEnd) is an error, not a silent success; with --frames it is only a
+ * warning, since one file of a shot may hold none of the frames asked for. */
+Test(failure, a_scene_with_no_frame_is_an_error_unless_frames_were_chosen)
+{
+    char *dir = tu_tmpdir("noframe");
+    char *path = put(dir, "frag.rib", "Format 64 48 1\nAttributeBegin\nAttributeEnd\n");
+    char *out = cat(dir, "o.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "-o %s %s", out, path);
+    cr_assert_eq(rc, 1, "exit status %d: %s", rc, err);
+    cr_assert(strstr(err, path) && strstr(err, "error: no frame to render"), "%s", err);
+    free(err);
+    rc = reyes(&err, "--frames 3 -o %s %s", out, path);
+    cr_assert_eq(rc, 0, "exit status %d: %s", rc, err);
+    cr_assert(strstr(err, path) && strstr(err, "warning: no frame to render"), "%s", err);
+    cr_assert(!tu_exists(out), "an image was written");
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(out);
+    free(path);
+    free(dir);
+}
+
 /* A compression the EXR writer does not know is refused before the frame
  * renders (a typo must not cost a render), naming the image and the
  * value: --progress, which reports every 5% of the buckets, says nothing. */
