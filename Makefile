@@ -116,7 +116,7 @@ ifeq ($(VARIANT),tsan)
 # threaded code instead (tests/tsan/tsan_driver.c).
 TSAN_EXE := $(B)/tests/tsan_driver
 test: all $(TSAN_EXE) $(IMG_SO)
-	@mkdir -p $(B)/testtmp
+	@rm -rf $(B)/testtmp && mkdir -p $(B)/testtmp
 	@$(TEST_ENV) TSAN_OPTIONS="halt_on_error=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_EXE) ../shared/ptex-reference/fan5_f32_rgba_mip.ptx \
 	  scenes/default/default.rib $(B)/testtmp
 
@@ -124,7 +124,10 @@ $(TSAN_EXE): $(B)/obj/tests/tsan/tsan_driver.o $(REYES_LIB) $(PTEX_LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ -o $@ $(OSD_LIBS) $(SYS_LIBS)
 else
+# Each run starts with an empty $(B)/testtmp (the tests' scratch files),
+# so they do not pile up from run to run; a failed run's stay to be read.
 test: all $(TEST_EXE) $(IMG_SO)
+	@rm -rf $(B)/testtmp
 	@$(TEST_ENV) $(TEST_EXE) $(TESTFLAGS)
 endif
 

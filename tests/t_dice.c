@@ -735,7 +735,7 @@ static const char coarse_sphere_rib[] =
     "Sphere 1 -1 1 360\n"
     "WorldEnd\n";
 
-Test(dice, shared_edges_of_a_face_get_equal_rates)
+Test(dice, shared_edges_of_a_face_get_equal_effective_rates_by_stitching)
 {
     char *def = default_scene_small();
     char *fmt = strstr(def, "Format 320 240 1");

@@ -995,5 +995,6 @@ Test(hider, samples_near_a_diagonal_are_hit_once)
         if (lost > 5)
             break;
     }
+    cr_assert_gt(inside, 100, "only %d samples fell inside: the check saw too little", inside);
     cr_assert_eq(lost, 0, "%d samples lost (of %d inside)", lost, inside);
 }

@@ -174,6 +174,33 @@ static float noise(uint32_t i)
     return ldexpf((float)(h & 0xffffff), -(int)(h >> 28) - 20);
 }
 
+/* The scan-line chunks of a single-part EXR file: each one's first row
+ * and the size of its stored data (the header, then the offset table,
+ * then per chunk: int32 y, int32 size, data; OpenEXR's file layout). */
+static int exr_chunks(const unsigned char *b, size_t len, int nchunks, int *y, int *size)
+{
+    size_t p = 8; /* magic, version */
+    while (p < len && b[p]) {
+        p += strlen((const char *)b + p) + 1;             /* name */
+        p += strlen((const char *)b + p) + 1;             /* type */
+        if (p + 4 > len)
+            return -1;
+        p += 4 + (size_t)(uint32_t)le32(b + p);           /* size, value */
+    }
+    p++; /* the header's end */
+    for (int k = 0; k < nchunks; k++) {
+        if (p + 8 * (size_t)(k + 1) > len)
+            return -1;
+        uint64_t off = (uint64_t)(uint32_t)le32(b + p + 8 * k) |
+                       (uint64_t)(uint32_t)le32(b + p + 8 * k + 4) << 32;
+        if (off + 8 > len)
+            return -1;
+        y[k] = le32(b + off);
+        size[k] = le32(b + off + 4);
+    }
+    return 0;
+}
+
 static void noise_round_trip(const char *comp, int noisy_rows)
 {
     enum { NW = 50, NH = 40, NC = 4 };
@@ -192,12 +219,27 @@ static void noise_round_trip(const char *comp, int noisy_rows)
     size_t len;
     char *b = tu_read_file(path, &len);
     cr_assert_not_null(b);
-    size_t raw = sizeof(float) * NW * NH * NC;
-    if (noisy_rows == NH)
-        cr_assert(len > raw, "%s: %zu bytes for %zu of noise: was it compressed?", comp, len, raw);
-    else
-        cr_assert(len < raw, "%s: %zu bytes for %zu: the smooth rows were not compressed", comp,
-                  len, raw);
+    /* each chunk of noise rows only is stored at its raw size; each of
+     * smooth rows only is smaller (ZIP: 16 rows a chunk, ZIPS: 1) */
+    int rows = !strcmp(comp, "zips") ? 1 : 16, nchunks = (NH + rows - 1) / rows;
+    int y[NH], size[NH], noise_chunks = 0, smooth_chunks = 0;
+    cr_assert_eq(exr_chunks((const unsigned char *)b, len, nchunks, y, size), 0, "%s: bad layout",
+                 comp);
+    for (int k = 0; k < nchunks; k++) {
+        int n = NH - y[k] < rows ? NH - y[k] : rows, raw = n * NW * NC * (int)sizeof(float);
+        cr_assert_eq(y[k], k * rows, "%s: chunk %d starts at row %d", comp, k, y[k]);
+        if (y[k] + n <= noisy_rows) {
+            noise_chunks++;
+            cr_assert_eq(size[k], raw, "%s: chunk %d of noise holds %d bytes, raw %d", comp, k,
+                         size[k], raw);
+        } else if (y[k] >= noisy_rows) {
+            smooth_chunks++;
+            cr_assert_lt(size[k], raw, "%s: smooth chunk %d holds %d bytes, raw %d", comp, k,
+                         size[k], raw);
+        }
+    }
+    cr_assert_gt(noise_chunks, 0, "%s", comp);
+    cr_assert_eq(smooth_chunks > 0, noisy_rows < NH - rows, "%s", comp);
     free(b);
     free(back);
     free(px);

@@ -29,12 +29,15 @@ Test(json, values_and_lookups)
     cr_assert_eq(json_num(json_at(a, 1), 0), -2500);
     cr_assert_eq(json_bool(json_at(a, 3), -1), 1);
     cr_assert_eq(json_bool(json_at(a, 4), -1), 0);
+    cr_assert_not_null(json_at(a, 5));
     cr_assert_eq(json_at(a, 5)->type, JSON_NULL);
     cr_assert_str_eq(json_str(json_at(a, 6)), "x\n\xc3\xa9\xf0\x9f\x98\x80");
     cr_assert_null(json_at(a, 7));
     cr_assert_null(json_at(a, -1));
     cr_assert_eq(json_len(json_get(json_get(v, "b"), "c")), 0);
+    cr_assert_not_null(json_get(json_get(v, "b"), "c"));
     cr_assert_eq(json_get(json_get(v, "b"), "c")->type, JSON_OBJECT);
+    cr_assert_not_null(json_get(v, "d"));
     cr_assert_eq(json_get(v, "d")->type, JSON_ARRAY);
     cr_assert(isnan(json_num(json_get(v, "a2"), 0)));
     cr_assert(isinf(json_num(json_get(v, "e"), 0)) && json_num(json_get(v, "e"), 0) < 0);

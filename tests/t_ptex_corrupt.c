@@ -515,6 +515,11 @@ Test(ptex_corrupt, random_byte_damage_fails_or_reads_cleanly, .timeout = 180)
         free(b.p);
     }
     cr_log_info("random damage: %d cases, %d opened, %d with damaged faces", total, opened, warned);
+    /* both halves of "fails or reads cleanly" ran: some damaged files
+     * opened, and some of those read around damage with a warning */
+    cr_assert_gt(opened, 0, "no damaged file opened, so nothing was read around");
+    cr_assert_gt(warned, 0, "no damaged file warned");
+    cr_assert_lt(opened, total, "every damaged file opened: was any damage done?");
     rmdir(dir);
     free(dir);
 }

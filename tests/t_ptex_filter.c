@@ -1329,13 +1329,19 @@ Test(ptex_filter, black_border_lookup_outside_equals_the_neighbours)
         int fails = 0;
         for (int impl = 0; impl < 2; impl++) {
             ptx_filter *f = ts_filter(&s, &cfg[k], (ptx_filter_impl)impl);
-            for (int n = 0; n < 400; n++) {
-                /* (X, Y) in (-1, 2)^2 away from the lines where a whole-face shift is ambiguous */
+            for (int n = 0, tried = 0; n < 400; tried++) {
+                /* (X, Y) in (-1, 2)^2 outside face 4's own square, away from
+                 * the lines where a whole-face shift is ambiguous (X or Y
+                 * whole), so the two lookups are of different faces */
+                cr_assert_lt(tried, 100000);
                 float X = (float)(pq_int(&rng, 3 << 16) - (1 << 16)) / 65536.0f;
                 float Y = (float)(pq_int(&rng, 3 << 16) - (1 << 16)) / 65536.0f;
-                if (X <= -1 || Y <= -1)
+                if (X <= -1 || Y <= -1 || X == floorf(X) || Y == floorf(Y))
                     continue;
                 int fi = (int)floorf(X) + 1, fj = (int)floorf(Y) + 1;
+                if (fi == 1 && fj == 1)
+                    continue;
+                n++;
                 float uw = pq_range(&rng, 0, 0.5f), vw = pq_range(&rng, 0, 0.5f);
                 float a[NOUT], b[NOUT];
                 fill_nan(a, NOUT);

@@ -1223,7 +1223,9 @@ Test(render, crop_equals_the_same_window_of_the_full_render)
         determinism_rib(rcrop, &prcrop);
         size_t len;
         char *text = tu_read_file(prcrop, &len);
+        cr_assert_not_null(text);
         char *wb = strstr(text, "WorldBegin");
+        cr_assert_not_null(wb, "%s has no WorldBegin", prcrop);
         char *edited = malloc(len + 64);
         sprintf(edited, "%.*sCropWindow 0.2 0.65 0.25 0.8\n%s", (int)(wb - text), text, wb);
         free(prcrop);

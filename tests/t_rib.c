@@ -76,6 +76,14 @@ static void read_any(run *r, const char *name, const char *text, size_t len,
 static void read_text(run *r, const char *text) { read_any(r, "t.rib", text, strlen(text), NULL); }
 static void read_file(run *r, const char *path) { read_any(r, path, NULL, 0, NULL); }
 
+/* A parameter that must be there: a failed assertion, not a crash. */
+static const ry_param *must_find(const ry_paramlist *pl, const char *name)
+{
+    const ry_param *p = ry_paramlist_find(pl, name);
+    cr_assert_not_null(p, "no parameter \"%s\"", name);
+    return p;
+}
+
 static int count_substr(const char *hay, const char *needle)
 {
     int n = 0;
@@ -501,7 +509,7 @@ Test(rib_lex, numbers_and_exponents)
     for (int k = 0; k < 9; k++)
         cr_expect_float_eq(v->f[k], want[k], 1e-7, "v[%d]", k);
     cr_expect_eq(ry_param_int(u, "i", 0), -12);
-    cr_expect_eq(ry_paramlist_find(u, "c")->decl.type, RY_PT_COLOR);
+    cr_expect_eq(must_find(u, "c")->decl.type, RY_PT_COLOR);
     run_free(&r);
 }
 
@@ -690,15 +698,15 @@ Test(rib_req, declare_and_inline_types)
     cr_expect_eq(k->decl.type, RY_PT_COLOR);
     cr_expect_eq(k->decl.klass, RY_PC_UNIFORM);
     cr_expect_eq(k->count, 3);
-    const ry_param *pr = ry_paramlist_find(p, "pair");
+    const ry_param *pr = must_find(p, "pair");
     cr_expect_eq(pr->decl.klass, RY_PC_CONSTANT);
     cr_expect_eq(pr->decl.arraylen, 2);
-    const ry_param *nn = ry_paramlist_find(p, "nn");
+    const ry_param *nn = must_find(p, "nn");
     cr_expect_eq(nn->decl.type, RY_PT_NORMAL);
     cr_expect_eq(nn->decl.klass, RY_PC_VARYING);
-    cr_expect(ry_paramlist_find(p, "count")->i);
-    cr_expect_eq(ry_paramlist_find(p, "names")->count, 2);
-    cr_expect_eq(ry_paramlist_find(p, "Kd")->decl.type, RY_PT_FLOAT); /* standard */
+    cr_expect(must_find(p, "count")->i);
+    cr_expect_eq(must_find(p, "names")->count, 2);
+    cr_expect_eq(must_find(p, "Kd")->decl.type, RY_PT_FLOAT); /* standard */
     cr_expect_eq(r.warnings, 0, "%s", r.log);
     run_free(&r);
 
@@ -726,8 +734,8 @@ Test(rib_req, declare_and_inline_types)
                   "WorldEnd\n");
     assert_ok(&r);
     p = &obj(&r, 0, 0)->attrs.surface.params;
-    cr_expect_eq(ry_paramlist_find(p, "mystery")->decl.type, RY_PT_FLOAT);
-    cr_expect_eq(ry_paramlist_find(p, "label")->decl.type, RY_PT_STRING);
+    cr_expect_eq(must_find(p, "mystery")->decl.type, RY_PT_FLOAT);
+    cr_expect_eq(must_find(p, "label")->decl.type, RY_PT_STRING);
     cr_expect(strstr(r.log, "t.rib:2: warning: Surface: parameter \"mystery\" is not declared"),
               "%s", r.log);
     run_free(&r);
@@ -1088,7 +1096,7 @@ Test(rib_mesh, polygons)
     cr_expect_eq(gp->nverts[1], 3);
     cr_expect_eq(gp->nindices, 7);
     cr_expect_eq(gp->verts[4], 4); /* the second polygon: 4 1 2 */
-    const ry_param *f = ry_paramlist_find(&gp->prims, "f");
+    const ry_param *f = must_find(&gp->prims, "f");
     cr_assert_eq(f->count, 7);
     cr_expect_float_eq(f->f[3], 3.0f, 0);
     cr_expect_float_eq(f->f[4], 7.0f, 0); /* values 4 5 6 were the hole's */

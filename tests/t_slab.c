@@ -3,6 +3,7 @@
 #include <criterion/criterion.h>
 #include <pthread.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "../reyes/slab.h"
@@ -42,45 +43,68 @@ Test(slab, an_impossible_size_is_refused)
     ry_slabs_free(s);
 }
 
+enum { NTHREADS = 4, NBLOCKS = 500, BLOCK = 200 };
+
 typedef struct {
     ry_slabs *s;
+    pthread_barrier_t *start;
     int id;
     int ok;
+    unsigned char *mine[NBLOCKS];
 } job;
 
 static void *fill(void *arg)
 {
     job *j = arg;
     j->ok = 1;
-    unsigned char *mine[500];
-    for (int i = 0; i < 500; i++) {
-        mine[i] = ry_slabs_alloc(j->s, 200);
-        if (!mine[i])
+    pthread_barrier_wait(j->start); /* all allocate at the same time */
+    for (int i = 0; i < NBLOCKS; i++) {
+        j->mine[i] = ry_slabs_alloc(j->s, BLOCK);
+        if (!j->mine[i])
             return j->ok = 0, NULL;
-        memset(mine[i], j->id, 200);
+        memset(j->mine[i], j->id, BLOCK);
     }
-    for (int i = 0; i < 500; i++)
-        for (int k = 0; k < 200; k++)
-            if (mine[i][k] != j->id)
-                j->ok = 0;
     return NULL;
 }
 
-/* Threads allocating at once never get the same memory. */
+static int by_address(const void *a, const void *b)
+{
+    uintptr_t x = (uintptr_t) * (unsigned char *const *)a, y = (uintptr_t) * (unsigned char *const *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* Threads allocating at once never get the same memory: after they are
+ * done every block still holds its owner's bytes, and no two of the
+ * blocks, sorted by address, overlap. */
 Test(slab, threads_get_disjoint_blocks)
 {
     ry_slabs *s = ry_slabs_new(16 << 10);
     cr_assert_not_null(s);
-    pthread_t th[4];
-    job jobs[4];
-    for (int t = 0; t < 4; t++) {
-        jobs[t] = (job){s, t + 1, 0};
+    pthread_barrier_t start;
+    cr_assert_eq(pthread_barrier_init(&start, NULL, NTHREADS), 0);
+    pthread_t th[NTHREADS];
+    static job jobs[NTHREADS];
+    for (int t = 0; t < NTHREADS; t++) {
+        jobs[t] = (job){s, &start, t + 1, 0, {0}};
         cr_assert_eq(pthread_create(&th[t], NULL, fill, &jobs[t]), 0);
     }
-    for (int t = 0; t < 4; t++) {
+    for (int t = 0; t < NTHREADS; t++)
         pthread_join(th[t], NULL);
-        cr_assert(jobs[t].ok, "thread %d's blocks were written by another", t);
+    pthread_barrier_destroy(&start);
+    static unsigned char *all[NTHREADS * NBLOCKS];
+    for (int t = 0; t < NTHREADS; t++) {
+        cr_assert(jobs[t].ok, "thread %d got no memory", t);
+        for (int i = 0; i < NBLOCKS; i++) {
+            for (int k = 0; k < BLOCK; k++)
+                cr_assert_eq(jobs[t].mine[i][k], t + 1, "thread %d's block %d was written by another",
+                             t, i);
+            all[t * NBLOCKS + i] = jobs[t].mine[i];
+        }
     }
+    qsort(all, NTHREADS * NBLOCKS, sizeof *all, by_address);
+    for (int i = 1; i < NTHREADS * NBLOCKS; i++)
+        cr_assert_geq((uintptr_t)all[i], (uintptr_t)all[i - 1] + BLOCK, "blocks %p and %p overlap",
+                      (void *)all[i - 1], (void *)all[i]);
     ry_slabs_free(s);
 }
 

@@ -29,7 +29,9 @@ typedef struct job {
     ptx_cache *cache;
     const char *path;
     int order;
-    double sum;
+    double sum;     /* of the filter results */
+    uint64_t hash;  /* FNV-1a of every face at every square resolution */
+    int errors;     /* data reads that failed: each is a difference too */
 } job;
 
 static uint64_t fnv(const void *p, size_t n, uint64_t h)
@@ -70,6 +72,8 @@ static void *reader(void *arg)
                 void *buf = malloc(n);
                 if (buf && ptx_texture_data(t, face, fi->ulog2 - r, fi->vlog2 - r, buf, 0, NULL, &e) == 0)
                     h = fnv(buf, n, h);
+                else
+                    j->errors++;
                 free(buf);
             }
             for (int q = 0; q < 64; q++) {
@@ -79,7 +83,8 @@ static void *reader(void *arg)
                 sum += res[0] + res[1] + res[2] + res[3];
             }
         }
-    j->sum = sum + (double)(h & 0xffff);
+    j->sum = sum;
+    j->hash = h;
     ptx_filter_free(f);
     ptx_texture_release(t);
     return NULL;
@@ -107,13 +112,13 @@ static int cache_test(const char *path)
     if (ptx_cache_new(&o, &c, &e) != 0)
         return 1;
     /* one thread first, in both orders: the sums depend on the order */
-    job single[2] = {{c, path, 0, 0}, {c, path, 1, 0}};
+    job single[2] = {{c, path, 0, 0, 0, 0}, {c, path, 1, 0, 0, 0}};
     reader(&single[0]);
     reader(&single[1]);
     job jobs[NTHREADS];
     pthread_t th[NTHREADS + 1];
     for (int k = 0; k < NTHREADS; k++) {
-        jobs[k] = (job){c, path, k & 1, 0};
+        jobs[k] = (job){c, path, k & 1, 0, 0, 0};
         pthread_create(&th[k], NULL, reader, &jobs[k]);
     }
     pthread_create(&th[NTHREADS], NULL, stats_reader, c);
@@ -121,9 +126,12 @@ static int cache_test(const char *path)
         pthread_join(th[k], NULL);
     int bad = 0;
     for (int k = 0; k < NTHREADS; k++)
-        if (jobs[k].sum != single[k & 1].sum) {
-            fprintf(stderr, "tsan: thread %d read %.17g, one thread %.17g\n", k, jobs[k].sum,
-                    single[k & 1].sum);
+        if (jobs[k].sum != single[k & 1].sum || jobs[k].hash != single[k & 1].hash ||
+            jobs[k].errors || single[k & 1].errors) {
+            fprintf(stderr, "tsan: thread %d read %.17g / %016llx (%d errors), one thread %.17g / "
+                    "%016llx (%d errors)\n", k, jobs[k].sum, (unsigned long long)jobs[k].hash,
+                    jobs[k].errors, single[k & 1].sum, (unsigned long long)single[k & 1].hash,
+                    single[k & 1].errors);
             bad = 1;
         }
     ptx_cache_free(c);
