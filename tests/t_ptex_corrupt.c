@@ -949,6 +949,14 @@ Test(ptex_corrupt, bad_face_blocks_warn_once_and_fill, .timeout = 30)
         cr_expect_eq(w, 0);
         outcome oc = expect_opens(dir, cases[i].name, &cases[i].b);
         cr_expect_geq(oc.warnings, 1, "%s", cases[i].name);
+        /* short, long and not zlib are told apart (sizes that do not match
+         * point at the header, not at the data) */
+        static const char *const how[3] = {"inflates to 3071 bytes where the header's sizes need 3072",
+                                           "holds more than the 3072 bytes",
+                                           "damaged compressed block"};
+        if (i < 3)
+            cr_expect(strstr(oc.msg, how[i]), "%s: the warning does not say \"%s\": %s",
+                      cases[i].name, how[i], oc.msg);
     }
     /* the level-0 face headers claim a block past the level: every face
      * with data warns once, the constant face reads */

@@ -312,7 +312,9 @@ int ptxi_pread(ptx_texture *t, uint64_t pos, void *buf, size_t len, ptx_err *err
  * exactly memsize bytes. */
 int ptxi_read_zip(ptx_texture *t, uint64_t pos, uint32_t zipsize, void *out, size_t memsize,
                   ptx_err *err);
-int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen);
+/* 0 when in inflates to exactly outlen bytes; -2 when it ends short (*got
+ * bytes), -3 when it holds more, -1 when it is not zlib data. */
+int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen, size_t *got);
 /* Deflates at level; returns malloc'd bytes and their count, or NULL. */
 uint8_t *ptxi_deflate(const void *in, size_t inlen, int level, size_t *outlen);
 int ptxi_err(ptx_err *e, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));

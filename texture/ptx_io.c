@@ -150,10 +150,11 @@ int ptxi_pread(ptx_texture *t, uint64_t pos, void *buf, size_t len, ptx_err *err
 
 /* --- zlib ------------------------------------------------------------------------------ */
 
-int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen)
+int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen, size_t *got)
 {
     z_stream zs;
     memset(&zs, 0, sizeof zs);
+    *got = 0;
     if (inflateInit(&zs) != Z_OK)
         return -1;
     zs.next_in = (Bytef *)in;
@@ -161,9 +162,12 @@ int ptxi_inflate(const void *in, size_t inlen, void *out, size_t outlen)
     zs.next_out = out;
     zs.avail_out = (uInt)outlen;
     int rc = inflate(&zs, Z_FINISH);
-    size_t got = outlen - zs.avail_out;
+    *got = outlen - zs.avail_out;
     inflateEnd(&zs);
-    return rc == Z_STREAM_END && got == outlen ? 0 : -1;
+    if (rc == Z_STREAM_END)
+        return *got == outlen ? 0 : -2;
+    /* the output is full but the stream goes on: the block holds more */
+    return (rc == Z_BUF_ERROR || rc == Z_OK) && zs.avail_out == 0 && zs.avail_in > 0 ? -3 : -1;
 }
 
 int ptxi_read_zip(ptx_texture *t, uint64_t pos, uint32_t zipsize, void *out, size_t memsize,
@@ -184,7 +188,19 @@ int ptxi_read_zip(ptx_texture *t, uint64_t pos, uint32_t zipsize, void *out, siz
         return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", t->path);
     int rc = ptxi_pread(t, pos, zip, zipsize, err);
     if (!rc) {
-        if (ptxi_inflate(zip, zipsize, out, memsize) != 0)
+        /* which of the three it is tells damaged data from sizes that do
+         * not match (a face count or resolution changed in the header) */
+        size_t got;
+        int z = ptxi_inflate(zip, zipsize, out, memsize, &got);
+        if (z == -2)
+            rc = ptxi_err(err, PTX_EFORMAT, "%s: the compressed block at offset %llu inflates to "
+                          "%zu bytes where the header's sizes need %zu", t->path,
+                          (unsigned long long)pos, got, memsize);
+        else if (z == -3)
+            rc = ptxi_err(err, PTX_EFORMAT, "%s: the compressed block at offset %llu holds more "
+                          "than the %zu bytes the header's sizes give it", t->path,
+                          (unsigned long long)pos, memsize);
+        else if (z != 0)
             rc = ptxi_err(err, PTX_EFORMAT, "%s: damaged compressed block at offset %llu", t->path,
                           (unsigned long long)pos);
         else

@@ -141,8 +141,9 @@ static int read_header(ptx_texture *t, ptx_err *err)
     pos += t->levelinfosize;
     t->pos_leveldata = pos;
     if (t->leveldatasize > t->filesize)
-        return ptxi_err(err, PTX_EFORMAT, "%s: level data size %llu exceeds the file", t->path,
-                        (unsigned long long)t->leveldatasize);
+        return ptxi_err(err, PTX_EFORMAT, "%s: the header's level data size, %llu bytes, is "
+                        "more than the whole file (%llu bytes): truncated or damaged", t->path,
+                        (unsigned long long)t->leveldatasize, (unsigned long long)t->filesize);
     pos += t->leveldatasize;
     t->pos_meta = pos;
     pos += t->metazip;
@@ -151,7 +152,9 @@ static int read_header(ptx_texture *t, ptx_err *err)
     pos += t->lmdheaderzip;
     t->pos_lmddata = pos;
     if (t->lmddatasize > t->filesize)
-        return ptxi_err(err, PTX_EFORMAT, "%s: large metadata size exceeds the file", t->path);
+        return ptxi_err(err, PTX_EFORMAT, "%s: the header's large metadata size, %llu bytes, is "
+                        "more than the whole file (%llu bytes): truncated or damaged", t->path,
+                        (unsigned long long)t->lmddatasize, (unsigned long long)t->filesize);
     pos += t->lmddatasize;
     t->pos_edits = pos > t->editdatapos ? pos : t->editdatapos;
     if (t->pos_leveldata > t->filesize)
@@ -216,8 +219,12 @@ static int read_tables(ptx_texture *t, ptx_err *err)
         lv->pos = pos;
         if (lv->datasize > t->leveldatasize - total || lv->headersize > lv->datasize ||
             lv->nfaces > (uint32_t)nf || (l == 0 && lv->nfaces != (uint32_t)nf))
-            return ptxi_err(err, PTX_EFORMAT, "%s: level %d of the level table is inconsistent",
-                            t->path, l);
+            return ptxi_err(err, PTX_EFORMAT, "%s: level %d of the level table (at offset %llu) "
+                            "is inconsistent: %llu bytes of data with a %u-byte header for %u "
+                            "faces, where the header gives %llu bytes of level data and %d faces",
+                            t->path, l, (unsigned long long)(t->pos_levelinfo + 16 * (uint64_t)l),
+                            (unsigned long long)lv->datasize, lv->headersize, lv->nfaces,
+                            (unsigned long long)t->leveldatasize, nf);
         pos += lv->datasize;
         total += lv->datasize;
     }
