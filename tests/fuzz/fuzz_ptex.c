@@ -184,8 +184,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort();
     }
     free(buf);
-    if (nwarn > in->nfaces)
-        abort(); /* at most one warning per face */
+    if (nwarn > in->nfaces + 2)
+        abort(); /* at most one warning per face, one for the metadata, one for the neighbours */
     (void)sink;
     ptx_texture_release(t);
     ptx_cache_free(c);
