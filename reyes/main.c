@@ -296,13 +296,22 @@ static int render_obj(run *r, const char *path)
     if (!(radius > 0))
         radius = 1;
     /* OBJ is right-handed and usually seen from +z: mirror z into our
-     * left-handed camera and stand 3.2 radii back, looking at the centre. */
+     * left-handed camera and stand 3.2 radii back, looking at the centre.
+     * A flat mesh lying across z (a ground plane in x-z, a wall in y-z)
+     * would be seen edge-on, as nothing: it is turned to face the camera. */
     s->opt.projection = RY_PROJ_PERSPECTIVE;
     s->opt.fov = 40;
     s->opt.xsamples = s->opt.ysamples = 3;
+    ry_vec3 ext = ry_sub(b.hi, b.lo);
+    ry_mat4 face_camera = ry_mat_identity();
+    if (ext.y < 0.02f * radius && ext.z > ext.y)
+        face_camera = ry_mat_rotate(90, 1, 0, 0); /* +y toward the camera */
+    else if (ext.x < 0.02f * radius && ext.z > ext.x)
+        face_camera = ry_mat_rotate(-90, 0, 1, 0); /* +x toward the camera */
     ry_mat4 to_centre = ry_mat_translate(-c.x, -c.y, -c.z), mirror = ry_mat_scale(1, 1, -1);
     ry_mat4 back = ry_mat_translate(0, 0, 3.2f * radius);
-    ry_mat4 tm = ry_mat_mul(&to_centre, &mirror);
+    ry_mat4 turned = ry_mat_mul(&to_centre, &face_camera);
+    ry_mat4 tm = ry_mat_mul(&turned, &mirror);
     s->opt.world_to_camera = ry_mat_mul(&tm, &back);
     s->opt.near_clip = 0.01f * radius;
     s->lights = calloc(2, sizeof *s->lights);

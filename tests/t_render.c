@@ -1394,6 +1394,40 @@ static const char small_scene[] =
     "Format 64 48 1\nWorldBegin\nSurface \"constant\"\n"
     "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n";
 
+/* An OBJ given alone is framed by the renderer, seen from +z; a flat one
+ * lying across z (a ground plane in x-z, a wall in y-z) would be edge-on,
+ * an empty image, so it is turned to face the camera.  A 2 x 2 square
+ * seen square-on from 3.2 radii (radius sqrt 2) at 40 degrees covers
+ * about (2 / (2 * 4.5 * tan 20))^2 = 0.37 of a square image's width
+ * squared, so a third of the alpha is a safe floor; edge-on it is 0. */
+Test(cli, a_flat_obj_is_turned_to_face_the_camera)
+{
+    char *dir = tu_tmpdir("flatobj");
+    static const char *const planes[2] = {
+        "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nf 1 2 3 4\n",   /* x-z */
+        "v 0 -1 -1\nv 0 1 -1\nv 0 1 1\nv 0 -1 1\nf 1 2 3 4\n",   /* y-z */
+    };
+    for (int k = 0; k < 2; k++) {
+        char name[32];
+        snprintf(name, sizeof name, "plane%d.obj", k);
+        char *obj = put(dir, name, planes[k]);
+        char *out = cat(dir, "p.exr");
+        char *err = NULL;
+        int rc = reyes(&err, "-q --res 48x48 -o %s %s", out, obj);
+        cr_assert_eq(rc, 0, "%s: %s", name, err);
+        img im;
+        img_load(&im, out);
+        double cover = alpha_sum(&im, 3) / (48.0 * 48.0);
+        cr_assert_gt(cover, 0.3, "%s: alpha covers %.3f of the image", name, cover);
+        free(im.px);
+        free(err);
+        free(out);
+        free(obj);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* Display type "file" writes TIFF whatever the name says (RenderMan's
  * rule); a name whose extension says something else gets a warning, so a
  * typo like "out.exe" is not silently a TIFF.  No extension: no warning. */
