@@ -28,6 +28,15 @@ static char *join(const char *dir, const char *name)
     return p;
 }
 
+/* The directory holds exactly these names (`ls -A`, one a line). */
+static void assert_listing(const char *dir, const char *want)
+{
+    char *out = NULL;
+    tu_run(&out, NULL, "ls -A '%s'", dir);
+    cr_assert_str_eq(out, want, "%s holds: %s", dir, out);
+    free(out);
+}
+
 static int32_t le32(const unsigned char *v) { return (int32_t)(v[0] | v[1] << 8 | v[2] << 16 | (uint32_t)v[3] << 24); }
 
 /* A spec of w x h pixels, nch channels, no alpha or depth channel. */
@@ -294,10 +303,7 @@ Test(imgout, a_failed_exr_write_leaves_no_file)
     int rc = ry_img_write_strips(path, &spec, fail_second_strip, NULL, &err);
     cr_assert_neq(rc, 0);
     cr_assert(strstr(err.msg, path), "the message does not name the file: %s", err.msg);
-    char *out = NULL;
-    tu_run(&out, NULL, "ls -A '%s'", dir);
-    cr_assert_str_eq(out, "", "left behind: %s", out);
-    free(out);
+    assert_listing(dir, "");
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(path);
     free(dir);
@@ -315,10 +321,7 @@ Test(imgout, a_failed_rename_leaves_no_temporary_file)
     ry_err err;
     cr_assert_neq(ry_img_write(path, &spec, px, &err), 0, "the rename onto a directory worked");
     cr_assert(strstr(err.msg, path), "the message does not name the file: %s", err.msg);
-    char *out = NULL;
-    tu_run(&out, NULL, "ls -A '%s'", dir);
-    cr_assert_str_eq(out, "taken.exr\n", "left behind: %s", out);
-    free(out);
+    assert_listing(dir, "taken.exr\n");
     free(px);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(path);
@@ -348,10 +351,7 @@ Test(imgout, destinations_are_checked_before_anything_is_written)
         cr_assert(strstr(err.msg, bad[k].path) && strstr(err.msg, bad[k].says),
                   "%s: expected \"%s\" in: %s", bad[k].path, bad[k].says, err.msg);
     }
-    char *out = NULL;
-    tu_run(&out, NULL, "ls -A '%s'", dir);
-    cr_assert_str_eq(out, "plain\ntaken.exr\n", "the check wrote something: %s", out);
-    free(out);
+    assert_listing(dir, "plain\ntaken.exr\n"); /* the check wrote nothing */
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(under_file);
     free(missing);
