@@ -7,10 +7,9 @@
  * format forbids a face naming a point defined below it; the line of every
  * face is kept for that message.  `vt` and `vn` lines are only counted, so
  * that the faces' references to them are checked the same way.  Everything
- * else (g, o, s, usemtl, mtllib, OpenSubdiv's `t` tags, curves) is
- * skipped.  The input may be
- * arbitrary bytes: every number is range-checked, every count bounded, and
- * nothing is read past len. */
+ * else (g, o, s, usemtl, mtllib, OpenSubdiv's `t` tags, curves) is skipped.
+ * The input may be arbitrary bytes: every number is range-checked, every
+ * count bounded, and nothing is read past len. */
 #include "obj.h"
 
 #include <errno.h>
