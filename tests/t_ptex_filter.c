@@ -479,6 +479,47 @@ Test(ptex_filter, reference_rows_cli)
     tu_list_free(&files);
 }
 
+/* `ptex eval` on rows it cannot take: a field that is not a number stops
+ * it at that line; a face the file does not have is written as the
+ * library leaves the result (nan) but said, and the exit status is 1. */
+Test(ptex_filter, eval_says_which_rows_it_cannot_take)
+{
+    tu_list files = filter_files();
+    char *ptx = ptx_of(files.v[0]);
+    char *dir = tu_tmpdir("evalbad");
+    const char *head = "filter\tsharpness\tlerp\tnoedgeblend\tpremult\tfaceid\tu\tv\tuw1\tvw1\tuw2"
+                       "\tvw2\twidth\tblur\tfirstchan\tnchan\n";
+    const char *good = "box\t0\t0\t0\t1\t0\t0.5\t0.5\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n";
+    struct { const char *row, *says; int nan_row; } cases[] = {
+        {"box\t0\t0\t0\t1\t99999\t0.5\t0.5\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
+         "stdin:3: faceid 99999 is not a face of", 1},
+        {"box\t0\t0\t0\t1\t0\t0.5\tabc\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
+         "stdin:3: v \"abc\" is not a finite number", 0},
+    };
+    for (int k = 0; k < 2; k++) {
+        char text[1024], *path = malloc(strlen(dir) + 16);
+        snprintf(text, sizeof text, "%s%s%s", head, good, cases[k].row);
+        sprintf(path, "%s/q%d.tsv", dir, k);
+        cr_assert_eq(tu_write_file(path, text, strlen(text)), 0);
+        char *out = NULL, *err = NULL;
+        int rc = tu_run(&out, &err, "'%s' eval '%s' < '%s'", tu_bin("ptex"), ptx, path);
+        cr_assert_eq(rc, 1, "case %d: exit %d: %s", k, rc, err);
+        cr_assert_not_null(strstr(err, cases[k].says), "case %d: \"%s\" not in: %s", k,
+                           cases[k].says, err);
+        /* the good row is written with a value either way; the bad face's
+         * row as nan */
+        cr_assert_not_null(strstr(out, "\t0.5\t0.5\t0.1\t"), "case %d: %s", k, out);
+        cr_assert_eq(strstr(out, "\tnan\t") != NULL, cases[k].nan_row, "case %d: %s", k, out);
+        free(out);
+        free(err);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+    free(ptx);
+    tu_list_free(&files);
+}
+
 /* `ptex bench FILE --queries TSV` times the lookups of a query file: every
  * row of a reference file (counted here by this file's own reader), with
  * the filter --filter names.  A damaged file is refused before timing,

@@ -85,6 +85,16 @@ static void header_columns(char **fields, int nf, int col[NCOL], int first, int 
             ptool_fail("%s:%ld: the header has no \"%s\" column", src, lineno, colnames[k]);
 }
 
+/* A number of a TSV field, or a failure naming the place. */
+static float tsv_float(const char *f, const char *src, long lineno, const char *col)
+{
+    char *end;
+    float v = strtof(f, &end);
+    if (end == f || *end || !isfinite(v))
+        ptool_fail("%s:%ld: %s \"%s\" is not a finite number", src, lineno, col, f);
+    return v;
+}
+
 int ptool_eval(int argc, char **argv)
 {
     const char *file = NULL;
@@ -114,7 +124,7 @@ int ptool_eval(int argc, char **argv)
     ptx_cache *caches[2] = {ptool_cache(0), ptool_cache(1)};
     ptx_texture *tex[2] = {ptool_open(caches[0], file), ptool_open(caches[1], file)};
     cached_filter filters[64];
-    int nfilters = 0;
+    int nfilters = 0, bad_rows = 0;
     int col[NCOL];
     char *line = NULL;
     size_t cap = 0;
@@ -167,15 +177,25 @@ int ptool_eval(int argc, char **argv)
         float r[PTX_MAX_TOOL_CHANNELS];
         for (int k = 0; k < PTX_MAX_TOOL_CHANNELS; k++)
             r[k] = NAN;
-        int nchan = atoi(fields[col[C_NCHAN]]);
-        int first = atoi(fields[col[C_FIRST]]);
+        /* a field that is not a number stops here, at its line; a lookup
+         * the filter cannot make (a face the file does not have) is
+         * written as the library leaves it, nan, and said */
+        float x[C_BLUR - C_FACE + 1];
+        for (int k = C_FACE; k <= C_BLUR; k++)
+            x[k - C_FACE] = tsv_float(fields[col[k]], "stdin", lineno, colnames[k]);
+        int first = (int)tsv_float(fields[col[C_FIRST]], "stdin", lineno, "firstchan");
+        int nchan = (int)tsv_float(fields[col[C_NCHAN]], "stdin", lineno, "nchan");
         if (nchan > 4)
             nchan = 4;
-        ptx_filter_eval(f, r, first, nchan, atoi(fields[col[C_FACE]]), strtof(fields[col[C_U]], NULL),
-                        strtof(fields[col[C_V]], NULL), strtof(fields[col[C_UW1]], NULL),
-                        strtof(fields[col[C_VW1]], NULL), strtof(fields[col[C_UW2]], NULL),
-                        strtof(fields[col[C_VW2]], NULL), strtof(fields[col[C_WIDTH]], NULL),
-                        strtof(fields[col[C_BLUR]], NULL));
+        int face = (int)x[0];
+        if (x[0] != (float)face || face < 0 || face >= ptx_texture_info(tex[0])->nfaces) {
+            if (bad_rows++ < 10)
+                fprintf(stderr, "ptex: stdin:%ld: faceid %s is not a face of %s (it has %d); "
+                        "the row's values are nan\n", lineno, fields[col[C_FACE]], file,
+                        ptx_texture_info(tex[0])->nfaces);
+        } else {
+            ptx_filter_eval(f, r, first, nchan, face, x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8]);
+        }
         for (int j = 0; j < ncols && j < nf; j++)
             printf("%s%s", j ? "\t" : "", fields[j]);
         for (int k = 0; k < 4; k++) {
@@ -193,6 +213,11 @@ int ptool_eval(int argc, char **argv)
     for (int k = 0; k < 2; k++) {
         ptx_texture_release(tex[k]);
         ptx_cache_free(caches[k]);
+    }
+    if (bad_rows) {
+        fprintf(stderr, "ptex: eval: %d row%s named faces %s does not have\n", bad_rows,
+                bad_rows > 1 ? "s" : "", file);
+        return 1;
     }
     return 0;
 }
@@ -431,16 +456,6 @@ static void bench_query(ptx_texture *t, uint64_t *s, int grid, query *q)
         q->uw2 = -sinf(ang) * wid * tu;
         q->vw2 = cosf(ang) * wid * tv;
     }
-}
-
-/* A number of a TSV field, or a failure naming the place. */
-static float tsv_float(const char *f, const char *src, long lineno, const char *col)
-{
-    char *end;
-    float v = strtof(f, &end);
-    if (end == f || *end || !isfinite(v))
-        ptool_fail("%s:%ld: %s \"%s\" is not a finite number", src, lineno, col, f);
-    return v;
 }
 
 /* The lookups of a TSV with the columns of ../shared/ptex-reference/
