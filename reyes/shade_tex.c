@@ -89,6 +89,21 @@ static char *resolve(const char *name, const char *path, int *by_base)
     return strdup(name);
 }
 
+/* Where the running shader was bound (its Surface or Displacement
+ * request), so a texture's warning points into the scene; {NULL, 0} for
+ * others (lights) or when there is no object. */
+static ry_srcloc binding_place(const ry_shade_ctx *ctx)
+{
+    ry_srcloc none = {NULL, 0};
+    if (!ctx->obj || !ctx->obj->attrs || !ctx->current)
+        return none;
+    switch (ctx->current->cls->kind) {
+    case RY_SHADER_SURFACE: return ctx->obj->attrs->surface.loc;
+    case RY_SHADER_DISPLACEMENT: return ctx->obj->attrs->displacement.loc;
+    default: return none;
+    }
+}
+
 static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filter_opts *o)
 {
     for (int k = 0; k < ctx->ntex; k++) {
@@ -111,9 +126,10 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
     const ry_shade_frame *f = ctx->frame;
     char key[1200];
     snprintf(key, sizeof key, "texture:%s", file);
+    ry_srcloc at = binding_place(ctx);
     if (!f->textures) {
-        ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": no texture cache; using the "
-                         "missing colour", file);
+        ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": no texture cache; "
+                         "using the missing colour", file);
         return s;
     }
     int by_base;
@@ -122,14 +138,14 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
     char bkey[1200];
     snprintf(bkey, sizeof bkey, "texbase:%s", file);
     if (path && by_base)
-        ry_log_warn_once(f->log, bkey, NULL, 0, 0, "texture \"%s\" is not on the texture path; "
-                         "using %s, found by its file name", file, path);
+        ry_log_warn_once(f->log, bkey, at.file, at.line, 0, "texture \"%s\" is not on the texture "
+                         "path; using %s, found by its file name", file, path);
     if (!path || ptx_cache_get(f->textures, path, &s->tex, &err) != 0) {
-        ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": %s; using the missing colour",
-                         file, path ? err.msg : "out of memory");
+        ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": %s; using the missing "
+                         "colour", file, path ? err.msg : "out of memory");
         s->tex = NULL;
     } else if (ptx_filter_new(s->tex, o, PTX_IMPL_FAST, &s->filter, &err) != 0) {
-        ry_log_warn_once(f->log, key, NULL, 0, 0, "texture \"%s\": %s", file, err.msg);
+        ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": %s", file, err.msg);
         ptx_texture_release(s->tex);
         s->tex = NULL;
     }

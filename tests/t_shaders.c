@@ -964,6 +964,8 @@ Test(shaders, legacy_nonquad_ribs_render_as_they_are, .timeout = 120)
                       tu_shared("ptex-legacy/nonquad/tritest.rib"));
     cr_assert_eq(count(err, "unknown surface shader"), 0, "%s", err);
     cr_assert_eq(count(err, "found by its file name"), 1, "%s", err);
+    /* said at the Surface request that names the texture (line 92) */
+    cr_assert(strstr(err, "tritest.rib:92: warning: texture \"test5/pPlane1Unsub.ptx\""), "%s", err);
     free(err);
     img m = read_img(out);
     int covered = 0;
