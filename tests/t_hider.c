@@ -495,6 +495,7 @@ static void perturbed_cover(int n)
         }
     long hits = ry_hide_grid(S.s, &t->g);
     long inside = 0;
+    int in_pixel[16][16] = {{0}};
     for (int Y = -1; Y < 17; Y++)
         for (int X = -1; X < 17; X++)
             for (int k = 0; k < 16; k++) {
@@ -502,10 +503,23 @@ static void perturbed_cover(int n)
                 ry_sample_jitter(X, Y, k, 0, &jx, &jy);
                 float sx = (float)X + ((float)(k % 4) + jx) * 0.25f;
                 float sy = (float)Y + ((float)(k / 4) + jy) * 0.25f;
-                inside += sx > x0 && sx < x1 && sy > y0 && sy < y1;
+                int in = sx > x0 && sx < x1 && sy > y0 && sy < y1;
+                inside += in;
+                if (X >= 0 && X < 16 && Y >= 0 && Y < 16)
+                    in_pixel[Y][X] += in;
             }
     cr_assert_eq(hits, inside, "%d x %d grid: %ld covers for %ld samples inside", n, n, hits,
                  inside);
+    /* and sample by sample, not just in total: at opacity 0.5 a sample
+     * covered twice has alpha 0.75 and one missed 0, so a pixel's box-
+     * filtered alpha is 0.5 x its samples inside / 16 only if each of
+     * them was covered once */
+    finish(&S, NULL);
+    for (int Y = 0; Y < 16; Y++)
+        for (int X = 0; X < 16; X++)
+            cr_assert_float_eq(pix(&S, X, Y)[3], 0.5f * (float)in_pixel[Y][X] / 16.0f, 1e-6f,
+                               "%d x %d grid: pixel (%d, %d) alpha %.9g, %d samples inside", n,
+                               n, X, Y, pix(&S, X, Y)[3], in_pixel[Y][X]);
     tgrid_free(t);
     done(&S);
 }

@@ -704,7 +704,8 @@ Test(osd, holes_have_no_surface)
  * crease: Sdc's VTX_BOUNDARY_NONE documentation says boundary faces are
  * brought back by sharpening their boundary; in 3.5.0 sharp boundary
  * edges do it, a sharp corner tag alone does not (checked below). */
-static void check_boundary_none(const tmesh *t)
+/* Checks which faces boundary "none" drops; returns how many it should. */
+static int check_boundary_none(const tmesh *t)
 {
     int np = t->m.npoints, *deg = calloc((size_t)np * (size_t)np, sizeof(int)), holes = 0;
     for (int f = 0, k = 0; f < t->m.nfaces; k += t->m.nverts[f], f++)
@@ -731,13 +732,14 @@ static void check_boundary_none(const tmesh *t)
         holes += hole;
     }
     free(deg);
+    return holes;
 }
 
 Test(osd, boundary_none_drops_boundary_faces)
 {
     tmesh *t = tm_load("meshes/catmark_edgenone.obj", RY_OSD_CATMARK, 1);
     cr_assert_eq(t->bnd, RY_OSD_BOUNDARY_NONE);
-    check_boundary_none(t);
+    cr_assert_gt(check_boundary_none(t), 0, "no face was expected to drop: the check saw nothing");
     /* Sharp corners on every boundary vertex change nothing... */
     ry_osd_free(t->osd);
     t->ncor = 0, t->ncre = 0;
@@ -747,7 +749,7 @@ Test(osd, boundary_none_drops_boundary_faces)
     ry_osd_desc d = desc_of(t, RY_OSD_CATMARK);
     ry_err e;
     cr_assert_eq(ry_osd_new(&d, &t->osd, &e), 0, "%s", e.msg);
-    check_boundary_none(t);
+    cr_assert_gt(check_boundary_none(t), 0, "corners: no face was expected to drop");
     /* ...while inf-sharp creases on every boundary edge bring every face back. */
     ry_osd_free(t->osd);
     t->ncor = 0;
@@ -764,7 +766,7 @@ Test(osd, boundary_none_drops_boundary_faces)
     cr_assert_eq(t->ncre, 48, "the 48 boundary edges of four 3x3 grids");
     d = desc_of(t, RY_OSD_CATMARK);
     cr_assert_eq(ry_osd_new(&d, &t->osd, &e), 0, "%s", e.msg);
-    check_boundary_none(t);
+    cr_assert_eq(check_boundary_none(t), 0, "creased: every face was expected back");
     for (int p = 0; p < ry_osd_num_ptex(t->osd); p++)
         cr_expect_not(ry_osd_ptex_is_hole(t->osd, p), "sharp boundary brings face %d back", p);
     tm_free(t);
