@@ -829,21 +829,27 @@ Test(ptex_filter, vector_expf_gives_the_c_librarys_bits)
         if (f == PTXV_EXPF_FUSED &&
             !(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")))
             continue;
-        long bad = 0, n = 0;
-        for (uint64_t b = 0; b < (1ull << 32); b += 4 * 97) {
-            float x[4], got[4];
-            for (int l = 0; l < 4; l++) {
+        long bad = 0, bad8 = 0, n = 0;
+        for (uint64_t b = 0; b < (1ull << 32); b += 8 * 97) {
+            float x[8], got[8], got8[8];
+            for (int l = 0; l < 8; l++) {
                 uint32_t u = (uint32_t)(b + (uint64_t)l * 31);
                 memcpy(&x[l], &u, 4);
             }
             ptxv_expf4(f, x, got);
-            for (int l = 0; l < 4; l++, n++) {
+            ptxv_expf4(f, x + 4, got + 4);
+            ptxv_expf8(f, x, got8); /* must be the same bits as the fours */
+            for (int l = 0; l < 8; l++, n++) {
                 float want = expf(x[l]);
                 if (!same_bits(want, got[l]) && bad++ < 3)
                     cr_log_warn("form %d: expf(%a) = %a, vector %a", f, x[l], want, got[l]);
+                if (!same_bits(got[l], got8[l]) && bad8++ < 3)
+                    cr_log_warn("form %d: expf(%a): 4 lanes %a, 8 lanes %a", f, x[l], got[l],
+                                got8[l]);
             }
         }
         cr_log_info("form %d: %ld of %ld floats differ from expf", f, bad, n);
+        cr_expect_eq(bad8, 0, "form %d: 8 lanes differ from 4 on %ld floats", f, bad8);
         if (f == form)
             cr_expect_eq(bad, 0, "the chosen form %d differs from expf on %ld floats", f, bad);
     }

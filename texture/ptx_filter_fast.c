@@ -279,13 +279,18 @@ static void gauss_taps_sse2(const ptxk_filter *f, float x1, float step, int n, f
 {
     const __m128 vx1 = _mm_set1_ps(x1), vstep = _mm_set1_ps(step), m2 = _mm_set1_ps(-2.0f);
     const int nb = n <= 8 ? 8 : n; /* as for the cubics */
+    float arg[PTXK_MAX + 4];
     for (int j = 0; j < nb; j += 4) {
         __m128 jf = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(j), _mm_setr_epi32(0, 1, 2, 3)));
         __m128 x = _mm_add_ps(vx1, _mm_mul_ps(jf, vstep));
-        float arg[4];
-        _mm_storeu_ps(arg, _mm_mul_ps(_mm_mul_ps(m2, x), x));
-        ptxv_expf4(f->expf_form, arg, ku + j);
+        _mm_storeu_ps(arg + j, _mm_mul_ps(_mm_mul_ps(m2, x), x));
     }
+    /* eight at a time (the usual kernel is one call), then fours */
+    int j = 0;
+    for (; j + 8 <= nb; j += 8)
+        ptxv_expf8(f->expf_form, arg + j, ku + j);
+    for (; j < nb; j += 4)
+        ptxv_expf4(f->expf_form, arg + j, ku + j);
 }
 #endif
 

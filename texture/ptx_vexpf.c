@@ -127,6 +127,49 @@ void ptxv_expf4(int form, const float *x, float *out)
     }
 }
 
+/* The fused form is chosen only where AVX2 is (ptxv_expf_form), so eight
+ * lanes can go four doubles at a time: the same operations, lane by lane,
+ * as expf2_fused, with the table read by one gather. */
+#define AVX2_ATTR __attribute__((target("avx2,fma")))
+
+static inline AVX2_ATTR __m256d expf4d_fused(__m256d xd)
+{
+    const __m256d shift = _mm256_set1_pd(SHIFT), invln2n = _mm256_set1_pd(INVLN2N);
+    __m256d kd = _mm256_fmadd_pd(invln2n, xd, shift);
+    __m256i ki = _mm256_castpd_si256(kd);
+    __m256i t = _mm256_i64gather_epi64((const long long *)expf_tab,
+                                       _mm256_and_si256(ki, _mm256_set1_epi64x(31)), 8);
+    __m256d s = _mm256_castsi256_pd(_mm256_add_epi64(t, _mm256_slli_epi64(ki, 47)));
+    kd = _mm256_sub_pd(kd, shift);
+    __m256d r = _mm256_fmsub_pd(invln2n, xd, kd);
+    __m256d p = _mm256_fmadd_pd(r, _mm256_set1_pd(C0), _mm256_set1_pd(C1));
+    __m256d y1 = _mm256_fmadd_pd(r, _mm256_set1_pd(C2), _mm256_set1_pd(1.0));
+    __m256d y = _mm256_fmadd_pd(p, _mm256_mul_pd(r, r), y1);
+    return _mm256_mul_pd(y, s);
+}
+
+static AVX2_ATTR void expf8_fused(const float *x, float *out)
+{
+    __m128 lo = _mm_loadu_ps(x), hi = _mm_loadu_ps(x + 4);
+    if (!in_range4(lo) || !in_range4(hi)) {
+        expf4_fused(x, out);
+        expf4_fused(x + 4, out + 4);
+        return;
+    }
+    _mm_storeu_ps(out, _mm256_cvtpd_ps(expf4d_fused(_mm256_cvtps_pd(lo))));
+    _mm_storeu_ps(out + 4, _mm256_cvtpd_ps(expf4d_fused(_mm256_cvtps_pd(hi))));
+}
+
+void ptxv_expf8(int form, const float *x, float *out)
+{
+    if (form == PTXV_EXPF_FUSED) {
+        expf8_fused(x, out);
+        return;
+    }
+    ptxv_expf4(form, x, out);
+    ptxv_expf4(form, x + 4, out + 4);
+}
+
 /* Arguments where glibc's expf is not correctly rounded: every 3500th of
  * the 83828 such floats in [-32, -2^-8], found against expl.  A library
  * that computes expf otherwise, a correctly rounded one above all, rounds
@@ -189,6 +232,12 @@ void ptxv_expf4(int form, const float *x, float *out)
     (void)form;
     for (int i = 0; i < 4; i++)
         out[i] = expf(x[i]);
+}
+
+void ptxv_expf8(int form, const float *x, float *out)
+{
+    ptxv_expf4(form, x, out);
+    ptxv_expf4(form, x + 4, out + 4);
 }
 
 int ptxv_expf_form(void) { return PTXV_EXPF_LIBM; }

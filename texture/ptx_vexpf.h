@@ -13,5 +13,8 @@ int ptxv_expf_form(void);
 
 /* out[i] = expf(x[i]) for i < 4, by the given form. */
 void ptxv_expf4(int form, const float *x, float *out);
+/* The same for i < 8: the bits of two ptxv_expf4 calls, in fewer steps
+ * where the form allows (the fused one, four doubles to a register). */
+void ptxv_expf8(int form, const float *x, float *out);
 
 #endif
