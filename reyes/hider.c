@@ -318,6 +318,9 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
     int xs = s->cfg.xs, ys = s->cfg.ys;
     if (w < 1 || h < 1)
         return RY_EINVAL;
+    /* in 64 bits: a 1024 x 1024 bucket at 64 x 64 samples is 2^32 */
+    if ((int64_t)w * xs * h * ys > RY_MAX_REGION_SAMPLES)
+        return RY_ENOMEM;
     int n = w * xs * h * ys;
     if (grow(s, n))
         return RY_ENOMEM;
@@ -801,12 +804,14 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                 if ((area < 0 && g->back_sign < 0) || (area > 0 && g->back_sign > 0))
                     continue;
             }
-            int gx0 = (int)floorf((xmin - rx0) * (float)xs), gx1 = (int)floorf((xmax - rx0) * (float)xs);
-            int gy0 = (int)floorf((ymin - ry0) * (float)ys), gy1 = (int)floorf((ymax - ry0) * (float)ys);
-            if (gx0 < s->ux0) gx0 = s->ux0;
-            if (gy0 < s->uy0) gy0 = s->uy0;
-            if (gx1 > s->ux1) gx1 = s->ux1;
-            if (gy1 > s->uy1) gy1 = s->uy1;
+            /* clamped as floats, before the conversion: a point far off
+             * the raster (near the near plane) is beyond any int */
+            float fx0 = floorf((xmin - rx0) * (float)xs), fx1 = floorf((xmax - rx0) * (float)xs);
+            float fy0 = floorf((ymin - ry0) * (float)ys), fy1 = floorf((ymax - ry0) * (float)ys);
+            int gx0 = fx0 < (float)s->ux0 ? s->ux0 : (int)fx0;
+            int gx1 = fx1 > (float)s->ux1 ? s->ux1 : (int)fx1;
+            int gy0 = fy0 < (float)s->uy0 ? s->uy0 : (int)fy0;
+            int gy1 = fy1 > (float)s->uy1 ? s->uy1 : (int)fy1;
             if (gx0 > gx1 || gy0 > gy1)
                 continue;
             tri_setup t1, t2;

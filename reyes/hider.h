@@ -15,6 +15,11 @@
 #ifndef RY_HIDER_H
 #define RY_HIDER_H
 
+/* The most samples one region (a bucket and its filter margin) may hold:
+ * some 45 bytes each, so 2^24 is about 750 MB.  ry_samples_begin refuses
+ * more, and the render says so before it starts. */
+#define RY_MAX_REGION_SAMPLES (1 << 24)
+
 #include <stdint.h>
 
 #include "mathx.h"

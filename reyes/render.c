@@ -1166,6 +1166,20 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
                      f->hcfg.ys);
         goto done;
     }
+    /* a bucket's samples, margin included (a bucket larger than the image
+     * is only as large as the image) */
+    int ebw = f->bw < f->cam.x1 - f->cam.x0 ? f->bw : f->cam.x1 - f->cam.x0;
+    int ebh = f->bh < f->cam.y1 - f->cam.y0 ? f->bh : f->cam.y1 - f->cam.y0;
+    int64_t region = (int64_t)(ebw + 2 * f->margin) * (ebh + 2 * f->margin) * f->hcfg.xs *
+                     f->hcfg.ys;
+    if (region > RY_MAX_REGION_SAMPLES) {
+        rc = ry_errf(err, RY_EINVAL, "a %dx%d bucket with its %d-pixel filter margin and %dx%d "
+                     "samples a pixel holds %lld samples, more than %d: use a smaller bucket "
+                     "(--bucket, Option \"limits\" \"bucketsize\") or fewer samples",
+                     ebw, ebh, f->margin, f->hcfg.xs, f->hcfg.ys, (long long)region,
+                     RY_MAX_REGION_SAMPLES);
+        goto done;
+    }
     f->hcfg.jitter = f->opt.jitter && !ro->no_jitter;
     f->hcfg.frame = f->opt.frame;
     f->hcfg.othreshold = fminf(f->opt.othreshold[0], fminf(f->opt.othreshold[1], f->opt.othreshold[2]));

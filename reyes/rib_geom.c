@@ -552,14 +552,19 @@ int ryi_geom_points_general_polygons(ryi_req *q)
             if ((long long)p->count != (long long)nv * elem)
                 continue; /* finish_mesh reports the count */
             int w = 0;
-            for (int c = 0; c < nv; c++)
+            for (int c = 0; c < nv; c++) {
+                if (!keep[c] && p->s) { /* a dropped loop's strings, before a kept one lands there */
+                    for (int e = 0; e < elem; e++)
+                        free(p->s[c * elem + e]), p->s[c * elem + e] = NULL;
+                    continue;
+                }
                 if (keep[c]) {
                     for (int e = 0; e < elem; e++) {
                         if (p->f)
                             p->f[w * elem + e] = p->f[c * elem + e];
                         else if (p->i)
                             p->i[w * elem + e] = p->i[c * elem + e];
-                        else { /* strings: free the dropped ones */
+                        else { /* strings move; the dropped ones were freed above */
                             char *s = p->s[c * elem + e];
                             p->s[c * elem + e] = NULL;
                             p->s[w * elem + e] = s;
@@ -567,6 +572,7 @@ int ryi_geom_points_general_polygons(ryi_req *q)
                     }
                     w++;
                 }
+            }
             if (p->s)
                 for (int c = w * elem; c < p->count; c++)
                     free(p->s[c]), p->s[c] = NULL;

@@ -380,8 +380,11 @@ static int r_pixel_filter(ryi_req *q)
         return RY_OK;
     if (strlen(name) >= sizeof o->pixel_filter)
         return ryi_req_fail(q, NULL, RY_EINVAL, "filter name \"%.60s\" is too long", name);
-    if (!(w[0] > 0 && w[1] > 0))
-        return ryi_req_fail(q, NULL, RY_EINVAL, "filter widths must be positive, got %g %g",
+    /* a filter wider than 64 pixels reads 64^2 pixels of samples for
+     * each one: no real scene asks for it, and far beyond, the sizes made
+     * from it overflow */
+    if (!(w[0] > 0 && w[1] > 0 && w[0] <= 64 && w[1] <= 64))
+        return ryi_req_fail(q, NULL, RY_EINVAL, "filter widths must be in (0, 64], got %g %g",
                             w[0], w[1]);
     if (ry_pixfilter_parse(name) == RY_PF_UNKNOWN) {
         ry_log_warn(q->log, q->loc.file, q->loc.line, 0,

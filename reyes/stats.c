@@ -5,6 +5,7 @@
 #include <string.h>
 #include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
 
 double ry_now(void)
 {
@@ -79,8 +80,12 @@ void ry_stats_print(const ry_stats *s, FILE *out)
 
 int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path)
 {
+    /* a name of this process's own, beside the final one: a truncated name
+     * could be the final name itself, and two renders writing one stats
+     * file must not share a temporary */
     char tmp[4096];
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid()) >= (int)sizeof tmp)
+        return -1;
     FILE *f = fopen(tmp, "w");
     if (!f)
         return -1;

@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "err.h"
 #include "hider.h"
 #include "pixfilter.h"
 
@@ -522,6 +523,21 @@ static void perturbed_cover(int n)
                                n, X, Y, pix(&S, X, Y)[3], in_pixel[Y][X]);
     tgrid_free(t);
     done(&S);
+}
+
+/* A region whose sample count does not fit an int (1026 x 1026 pixels at
+ * 64 x 64 samples is 4.3e9) is refused, not wrapped around into a small
+ * buffer that the samples then overrun. */
+Test(hider, a_region_too_large_for_its_samples_is_refused)
+{
+    setup S;
+    begin(&S, 64, 64, 1, RY_PF_BOX, 1, 16, 16);
+    S.s = ry_samples_new(&S.cfg);
+    cr_assert_not_null(S.s);
+    cr_assert_eq(ry_samples_begin(S.s, 0, 0, 1026, 1026), RY_ENOMEM);
+    cr_assert_eq(ry_samples_begin(S.s, 0, 0, 65, 64), RY_ENOMEM, "just past 2^24");
+    cr_assert_eq(ry_samples_begin(S.s, 0, 0, 8, 8), 0, "a small one still works");
+    ry_samples_free(S.s);
 }
 
 Test(hider, perturbed_grids_cover_each_sample_once)

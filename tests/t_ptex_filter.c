@@ -495,8 +495,9 @@ Test(ptex_filter, eval_says_which_rows_it_cannot_take)
          "stdin:3: faceid 99999 is not a face of", 1},
         {"box\t0\t0\t0\t1\t0\t0.5\tabc\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
          "stdin:3: v \"abc\" is not a finite number", 0},
+        {"box\t0\t0\t0\t1\t0\t0.5\n", "stdin:3: 7 fields, no \"v\"", 0},
     };
-    for (int k = 0; k < 2; k++) {
+    for (int k = 0; k < 3; k++) {
         char text[1024], *path = malloc(strlen(dir) + 16);
         snprintf(text, sizeof text, "%s%s%s", head, good, cases[k].row);
         sprintf(path, "%s/q%d.tsv", dir, k);

@@ -1521,6 +1521,27 @@ Test(failure, an_unknown_display_compression_is_refused_before_rendering)
     free(dir);
 }
 
+/* A bucket whose samples could not be held (4.3e9 of them here) is
+ * refused before the frame starts, naming the remedy. */
+Test(failure, a_bucket_too_large_for_its_samples_is_refused_before_rendering)
+{
+    char *dir = tu_tmpdir("bigbucket");
+    char *path = put(dir, "s.rib", small_scene);
+    char *out = cat(dir, "o.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "--progress --res 1024x1024 --bucket 1024x1024 --samples 64 -o %s %s",
+                   out, path);
+    cr_assert_eq(rc, 1, "exit status %d: %s", rc, err);
+    cr_assert(strstr(err, "4311760896 samples") && strstr(err, "smaller bucket"), "%s", err);
+    cr_assert_null(strstr(err, "R90000"), "buckets were rendered first: %s", err);
+    cr_assert(!tu_exists(out), "an image was written");
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(out);
+    free(path);
+    free(dir);
+}
+
 Test(failure, an_unwritable_display_fails_cleanly)
 {
     char *dir = tu_tmpdir("nodir");

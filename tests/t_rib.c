@@ -1072,6 +1072,27 @@ Test(rib_mesh, bad_meshes)
     }
 }
 
+/* A dropped hole's facevarying strings are freed, and the kept ones keep
+ * their order: LeakSanitizer (make SAN=1 test) reports the first, the
+ * values the second.  Polygon 0's hole is vertices 4-6 of 10. */
+Test(rib_mesh, holes_drop_their_facevarying_strings)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\n"
+                  "PointsGeneralPolygons [2 1] [4 3 3] [0 1 2 3 0 1 2 4 1 2]\n"
+                  "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 2 2 0]\n"
+                  "  \"facevarying string tag\" [\"s0\" \"s1\" \"s2\" \"s3\" \"s4\" \"s5\" \"s6\" \"s7\" "
+                  "\"s8\" \"s9\"]\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    const ry_param *t = must_find(&mesh(&r, 0)->prims, "tag");
+    cr_assert_eq(t->count, 7);
+    static const char *const want[7] = {"s0", "s1", "s2", "s3", "s7", "s8", "s9"};
+    for (int k = 0; k < 7; k++)
+        cr_expect_str_eq(t->s[k], want[k], "value %d", k);
+    run_free(&r);
+}
+
 Test(rib_mesh, polygons)
 {
     run r = {0};
@@ -1354,6 +1375,10 @@ Test(rib_req, out_of_range_camera_values)
     cr_expect_eq(r.rc, RY_EINVAL);
     cr_expect(strstr(r.err.msg, "t.rib:3:1:") && strstr(r.err.msg, "out of range"), "%s",
               r.err.msg);
+    run_free(&r);
+    read_text(&r, "\nPixelFilter \"box\" 100 1\nWorldBegin\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EINVAL);
+    cr_expect(strstr(r.err.msg, "t.rib:2:1:") && strstr(r.err.msg, "(0, 64]"), "%s", r.err.msg);
     run_free(&r);
     read_text(&r, "Format 64 48 0\nPixelSamples 0 100000\nPixelFilter \"nosuch\" 3 3\n"
                   "WorldBegin\nWorldEnd\n");

@@ -12,6 +12,7 @@
  * usage errors exit 2. */
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -106,6 +107,7 @@ void ptool_usage(const char *fmt, ...)
  * still prints what it read, but exits 1, so a script never takes a
  * damaged file's output for a good one.  One counter for the process. */
 static int damage_warnings;
+static pthread_mutex_t warn_mu = PTHREAD_MUTEX_INITIALIZER; /* bench --threads warns from each */
 
 static void quiet_warn(void *ud, const char *msg)
 {
@@ -113,10 +115,12 @@ static void quiet_warn(void *ud, const char *msg)
     /* commands that open a file twice (premultiplied and not) would say
      * each thing twice, one after the other */
     static char last[1024];
+    pthread_mutex_lock(&warn_mu);
     damage_warnings++;
     if (strncmp(msg, last, sizeof last - 1) != 0)
         fprintf(stderr, "ptex: warning: %s\n", msg);
     snprintf(last, sizeof last, "%s", msg);
+    pthread_mutex_unlock(&warn_mu);
 }
 
 ptx_cache *ptool_cache(int premult)

@@ -152,8 +152,10 @@ int ptool_eval(int argc, char **argv)
             free(copy);
             continue;
         }
-        if (nf < C_R0)
-            ptool_fail("stdin:%ld: %d fields, the header has more", lineno, nf);
+        for (int k = 0; k < C_R0; k++)
+            if (col[k] >= nf)
+                ptool_fail("stdin:%ld: %d fields, no \"%s\" (the header's field %d)", lineno, nf,
+                           colnames[k], col[k] + 1);
         config c;
         int ft = ptx_filter_type_parse(fields[col[C_FILTER]]);
         if (ft < 0)
