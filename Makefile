@@ -62,7 +62,7 @@ REYES_MAIN := reyes/main.c
 REYES_C    := $(filter-out $(REYES_MAIN),$(wildcard reyes/*.c)) $(wildcard shaders/*.c)
 REYES_CXX  := reyes/osd_shim.cpp
 IMG_SHIM   := reyes/imgout_oiio.cpp
-TEST_SRC   := $(wildcard tests/t_*.c) tests/testutil.c tests/json.c
+TEST_SRC   := $(wildcard tests/t_*.c) tests/main.c tests/testutil.c tests/json.c
 BENCH_SRC  := $(wildcard tests/bench/*.c)
 TSAN_SRC   := tests/tsan/tsan_driver.c
 FUZZ_SRC   := $(wildcard tests/fuzz/fuzz_*.c)
@@ -109,7 +109,6 @@ render: all $(DEFAULT_TEX)
 # Tests find the binaries and shaders of this variant through the environment.
 TEST_ENV := REYES_BIN=$(REYES_EXE) PTEX_BIN=$(PTEX_EXE) REYES_SHADER_DIR=$(B)/shaders \
             REYES_BUILD=$(B) ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
-            LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
             UBSAN_OPTIONS=print_stacktrace=1
 ifeq ($(VARIANT),tsan)
 # Criterion cannot start under ThreadSanitizer; a plain driver exercises the
@@ -126,9 +125,14 @@ $(TSAN_EXE): $(B)/obj/tests/tsan/tsan_driver.o $(REYES_LIB) $(PTEX_LIB)
 else
 # Each run starts with an empty $(B)/testtmp (the tests' scratch files),
 # so they do not pile up from run to run; a failed run's stay to be read.
+# A test's process reports a leak (SAN=1) only as it exits, after Criterion
+# has counted the test (tests/main.c), so the run fails on any report.
 test: all $(TEST_EXE) $(IMG_SO)
 	@rm -rf $(B)/testtmp
-	@$(TEST_ENV) $(TEST_EXE) $(TESTFLAGS)
+	@( $(TEST_ENV) $(TEST_EXE) $(TESTFLAGS) 2>&1; echo $$? > $(B)/test.status ) | tee $(B)/test.log
+	@if grep -q "ERROR: LeakSanitizer" $(B)/test.log; then \
+	  echo "make test: memory was leaked (LeakSanitizer's reports above, in $(B)/test.log)" >&2; \
+	  exit 1; fi; exit $$(cat $(B)/test.status)
 endif
 
 bench: all $(BENCH_EXE)

@@ -637,8 +637,10 @@ static char *disp_render(const char *dir, float bound)
              "Display \"%s/d.exr\" \"file\" \"z\"\nDisplay \"+%s/p.exr\" \"file\" \"P\"\n"
              "Display \"+%s/n.exr\" \"file\" \"N\"\n", dir, dir, dir);
     plane_scene(dir, "d.rib", 64, 100, displays, body);
-    if (!tu_exists(path_in(dir, "uv.ptx")))
+    char *uv = path_in(dir, "uv.ptx");
+    if (!tu_exists(uv))
         bake(dir, "d.rib", "uv.ptx", "--pattern uv --res 8 --type float");
+    free(uv);
     char *rib = path_in(dir, "d.rib");
     char *err = reyes(0, "render %s", rib);
     free(rib);
