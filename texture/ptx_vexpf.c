@@ -71,20 +71,38 @@ static inline __m128d expf2_plain(__m128d xd)
 }
 
 #define FMA_ATTR __attribute__((target("avx,fma")))
+#define AVX2_ATTR __attribute__((target("avx2,fma")))
 
-/* glibc's __expf_fma on two lanes: the same steps, fused where it fuses. */
-static inline FMA_ATTR __m128d expf2_fused(__m128d xd)
+/* glibc's __expf_fma: the same steps, fused where it fuses, on a vector of
+ * doubles VD with intrinsics prefixed P (_mm: two lanes, _mm256: four);
+ * SCALE(kd) gives 2^(k/32) for the integers in kd's low bits. */
+#define DEF_EXPF_FUSED(NAME, ATTR, VD, P, SCALE)                                           \
+    static inline ATTR VD NAME(VD xd)                                                      \
+    {                                                                                      \
+        const VD shift = P##_set1_pd(SHIFT), invln2n = P##_set1_pd(INVLN2N);               \
+        VD kd = P##_fmadd_pd(invln2n, xd, shift);                                          \
+        VD s = SCALE(kd);                                                                  \
+        kd = P##_sub_pd(kd, shift);                                                        \
+        VD r = P##_fmsub_pd(invln2n, xd, kd);                                              \
+        VD p = P##_fmadd_pd(r, P##_set1_pd(C0), P##_set1_pd(C1));                          \
+        VD y1 = P##_fmadd_pd(r, P##_set1_pd(C2), P##_set1_pd(1.0));                        \
+        VD y = P##_fmadd_pd(p, P##_mul_pd(r, r), y1);                                      \
+        return P##_mul_pd(y, s);                                                           \
+    }
+
+static inline __m128d scale2_of(__m128d kd) { return scale2(_mm_castpd_si128(kd)); }
+
+/* four lanes: the table read by one gather */
+static inline AVX2_ATTR __m256d scale4_of(__m256d kd)
 {
-    const __m128d shift = _mm_set1_pd(SHIFT), invln2n = _mm_set1_pd(INVLN2N);
-    __m128d kd = _mm_fmadd_pd(invln2n, xd, shift);
-    __m128d s = scale2(_mm_castpd_si128(kd));
-    kd = _mm_sub_pd(kd, shift);
-    __m128d r = _mm_fmsub_pd(invln2n, xd, kd);
-    __m128d p = _mm_fmadd_pd(r, _mm_set1_pd(C0), _mm_set1_pd(C1));
-    __m128d y1 = _mm_fmadd_pd(r, _mm_set1_pd(C2), _mm_set1_pd(1.0));
-    __m128d y = _mm_fmadd_pd(p, _mm_mul_pd(r, r), y1);
-    return _mm_mul_pd(y, s);
+    __m256i ki = _mm256_castpd_si256(kd);
+    __m256i t = _mm256_i64gather_epi64((const long long *)expf_tab,
+                                       _mm256_and_si256(ki, _mm256_set1_epi64x(31)), 8);
+    return _mm256_castsi256_pd(_mm256_add_epi64(t, _mm256_slli_epi64(ki, 47)));
 }
+
+DEF_EXPF_FUSED(expf2_fused, FMA_ATTR, __m128d, _mm, scale2_of)
+DEF_EXPF_FUSED(expf4d_fused, AVX2_ATTR, __m256d, _mm256, scale4_of)
 
 /* The library's branch-free path: |x| below 88, by its test on the top
  * 12 bits.  Beyond, and for NaN and infinities, it takes branches this
@@ -128,26 +146,8 @@ void ptxv_expf4(int form, const float *x, float *out)
 }
 
 /* The fused form is chosen only where AVX2 is (ptxv_expf_form), so eight
- * lanes can go four doubles at a time: the same operations, lane by lane,
- * as expf2_fused, with the table read by one gather. */
-#define AVX2_ATTR __attribute__((target("avx2,fma")))
-
-static inline AVX2_ATTR __m256d expf4d_fused(__m256d xd)
-{
-    const __m256d shift = _mm256_set1_pd(SHIFT), invln2n = _mm256_set1_pd(INVLN2N);
-    __m256d kd = _mm256_fmadd_pd(invln2n, xd, shift);
-    __m256i ki = _mm256_castpd_si256(kd);
-    __m256i t = _mm256_i64gather_epi64((const long long *)expf_tab,
-                                       _mm256_and_si256(ki, _mm256_set1_epi64x(31)), 8);
-    __m256d s = _mm256_castsi256_pd(_mm256_add_epi64(t, _mm256_slli_epi64(ki, 47)));
-    kd = _mm256_sub_pd(kd, shift);
-    __m256d r = _mm256_fmsub_pd(invln2n, xd, kd);
-    __m256d p = _mm256_fmadd_pd(r, _mm256_set1_pd(C0), _mm256_set1_pd(C1));
-    __m256d y1 = _mm256_fmadd_pd(r, _mm256_set1_pd(C2), _mm256_set1_pd(1.0));
-    __m256d y = _mm256_fmadd_pd(p, _mm256_mul_pd(r, r), y1);
-    return _mm256_mul_pd(y, s);
-}
-
+ * lanes can go four doubles at a time (expf4d_fused): the same operations,
+ * lane by lane, as expf2_fused. */
 static AVX2_ATTR void expf8_fused(const float *x, float *out)
 {
     __m128 lo = _mm_loadu_ps(x), hi = _mm_loadu_ps(x + 4);
