@@ -85,6 +85,13 @@ static void header_columns(char **fields, int nf, int col[NCOL], int first, int 
             ptool_fail("%s:%ld: the header has no \"%s\" column", src, lineno, colnames[k]);
 }
 
+/* One lookup: a row of a query file, or one the benchmark makes. */
+typedef struct query {
+    int face;
+    float u, v, uw1, vw1, uw2, vw2, width, blur;
+    int first, nchan;
+} query;
+
 /* A number of a TSV field, or a failure naming the place. */
 static float tsv_float(const char *f, const char *src, long lineno, const char *col)
 {
@@ -93,6 +100,31 @@ static float tsv_float(const char *f, const char *src, long lineno, const char *
     if (end == f || *end || !isfinite(v))
         ptool_fail("%s:%ld: %s \"%s\" is not a finite number", src, lineno, col, f);
     return v;
+}
+
+/* The lookup a TSV row gives (columns faceid to nchan), its numbers
+ * checked: a field that is not a number, or a face or channel that is not
+ * a whole number, ends the run at its line.  Whether the face exists is
+ * the caller's to judge (eval writes nan, bench refuses). */
+static void row_lookup(char **fields, int nf, const int col[NCOL], const char *src, long lineno,
+                       query *q)
+{
+    for (int k = C_FACE; k <= C_NCHAN; k++)
+        if (col[k] >= nf)
+            ptool_fail("%s:%ld: %d fields, no \"%s\"", src, lineno, nf, colnames[k]);
+    float v[C_NCHAN - C_FACE + 1];
+    for (int k = C_FACE; k <= C_NCHAN; k++)
+        v[k - C_FACE] = tsv_float(fields[col[k]], src, lineno, colnames[k]);
+    float face = v[0], first = v[C_FIRST - C_FACE], nchan = v[C_NCHAN - C_FACE];
+    if (face != floorf(face) || fabsf(face) > 1e9f || first != floorf(first) || first < 0 ||
+        first > 255 || nchan != floorf(nchan) || nchan < 0 || nchan > 1e9f)
+        ptool_fail("%s:%ld: faceid %s, firstchan %s, nchan %s: want whole numbers, firstchan "
+                   "0-255", src, lineno, fields[col[C_FACE]], fields[col[C_FIRST]],
+                   fields[col[C_NCHAN]]);
+    /* channels past the texture's are allowed: the filter leaves them
+     * unwritten, as the reference files record */
+    *q = (query){(int)face, v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], (int)first,
+                 nchan > 4 ? 4 : (int)nchan};
 }
 
 int ptool_eval(int argc, char **argv)
@@ -179,29 +211,23 @@ int ptool_eval(int argc, char **argv)
         float r[PTX_MAX_TOOL_CHANNELS];
         for (int k = 0; k < PTX_MAX_TOOL_CHANNELS; k++)
             r[k] = NAN;
-        /* a field that is not a number stops here, at its line; a lookup
-         * the filter cannot make (a face the file does not have) is
-         * written as the library leaves it, nan, and said */
-        float x[C_BLUR - C_FACE + 1];
-        for (int k = C_FACE; k <= C_BLUR; k++)
-            x[k - C_FACE] = tsv_float(fields[col[k]], "stdin", lineno, colnames[k]);
-        int first = (int)tsv_float(fields[col[C_FIRST]], "stdin", lineno, "firstchan");
-        int nchan = (int)tsv_float(fields[col[C_NCHAN]], "stdin", lineno, "nchan");
-        if (nchan > 4)
-            nchan = 4;
-        int face = (int)x[0];
-        if (x[0] != (float)face || face < 0 || face >= ptx_texture_info(tex[0])->nfaces) {
+        /* a lookup the filter cannot make (a face the file does not have)
+         * is written as the library leaves it, nan, and said */
+        query q;
+        row_lookup(fields, nf, col, "stdin", lineno, &q);
+        if (q.face < 0 || q.face >= ptx_texture_info(tex[0])->nfaces) {
             if (bad_rows++ < 10)
                 fprintf(stderr, "ptex: stdin:%ld: faceid %s is not a face of %s (it has %d); "
                         "the row's values are nan\n", lineno, fields[col[C_FACE]], file,
                         ptx_texture_info(tex[0])->nfaces);
         } else {
-            ptx_filter_eval(f, r, first, nchan, face, x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8]);
+            ptx_filter_eval(f, r, q.first, q.nchan, q.face, q.u, q.v, q.uw1, q.vw1, q.uw2, q.vw2,
+                            q.width, q.blur);
         }
         for (int j = 0; j < ncols && j < nf; j++)
             printf("%s%s", j ? "\t" : "", fields[j]);
         for (int k = 0; k < 4; k++) {
-            if (k < nchan)
+            if (k < q.nchan)
                 printf("\t%.9g", r[k]);
             else
                 printf("\t");
@@ -225,12 +251,6 @@ int ptool_eval(int argc, char **argv)
 }
 
 /* --- random queries -------------------------------------------------------------- */
-
-typedef struct query {
-    int face;
-    float u, v, uw1, vw1, uw2, vw2, width, blur;
-    int first, nchan;
-} query;
 
 /* xorshift64*: deterministic per seed. */
 static uint64_t rnd_next(uint64_t *s)
@@ -489,9 +509,6 @@ static query *tsv_queries(const char *path, ptx_texture *t, long *n)
             have_header = 1;
             continue;
         }
-        for (int k = C_FACE; k <= C_NCHAN; k++)
-            if (col[k] >= nf)
-                ptool_fail("%s:%ld: %d fields, no \"%s\"", path, lineno, nf, colnames[k]);
         if (nq == cap) {
             cap = cap ? 2 * cap : 1024;
             qs = realloc(qs, (size_t)cap * sizeof *qs);
@@ -499,21 +516,10 @@ static query *tsv_queries(const char *path, ptx_texture *t, long *n)
                 ptool_fail("%s: out of memory", path);
         }
         query *q = &qs[nq++];
-        float v[C_BLUR - C_FACE + 1];
-        for (int k = C_FACE; k <= C_BLUR; k++)
-            v[k - C_FACE] = tsv_float(fields[col[k]], path, lineno, colnames[k]);
-        float first = tsv_float(fields[col[C_FIRST]], path, lineno, "firstchan");
-        float nchan = tsv_float(fields[col[C_NCHAN]], path, lineno, "nchan");
-        if (v[0] != (int)v[0] || v[0] < 0 || v[0] >= (float)in->nfaces)
+        row_lookup(fields, nf, col, path, lineno, q);
+        if (q->face < 0 || q->face >= in->nfaces)
             ptool_fail("%s:%ld: faceid %s is not a face of the texture (it has %d)", path, lineno,
                        fields[col[C_FACE]], in->nfaces);
-        /* channels past the texture's are allowed: the filter leaves them
-         * unwritten, as the reference files record */
-        if (first != (int)first || first < 0 || first > 255 || nchan != (int)nchan || nchan < 0)
-            ptool_fail("%s:%ld: firstchan %s, nchan %s: want whole numbers, firstchan 0-255",
-                       path, lineno, fields[col[C_FIRST]], fields[col[C_NCHAN]]);
-        *q = (query){(int)v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], (int)first,
-                     nchan > 4 ? 4 : (int)nchan};
     }
     free(line);
     fclose(fp);
