@@ -69,6 +69,10 @@ static const char help_text[] =
     "                          lines otherwise)\n"
     "    --stats               print render statistics after each frame\n"
     "    --stats-json FILE     write statistics as JSON ('#' = frame number)\n"
+    "    --strict              a texture that cannot be opened or is damaged, or\n"
+    "                          a shader that cannot be found or initialised, is\n"
+    "                          an error that stops the frame (no image, exit 1)\n"
+    "                          instead of a warning (see TEXTURES)\n"
     "    --no-jitter           sample at stratum centres (debugging)\n"
     "    --no-occlusion        hide every grid, even those wholly behind nearer\n"
     "                          opaque surfaces (same image, slower; debugging)\n"
@@ -95,7 +99,11 @@ static const char help_text[] =
     "    \"missingcolor\" (magenta for the ptex shaders) and the render goes\n"
     "    on, so the frame shows where.  A face whose data is damaged reads\n"
     "    as zeros, with one warning.  The exit status stays 0, so read the\n"
-    "    warnings before trusting such a frame (-q hides them).\n"
+    "    warnings before trusting such a frame (-q hides them), or render\n"
+    "    with --strict: each of these, and an unknown shader (otherwise the\n"
+    "    default surface, with a warning), then stops the frame with an\n"
+    "    error naming the file and the request's place, writes no image for\n"
+    "    it and makes the exit status 1.\n"
     "\n"
     "IMAGES\n"
     "    Each Display is written when its frame is done, to NAME.tmp-PID.EXT\n"
@@ -461,6 +469,8 @@ static int cmd_render(int argc, char **argv)
             c.stats_json = argv[++i];
         } else if (!strcmp(a, "--no-jitter")) {
             c.ro.no_jitter = 1;
+        } else if (!strcmp(a, "--strict")) {
+            c.ro.strict = 1;
         } else if (!strcmp(a, "--no-occlusion")) {
             c.ro.no_occlusion = 1;
         } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {

@@ -613,7 +613,8 @@ static int make_grid(worker *w, gnode *n)
         char msg[256];
         snprintf(msg, sizeof msg, "cannot dice and shade face %d of object %d (%s)", n->key.face,
                  n->key.obj, rc == RY_ENOMEM ? "out of memory" : "evaluation failed");
-        fail(f, rc, msg);
+        /* a shader's own error (--strict) says what and where */
+        fail(f, rc, w->ctx.err.code ? w->ctx.err.msg : msg);
         return 0;
     }
     pthread_mutex_lock(mu);
@@ -986,6 +987,10 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
             o->vars |= need[f->fb.slot[s].source];
         }
     }
+    /* --strict: a shader that could not be bound (or a texture its init
+     * opened) stops the frame before it renders */
+    if (ctx->err.code)
+        return ry_errf(err, ctx->err.code, "%s", ctx->err.msg);
     return 0;
 }
 
@@ -1199,6 +1204,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     f->sframe.texture_path = tpath;
     f->sframe.log = env->log;
     f->sframe.shaders = env->shaders;
+    f->sframe.strict = ro->strict;
     ry_shade_ctx setup_ctx;
     ry_shade_ctx_init(&setup_ctx, &f->sframe);
     rc = setup_objects(f, &setup_ctx, spath, err);

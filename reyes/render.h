@@ -29,6 +29,8 @@ typedef struct ry_render_opts {
     int progress;
     int no_jitter;          /* debug: sample at stratum centres */
     int no_occlusion;       /* debug: hide grids that lie behind nearer opaque hits too */
+    int strict;             /* textures that cannot be used and shaders that cannot be
+                             * bound are errors, not warnings (ry_shade_frame.strict) */
 } ry_render_opts;
 
 typedef struct ry_render_env {

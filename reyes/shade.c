@@ -214,6 +214,23 @@ int ry_shade_space(ry_shade_ctx *ctx, const ry_shader_inst *inst, const char *sp
     return 0;
 }
 
+void ry_shade_fail(ry_shade_ctx *ctx, int code, const char *file, int line, const char *fmt, ...)
+{
+    if (ctx->err.code)
+        return; /* the first one stops the frame; later ones add nothing */
+    char *m = ctx->err.msg;
+    size_t n = sizeof ctx->err.msg;
+    int k = file ? (line > 0 ? snprintf(m, n, "%s:%d: ", file, line) : snprintf(m, n, "%s: ", file))
+                 : 0;
+    if (k < 0 || (size_t)k >= n)
+        k = 0;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(m + k, n - (size_t)k, fmt, ap);
+    va_end(ap);
+    ctx->err.code = code;
+}
+
 void ry_shade_warn_once(ry_shade_ctx *ctx, const char *key, const char *fmt, ...)
 {
     char msg[1024];
@@ -253,7 +270,7 @@ int ry_shade_run(ry_shade_ctx *ctx, const ry_shade_object *obj, const ry_shader_
     inst->cls->shade(inst, ctx, g);
     ctx->current = NULL;
     scratch_reset(ctx);
-    return 0;
+    return ctx->err.code;
 }
 
 /* --- binding --------------------------------------------------------------- */
@@ -310,6 +327,12 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
     const ry_shader_class *cls = ry_shader_lib_find(f->shaders, ref->name, shader_path);
     if (!cls) {
         snprintf(key, sizeof key, "noshader:%s", ref->name);
+        if (f->strict) {
+            ry_shade_fail(ctx, RY_EINVAL, file, line, "unknown %s shader \"%s\" (not built in, "
+                          "no %s.so on the shader path; an error with --strict)", kind_name(kind),
+                          ref->name, ref->name);
+            return RY_EINVAL;
+        }
         ry_log_warn_once(f->log, key, file, line, 0,
                          "unknown %s shader \"%s\" (not built in, no %s.so on the shader path); "
                          "using the default", kind_name(kind), ref->name, ref->name);
@@ -317,6 +340,12 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
     }
     if (cls->kind != kind) {
         snprintf(key, sizeof key, "kind:%s", ref->name);
+        if (f->strict) {
+            ry_shade_fail(ctx, RY_EINVAL, file, line, "shader \"%s\" is a %s shader, not a %s "
+                          "shader (an error with --strict)", ref->name, kind_name(cls->kind),
+                          kind_name(kind));
+            return RY_EINVAL;
+        }
         ry_log_warn_once(f->log, key, file, line, 0,
                          "shader \"%s\" is a %s shader, not a %s shader; using the default",
                          ref->name, kind_name(cls->kind), kind_name(kind));
@@ -364,8 +393,13 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
         ctx->current = NULL;
         if (rc != 0) {
             snprintf(key, sizeof key, "init:%s", ref->name);
-            ry_log_warn_once(f->log, key, file, line, 0,
-                             "shader \"%s\" failed to initialise; using the default", ref->name);
+            if (f->strict)
+                ry_shade_fail(ctx, RY_EINVAL, file, line, "shader \"%s\" failed to initialise (an "
+                              "error with --strict)", ref->name);
+            else
+                ry_log_warn_once(f->log, key, file, line, 0,
+                                 "shader \"%s\" failed to initialise; using the default",
+                                 ref->name);
             free(val);
             free(inst);
             return RY_EINVAL;

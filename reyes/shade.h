@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 
+#include "err.h"
 #include "grid.h"
 #include "log.h"
 #include "scene.h"
@@ -27,6 +28,10 @@ typedef struct ry_shade_frame {
     const char *texture_path;   /* search path for texture files, may be NULL */
     ry_log *log;
     struct ry_shader_lib *shaders;
+    /* reyes --strict: a texture that cannot be opened or is damaged, and a
+     * shader that cannot be bound, stop the frame (ry_shade_fail) instead
+     * of warning and rendering with the missing colour or the default */
+    int strict;
 } ry_shade_frame;
 
 /* What the renderer knows about one object while shading it. */
@@ -53,7 +58,16 @@ struct ry_shade_ctx {
     /* where a light shader writes */
     ry_vec3 *out_L, *out_Cl;
     int out_ambient;
+    /* the first problem --strict made an error (ry_shade_fail); err.code
+     * is 0 until then */
+    ry_err err;
 };
+
+/* Records the context's first error, placed at file:line (file may be
+ * NULL): ry_shade_run and ry_shader_bind then return err.code, and the
+ * caller stops the frame with err.msg. */
+void ry_shade_fail(ry_shade_ctx *ctx, int code, const char *file, int line, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
 
 void ry_shade_ctx_init(ry_shade_ctx *ctx, const ry_shade_frame *frame);
 void ry_shade_ctx_release(ry_shade_ctx *ctx);
@@ -72,7 +86,8 @@ const ry_shader_class *ry_shader_lib_find(ry_shader_lib *lib, const char *name, 
 
 /* Binds a shader reference to a class and resolves its parameter values.
  * On an unknown name, a kind mismatch or a failed init it warns once and
- * returns RY_EINVAL; the caller then uses its default.  shader_to_camera
+ * returns RY_EINVAL; the caller then uses its default.  With the frame's
+ * strict set it records the problem with ry_shade_fail instead.  shader_to_camera
  * is the transform in force at the request. */
 int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind kind,
                    const ry_mat4 *shader_to_camera, const char *shader_path,
@@ -81,8 +96,8 @@ void ry_shader_inst_free(ry_shader_inst *inst);
 
 /* Runs a surface or displacement shader over the grid of an object; a NULL
  * inst runs the default surface (a binding that failed has warned already).
- * Returns 0, or RY_ENOMEM when scratch memory ran out (the grid is then
- * dropped). */
+ * Returns 0, RY_ENOMEM when scratch memory ran out (the grid is then
+ * dropped), or the code of an error ry_shade_fail recorded (--strict). */
 int ry_shade_run(ry_shade_ctx *ctx, const ry_shade_object *obj, const ry_shader_inst *inst,
                  ry_grid *g);
 

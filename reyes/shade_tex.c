@@ -128,8 +128,12 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
     snprintf(key, sizeof key, "texture:%s", file);
     ry_srcloc at = binding_place(ctx);
     if (!f->textures) {
-        ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": no texture cache; "
-                         "using the missing colour", file);
+        if (f->strict)
+            ry_shade_fail(ctx, RY_EIO, at.file, at.line, "texture \"%s\": no texture cache (an "
+                          "error with --strict)", file);
+        else
+            ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": no texture "
+                             "cache; using the missing colour", file);
         return s;
     }
     int by_base;
@@ -141,16 +145,37 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
         ry_log_warn_once(f->log, bkey, at.file, at.line, 0, "texture \"%s\" is not on the texture "
                          "path; using %s, found by its file name", file, path);
     if (!path || ptx_cache_get(f->textures, path, &s->tex, &err) != 0) {
-        ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": %s; using the missing "
-                         "colour", file, path ? err.msg : "out of memory");
+        if (f->strict)
+            ry_shade_fail(ctx, path ? RY_EIO : RY_ENOMEM, at.file, at.line, "texture \"%s\": %s "
+                          "(an error with --strict)", file, path ? err.msg : "out of memory");
+        else
+            ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": %s; using the "
+                             "missing colour", file, path ? err.msg : "out of memory");
         s->tex = NULL;
     } else if (ptx_filter_new(s->tex, o, PTX_IMPL_FAST, &s->filter, &err) != 0) {
-        ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": %s", file, err.msg);
+        if (f->strict)
+            ry_shade_fail(ctx, RY_EINVAL, at.file, at.line, "texture \"%s\": %s (an error with "
+                          "--strict)", file, err.msg);
+        else
+            ry_log_warn_once(f->log, key, at.file, at.line, 0, "texture \"%s\": %s", file,
+                             err.msg);
         ptx_texture_release(s->tex);
         s->tex = NULL;
     }
     free(path);
     return s;
+}
+
+/* With --strict, a texture the cache has read around damage in (a face
+ * read as zeros, say; the cache has warned) stops the frame.  Checked
+ * after each grid's lookups: the damage may be in a face only now read. */
+static void strict_damage_check(ry_shade_ctx *ctx, const ry_texslot *s)
+{
+    if (!ctx->frame->strict || ctx->err.code || !ptx_texture_damage(s->tex))
+        return;
+    ry_srcloc at = binding_place(ctx);
+    ry_shade_fail(ctx, RY_EIO, at.file, at.line, "texture \"%s\" is damaged (see the warning "
+                  "above; an error with --strict)", s->name);
 }
 
 static void fill_missing(const ry_grid *g, const ry_ptex_lookup *lk, int from, float *out)
@@ -242,6 +267,7 @@ int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const r
         got = ptx_filter_grid(s->filter, &q, out);
     }
     ctx->texture_lookups += g->npts;
+    strict_damage_check(ctx, s);
     if (got < nchan) {
         /* channels past the file's: the missing colour, laid out per point */
         float *tmp = ry_shade_scratch(ctx, (size_t)g->npts * got * sizeof(float));

@@ -375,6 +375,10 @@ static outcome exercise(const char *path, const char *label, int premult)
     cr_assert_leq(w.adjacent, 1, "%s: bad neighbours said %d times", label, w.adjacent);
     cr_assert_leq(w.n - w.meta - w.adjacent, in->nfaces, "%s: %d warnings for %d faces", label,
                   w.n, in->nfaces);
+    /* every warning here is one piece of damage, which the texture counts
+     * for callers that refuse damaged data (reyes --strict) */
+    cr_assert_eq(ptx_texture_damage(t), w.n, "%s: ptx_texture_damage says %d, %d warnings", label,
+                 ptx_texture_damage(t), w.n);
     oc.warnings = w.n;
     if (w.oom)
         snprintf(oc.msg, sizeof oc.msg, "out of memory: %s", w.first);

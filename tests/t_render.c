@@ -1670,7 +1670,8 @@ Test(cli, help_is_a_manual_page)
             "NAME", "SYNOPSIS", "DESCRIPTION", "OPTIONS", "EXIT STATUS", "EXAMPLES",
             "reyes render [options] FILE.rib", "-o, --output", "--res WxH", "--crop X0 X1 Y0 Y1",
             "--threads N", "--samples N", "--shading-rate R", "--bucket WxH", "--progress",
-            "--stats ", "--stats-json FILE", "-q, --quiet", "-v, --verbose", "-h, --help"};
+            "--stats ", "--stats-json FILE", "--strict", "-q, --quiet", "-v, --verbose",
+            "-h, --help"};
         for (size_t i = 0; i < sizeof need / sizeof *need; i++)
             cr_assert_not_null(strstr(out, need[i]), "%s: \"%s\" missing from the help", forms[k],
                                need[i]);

@@ -16,6 +16,7 @@
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -773,6 +774,136 @@ Test(shaders, missing_shader_is_one_warning_and_the_default_surface)
     free(m.p);
     free(rib);
     free(out);
+    free(d);
+}
+
+/* --- --strict ---------------------------------------------------------------------------- */
+
+/* The 1-based line of the first line of file `path` that holds `needle`. */
+static int line_of(const char *path, const char *needle)
+{
+    char *t = tu_read_file(path, NULL);
+    cr_assert_not_null(t, "cannot read %s", path);
+    const char *at = strstr(t, needle);
+    cr_assert_not_null(at, "%s: no \"%s\"", path, needle);
+    int line = 1;
+    for (const char *q = t; q < at; q++)
+        line += *q == '\n';
+    free(t);
+    return line;
+}
+
+/* A strict render that must fail: exit status 1, the message naming
+ * `place` and `what`, and neither the image (strict.exr) nor a temporary
+ * of it (strict.tmp-PID.exr) left in the directory. */
+static void expect_strict_failure(const char *dir, const char *rib, const char *place,
+                                  const char *what)
+{
+    char *out = path_in(dir, "strict.exr");
+    char *err = NULL;
+    int rc = tu_run(NULL, &err, "%s render --strict -o %s %s", tu_bin("reyes"), out, rib);
+    cr_assert_eq(rc, 1, "--strict exit %d, want 1:\n%s", rc, err);
+    cr_assert_not_null(strstr(err, place), "the error does not name %s:\n%s", place, err);
+    cr_assert_not_null(strstr(err, what), "the error does not say \"%s\":\n%s", what, err);
+    cr_assert_not_null(strstr(err, "--strict"), "the error does not name --strict:\n%s", err);
+    cr_assert(!tu_exists(out), "--strict left %s", out);
+    tu_list l = {0};
+    tu_find_files(dir, ".exr", &l);
+    for (int i = 0; i < l.n; i++) {
+        const char *base = strrchr(l.v[i], '/');
+        cr_assert(!strstr(base ? base + 1 : l.v[i], "strict"), "--strict left %s", l.v[i]);
+    }
+    tu_list_free(&l);
+    free(err);
+    free(out);
+}
+
+Test(shaders, strict_makes_a_missing_texture_an_error_that_writes_no_image)
+{
+    /* Without --strict the frame renders (the missing colour, exit 0), as
+     * the manual says; with it the same scene is an error at the Surface
+     * request that named the texture. */
+    char *d = tu_tmpdir("sh_strict_tex");
+    plane_scene(d, "p.rib", 32, 16, "",
+                "Surface \"ptexcolor\" \"string mapname\" [\"nosuch.ptx\"]");
+    char *rib = path_in(d, "p.rib"), *out = path_in(d, "plain.exr");
+    char *err = reyes(0, "render -o %s %s", out, rib);
+    cr_assert_not_null(strstr(err, "nosuch.ptx"), "no warning about the texture:\n%s", err);
+    cr_assert(tu_exists(out), "the render without --strict wrote no image");
+    char place[1100];
+    snprintf(place, sizeof place, "%s:%d:", rib, line_of(rib, "Surface"));
+    expect_strict_failure(d, rib, place, "texture \"nosuch.ptx\"");
+    free(err);
+    free(rib);
+    free(out);
+    free(d);
+}
+
+/* XORs the first bytes of the file's first level-0 face block (format
+ * section 5: 64 header bytes, the extended header, the zipped face info
+ * and constant data, the level info, then level 0: its zipped face data
+ * headers, then the blocks), so that block no longer inflates. */
+static void damage_first_face(const char *path)
+{
+    size_t n;
+    unsigned char *b = (unsigned char *)tu_read_file(path, &n);
+    cr_assert(b && n > 100, "cannot read %s", path);
+#define G32(p) ((uint32_t)(p)[0] | (uint32_t)(p)[1] << 8 | (uint32_t)(p)[2] << 16 | (uint32_t)(p)[3] << 24)
+    size_t li = 64 + G32(b + 28) + G32(b + 32) + G32(b + 36);
+    size_t ld = li + G32(b + 40);
+    size_t block = ld + G32(b + li + 8); /* past level 0's face data headers */
+#undef G32
+    cr_assert_lt(block + 16, n, "%s: level 0 past the end", path);
+    for (int k = 0; k < 16; k++)
+        b[block + k] ^= 0x5a;
+    cr_assert_eq(tu_write_file(path, b, n), 0);
+    free(b);
+}
+
+Test(shaders, strict_makes_damaged_texture_data_an_error_and_passes_a_sound_file)
+{
+    /* micropolygons of a pixel, 32 a side: the filter reads the face's
+     * 16 x 16 level 0, the one damaged below */
+    char *d = tu_tmpdir("sh_strict_damage");
+    plane_scene(d, "p.rib", 32, 1, "",
+                "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"]");
+    bake(d, "p.rib", "c.ptx", "--pattern checker --res 16");
+    char *rib = path_in(d, "p.rib"), *out = path_in(d, "sound.exr");
+    /* a sound file: --strict changes nothing, the image is the plain one's */
+    char *err = reyes(0, "render --strict -o %s %s", out, rib);
+    cr_assert(tu_exists(out), "--strict refused a sound texture:\n%s", err);
+    free(err);
+    char *ptx = path_in(d, "c.ptx");
+    damage_first_face(ptx);
+    /* the damage is read: without --strict, a warning and zeros, exit 0 */
+    err = reyes(0, "render -o %s %s", out, rib);
+    cr_assert_not_null(strstr(err, "filled with zeros"), "the damage is not read:\n%s", err);
+    free(err);
+    char place[1100];
+    snprintf(place, sizeof place, "%s:%d:", rib, line_of(rib, "Surface"));
+    expect_strict_failure(d, rib, place, "texture \"c.ptx\" is damaged");
+    free(ptx);
+    free(rib);
+    free(out);
+    free(d);
+}
+
+Test(shaders, strict_makes_an_unknown_or_wrong_kind_shader_an_error)
+{
+    char *d = tu_tmpdir("sh_strict_shader");
+    static const char *body[] = {"Surface \"nosuchshader\"", "Displacement \"nosuchdisp\"",
+                                 "Surface \"pointlight\""};
+    static const char *what[] = {"unknown surface shader \"nosuchshader\"",
+                                 "unknown displacement shader \"nosuchdisp\"",
+                                 "shader \"pointlight\" is a light shader, not a surface shader"};
+    for (int k = 0; k < 3; k++) {
+        plane_scene(d, "p.rib", 32, 16, "", body[k]);
+        char *rib = path_in(d, "p.rib");
+        char place[1100];
+        snprintf(place, sizeof place, "%s:%d:", rib, line_of(rib, body[k]));
+        expect_strict_failure(d, rib, place, what[k]);
+        free(rib);
+    }
     free(d);
 }
 

@@ -140,6 +140,12 @@ void ptx_texture_release(ptx_texture *t);
 
 const ptx_info *ptx_texture_info(const ptx_texture *t);
 const char *ptx_texture_path(const ptx_texture *t);
+/* How much damage the cache has read around in this texture so far: each
+ * face read as zeros, a face table naming neighbours that do not exist,
+ * damaged metadata, counting 1 each (each was said once through the
+ * cache's warn callback).  0 for a sound file; lets a caller that must not
+ * use damaged data (reyes --strict) refuse it. */
+int ptx_texture_damage(const ptx_texture *t);
 /* NULL when faceid is out of range. */
 const ptx_faceinfo *ptx_texture_face(const ptx_texture *t, int faceid);
 /* The face's constant (or average) value in the native type, premultiplied

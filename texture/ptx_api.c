@@ -30,9 +30,16 @@ int ptx_meta_count(ptx_texture *t)
     int first = !t->meta_warned;
     t->meta_warned = 1;
     pthread_mutex_unlock(&t->meta_mu);
-    if (first)
+    if (first) {
+        atomic_fetch_add(&t->damage, 1);
         ptxi_warn(t->cache, "%s (its metadata is ignored)", e.msg);
+    }
     return 0;
+}
+
+int ptx_texture_damage(const ptx_texture *t)
+{
+    return atomic_load(&((ptx_texture *)t)->damage);
 }
 
 static const int meta_esize[] = {1, 1, 2, 4, 4, 8};

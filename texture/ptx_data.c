@@ -28,8 +28,10 @@ static const ptxi_fdata *zero_face(ptx_texture *t, int faceid, int ulog2, int vl
 
 static void report(ptx_texture *t, int faceid, const ptx_err *e)
 {
-    if (atomic_exchange(&t->warned[faceid], 1) == 0)
+    if (atomic_exchange(&t->warned[faceid], 1) == 0) {
+        atomic_fetch_add(&t->damage, 1);
         ptxi_warn(t->cache, "%s (face %d is filled with zeros)", e->msg, faceid);
+    }
 }
 
 /* Reduces src (one resolution step larger) to (ulog2, vlog2). */

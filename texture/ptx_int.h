@@ -169,6 +169,9 @@ struct ptx_texture {
      * they reach the entry with one cache miss instead of two. */
     _Atomic(ptxi_fdata *) *native;
     atomic_uchar *warned;      /* per face: damage reported */
+    /* damage reported so far (a face read as zeros, neighbours that do not
+     * exist, damaged metadata): ptx_texture_damage */
+    atomic_int damage;
 };
 
 /* --- cache internals ---------------------------------------------------------------- */

@@ -49,10 +49,12 @@ static int check_face(ptx_texture *t, int id, ptx_faceinfo *f, ptx_err *err)
     for (int k = 0; k < 4; k++)
         if (f->adjfaces[k] < -1 || f->adjfaces[k] >= t->info.nfaces) {
             /* a neighbour that does not exist: a border, said once a file */
-            if (t->bad_adjacent++ == 0)
+            if (t->bad_adjacent++ == 0) {
+                atomic_fetch_add(&t->damage, 1);
                 ptxi_warn(t->cache, "%s: face %d's neighbour across edge %d is face %d, which "
                           "does not exist (the file has %d); such edges are read as borders",
                           t->path, id, k, (int)f->adjfaces[k], t->info.nfaces);
+            }
             f->adjfaces[k] = -1;
         }
     if (t->info.meshtype == PTX_MESH_TRIANGLE)
