@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "pixfilter.h"
 #include "rib_int.h"
@@ -451,6 +452,20 @@ static int r_display(ryi_req *q)
     if (!o) {
         ry_paramlist_free(&pl);
         return RY_OK;
+    }
+    /* Maya's exports name "it" (PRMan's viewer), others "framebuffer" or
+     * a device of their own; here every Display is an image file */
+    static const char *const written[] = {"file", "tiff", "openexr", "exr", "png"};
+    int known = 0;
+    for (size_t k = 0; k < sizeof written / sizeof *written; k++)
+        known |= strcasecmp(type, written[k]) == 0;
+    if (!known) {
+        char detail[160];
+        snprintf(detail, sizeof detail, "type:%.100s", type);
+        ryi_req_warn_once(q, detail, "Display type \"%s\" is not one this renderer has (it "
+                          "writes image files: \"file\", \"tiff\", \"openexr\", \"png\"); the "
+                          "image is written as a file, its format chosen by the name's extension",
+                          type);
     }
     int extra = name[0] == '+';
     if (!extra) { /* a Display without '+' replaces the whole list */

@@ -179,8 +179,11 @@ Test(rib_legacy, bordermodes)
         run r = {0};
         read_file(&r, tu_shared(rel));
         assert_ok(&r);
-        /* Nothing in these files is outside what the reader implements. */
-        cr_expect_eq(r.warnings, 0, "%s", r.log);
+        /* Nothing in these files is outside what the reader implements
+         * but line 4's Display type "it", PRMan's viewer: a file here. */
+        cr_expect_eq(r.warnings, 1, "%s", r.log);
+        cr_expect(strstr(r.log, ".rib:4: warning: Display type \"it\" is not one this renderer "
+                                "has"), "%s", r.log);
         cr_assert_eq(r.n, 1);
         const ry_options *o = &r.s[0]->opt;
         cr_expect_eq(o->frame, 1);                        /* FrameBegin 1 */
@@ -475,6 +478,27 @@ Test(rib_legacy, triangle)
     /* The last point, "-0.001346 0.56985098 0". */
     cr_expect_float_eq(m->P[27], -0.001346f, 1e-7);
     cr_expect_float_eq(m->P[28], 0.56985098f, 1e-7);
+    run_free(&r);
+}
+
+Test(rib, display_types_other_than_files_are_one_warning_each)
+{
+    /* "it" twice (a '+' display too) and "framebuffer": one warning per
+     * type at its first line; the file types, in any case, none */
+    run r = {0};
+    read_text(&r, "Display \"a.tif\" \"it\" \"rgba\"\n"
+                  "Display \"+b.tif\" \"it\" \"z\"\n"
+                  "Display \"+c.tif\" \"framebuffer\" \"rgb\"\n"
+                  "Display \"+d.tif\" \"TIFF\" \"rgb\"\n"
+                  "Display \"+e.exr\" \"openexr\" \"rgb\"\n"
+                  "Display \"+f.png\" \"file\" \"rgb\"\n"
+                  "WorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.warnings, 2, "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:1: warning: Display type \"it\""), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:3: warning: Display type \"framebuffer\""), "%s", r.log);
+    cr_assert_eq(r.n, 1);
+    cr_expect_eq(r.s[0]->opt.ndisplays, 6, "the displays are all kept");
     run_free(&r);
 }
 
