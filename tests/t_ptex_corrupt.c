@@ -1134,6 +1134,14 @@ Test(ptex_corrupt, the_ptex_tool_exits_1_on_damage_it_reads_around, .timeout = 6
             cr_assert(at && strstr(at, cases[k].says), "%s: \"%s\" after the path not in: %s",
                       cases[k].name, cases[k].says, err);
             cr_assert_not_null(strstr(err, "the file is damaged"), "%s: %s", cases[k].name, err);
+            /* "(N warnings above)" counts the lines printed above it */
+            int printed = 0;
+            for (const char *p = err; (p = strstr(p, "ptex: warning: ")); p++)
+                printed++;
+            char says[64];
+            snprintf(says, sizeof says, "(%d warning%s above)", printed, printed > 1 ? "s" : "");
+            cr_assert_not_null(strstr(err, says), "%s: no \"%s\" in: %s", cases[k].name, says,
+                               err);
         }
         free(out);
         free(err);

@@ -479,8 +479,8 @@ Test(ptex_filter, reference_rows_cli)
     tu_list_free(&files);
 }
 
-/* `ptex eval` on rows it cannot take: a field that is not a number stops
- * it at that line; a face the file does not have is written as the
+/* `ptex eval` on rows it cannot take: a field that is not a number (or a
+ * switch that is not 0 or 1) stops it at that line; a face the file does not have is written as the
  * library leaves the result (nan) but said, and the exit status is 1. */
 Test(ptex_filter, eval_says_which_rows_it_cannot_take)
 {
@@ -496,8 +496,17 @@ Test(ptex_filter, eval_says_which_rows_it_cannot_take)
         {"box\t0\t0\t0\t1\t0\t0.5\tabc\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
          "stdin:3: v \"abc\" is not a finite number", 0},
         {"box\t0\t0\t0\t1\t0\t0.5\n", "stdin:3: 7 fields, no \"v\"", 0},
+        /* the configuration's columns too: not read as 0 */
+        {"box\tabc\t0\t0\t1\t0\t0.5\t0.5\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
+         "stdin:3: sharpness \"abc\" is not a finite number", 0},
+        {"box\t0\tx\t0\t1\t0\t0.5\t0.5\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
+         "stdin:3: lerp \"x\" is not a finite number", 0},
+        {"box\t0\t0\t2\t1\t0\t0.5\t0.5\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
+         "stdin:3: noedgeblend \"2\" is not 0 or 1", 0},
+        {"box\t0\t0\t0\tyes\t0\t0.5\t0.5\t0.1\t0\t0\t0.1\t1\t0\t0\t1\n",
+         "stdin:3: premult \"yes\" is not a finite number", 0},
     };
-    for (int k = 0; k < 3; k++) {
+    for (int k = 0; k < 7; k++) {
         char text[1024], *path = malloc(strlen(dir) + 16);
         snprintf(text, sizeof text, "%s%s%s", head, good, cases[k].row);
         sprintf(path, "%s/q%d.tsv", dir, k);

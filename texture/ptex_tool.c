@@ -3,7 +3,7 @@
  *
  *   ptex info [--json] FILE       header, faces and metadata
  *   ptex levels FILE              data hashes at many resolutions
- *   ptex dump FILE --face N [--res U,V]
+ *   ptex dump FILE --face N [--res ULOG2,VLOG2]
  *   ptex eval FILE [--impl ref|fast] [--premult 0|1] < queries.tsv
  *   ptex compare FILE [--queries N] [--seed S]
  *   ptex bench FILE [--filter NAME] [--queries N|TSV] [--impl ref|fast|grid] [--threads T]
@@ -28,6 +28,7 @@ static const char usage_text[] =
     "       ptex eval FILE [--impl ref|fast] [--premult 0|1] < queries.tsv\n"
     "       ptex compare FILE [--queries N] [--seed S]\n"
     "       ptex bench FILE [--filter NAME] [--queries N|TSV] [--impl ref|fast|grid] [--threads T]\n"
+    "                  [--passes P]\n"
     "       ptex --help\n";
 
 static const char help_text[] =
@@ -47,15 +48,17 @@ static const char help_text[] =
     "        For every face, at full resolution, every isotropic reduction,\n"
     "        (u-1,v), (u,v-1), (u-1,v-2) and 1x1, with premultiply off and on:\n"
     "        the FNV-1a 64 hash of the data, its kind and two texels (TSV).\n"
-    "    dump FILE --face N [--res U,V] [--premult 0|1]\n"
-    "        The texels of one face at a resolution, one row of text each.\n"
+    "    dump FILE --face N [--res ULOG2,VLOG2] [--premult 0|1]\n"
+    "        The texels of one face, one row of text each: at full resolution,\n"
+    "        or at 2^ULOG2 x 2^VLOG2 (--res 2,3 is 4 x 8 texels).\n"
     "    eval FILE [--impl ref|fast] [--premult 0|1]\n"
     "        Reads filter queries as TSV on standard input (the columns of the\n"
     "        reference *.filter.tsv files; r0..r3 may be absent) and writes\n"
     "        the same rows with r0..r3 computed by this library's filter.\n"
     "        --premult overrides the premult column.  A field that is not\n"
-    "        a number stops it at its line; a row naming a face the file\n"
-    "        does not have is written with nan, said, and exits 1.\n"
+    "        a number (or, for lerp, noedgeblend and premult, not 0 or 1)\n"
+    "        stops it at its line; a row naming a face the file does not\n"
+    "        have is written with nan, said, and exits 1.\n"
     "    compare FILE [--queries N] [--seed S]\n"
     "        For every filter configuration, the largest and mean absolute\n"
     "        difference between the fast and the reference filter over N\n"
@@ -116,9 +119,10 @@ static void quiet_warn(void *ud, const char *msg)
      * each thing twice, one after the other */
     static char last[1024];
     pthread_mutex_lock(&warn_mu);
-    damage_warnings++;
-    if (strncmp(msg, last, sizeof last - 1) != 0)
+    if (strncmp(msg, last, sizeof last - 1) != 0) {
+        damage_warnings++; /* counted as printed: the summary says "N above" */
         fprintf(stderr, "ptex: warning: %s\n", msg);
+    }
     snprintf(last, sizeof last, "%s", msg);
     pthread_mutex_unlock(&warn_mu);
 }
@@ -141,6 +145,13 @@ ptx_texture *ptool_open(ptx_cache *c, const char *path)
     if (ptx_cache_get(c, path, &t, &e))
         ptool_fail("%s", e.msg);
     return t;
+}
+
+const char *ptool_value(int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc)
+        ptool_usage("%s needs a value", argv[*i]);
+    return argv[++*i];
 }
 
 int ptool_int(const char *opt, const char *s, int lo, int hi)
@@ -406,13 +417,13 @@ static int cmd_dump(int argc, char **argv)
     const char *file = NULL;
     int face = -1, ru = -1, rv = -1, premult = 0;
     for (int i = 0; i < argc; i++) {
-        if (!strcmp(argv[i], "--face") && i + 1 < argc) {
-            face = ptool_int("--face", argv[++i], 0, 1 << 30);
-        } else if (!strcmp(argv[i], "--res") && i + 1 < argc) {
-            if (sscanf(argv[++i], "%d,%d", &ru, &rv) != 2 || ru < 0 || rv < 0 || ru > 20 || rv > 20)
+        if (!strcmp(argv[i], "--face")) {
+            face = ptool_int("--face", ptool_value(argc, argv, &i), 0, 1 << 30);
+        } else if (!strcmp(argv[i], "--res")) {
+            if (sscanf(ptool_value(argc, argv, &i), "%d,%d", &ru, &rv) != 2 || ru < 0 || rv < 0 || ru > 20 || rv > 20)
                 ptool_usage("bad --res \"%s\" (want ULOG2,VLOG2)", argv[i]);
-        } else if (!strcmp(argv[i], "--premult") && i + 1 < argc) {
-            premult = ptool_int("--premult", argv[++i], 0, 1);
+        } else if (!strcmp(argv[i], "--premult")) {
+            premult = ptool_int("--premult", ptool_value(argc, argv, &i), 0, 1);
         } else if (argv[i][0] == '-') {
             ptool_usage("unknown option %s for dump", argv[i]);
         } else if (!file) {

@@ -12,6 +12,9 @@ void ptool_usage(const char *fmt, ...) __attribute__((format(printf, 1, 2), nore
 ptx_cache *ptool_cache(int premult);
 ptx_texture *ptool_open(ptx_cache *c, const char *path);
 int ptool_int(const char *opt, const char *s, int lo, int hi);
+/* The value after option argv[*i] (advancing *i), or a usage error saying
+ * the option needs one. */
+const char *ptool_value(int argc, char **argv, int *i);
 #define ptool_to_float ptx_to_float
 
 int ptool_eval(int argc, char **argv);

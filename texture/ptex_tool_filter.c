@@ -102,6 +102,16 @@ static float tsv_float(const char *f, const char *src, long lineno, const char *
     return v;
 }
 
+/* A 0/1 switch of a TSV field (lerp, noedgeblend, premult), or a failure
+ * naming the place. */
+static int tsv_switch(const char *f, const char *src, long lineno, const char *col)
+{
+    float v = tsv_float(f, src, lineno, col);
+    if (v != 0 && v != 1)
+        ptool_fail("%s:%ld: %s \"%s\" is not 0 or 1", src, lineno, col, f);
+    return (int)v;
+}
+
 /* The lookup a TSV row gives (columns faceid to nchan), its numbers
  * checked: a field that is not a number, or a face or channel that is not
  * a whole number, ends the run at its line.  Whether the face exists is
@@ -133,16 +143,16 @@ int ptool_eval(int argc, char **argv)
     ptx_filter_impl impl = PTX_IMPL_REFERENCE;
     int force_premult = -1;
     for (int i = 0; i < argc; i++) {
-        if (!strcmp(argv[i], "--impl") && i + 1 < argc) {
-            const char *v = argv[++i];
+        if (!strcmp(argv[i], "--impl")) {
+            const char *v = ptool_value(argc, argv, &i);
             if (!strcmp(v, "ref"))
                 impl = PTX_IMPL_REFERENCE;
             else if (!strcmp(v, "fast"))
                 impl = PTX_IMPL_FAST;
             else
                 ptool_usage("--impl is ref or fast, not \"%s\"", v);
-        } else if (!strcmp(argv[i], "--premult") && i + 1 < argc) {
-            force_premult = ptool_int("--premult", argv[++i], 0, 1);
+        } else if (!strcmp(argv[i], "--premult")) {
+            force_premult = ptool_int("--premult", ptool_value(argc, argv, &i), 0, 1);
         } else if (argv[i][0] == '-') {
             ptool_usage("unknown option %s for eval", argv[i]);
         } else if (!file) {
@@ -193,10 +203,12 @@ int ptool_eval(int argc, char **argv)
         if (ft < 0)
             ptool_fail("stdin:%ld: unknown filter \"%s\"", lineno, fields[col[C_FILTER]]);
         c.type = (ptx_filter_type)ft;
-        c.sharpness = strtof(fields[col[C_SHARP]], NULL);
-        c.lerp = atoi(fields[col[C_LERP]]);
-        c.noedgeblend = atoi(fields[col[C_NOEDGE]]);
-        c.premult = force_premult >= 0 ? force_premult : atoi(fields[col[C_PREMULT]]) != 0;
+        c.sharpness = tsv_float(fields[col[C_SHARP]], "stdin", lineno, "sharpness");
+        c.lerp = tsv_switch(fields[col[C_LERP]], "stdin", lineno, "lerp");
+        c.noedgeblend = tsv_switch(fields[col[C_NOEDGE]], "stdin", lineno, "noedgeblend");
+        c.premult = force_premult >= 0 ? force_premult
+                                       : tsv_switch(fields[col[C_PREMULT]], "stdin", lineno,
+                                                    "premult");
         ptx_filter *f = NULL;
         for (int k = 0; k < nfilters; k++)
             if (!memcmp(&filters[k].c, &c, sizeof c))
@@ -327,10 +339,10 @@ int ptool_compare(int argc, char **argv)
     long n = 100000;
     uint64_t seed = 1;
     for (int i = 0; i < argc; i++) {
-        if (!strcmp(argv[i], "--queries") && i + 1 < argc)
-            n = ptool_int("--queries", argv[++i], 1, 1 << 30);
-        else if (!strcmp(argv[i], "--seed") && i + 1 < argc)
-            seed = (uint64_t)ptool_int("--seed", argv[++i], 0, 1 << 30) * 2 + 1;
+        if (!strcmp(argv[i], "--queries"))
+            n = ptool_int("--queries", ptool_value(argc, argv, &i), 1, 1 << 30);
+        else if (!strcmp(argv[i], "--seed"))
+            seed = (uint64_t)ptool_int("--seed", ptool_value(argc, argv, &i), 0, 1 << 30) * 2 + 1;
         else if (argv[i][0] == '-')
             ptool_usage("unknown option %s for compare", argv[i]);
         else if (!file)
@@ -541,21 +553,21 @@ int ptool_bench(int argc, char **argv)
     long n = 100000;
     int threads = 1, passes = 5;
     for (int i = 0; i < argc; i++) {
-        if (!strcmp(argv[i], "--filter") && i + 1 < argc)
-            filter = argv[++i];
-        else if (!strcmp(argv[i], "--queries") && i + 1 < argc) {
-            const char *v = argv[++i];
+        if (!strcmp(argv[i], "--filter"))
+            filter = ptool_value(argc, argv, &i);
+        else if (!strcmp(argv[i], "--queries")) {
+            const char *v = ptool_value(argc, argv, &i);
             /* a count of random lookups, or a file of them */
             if (strspn(v, "0123456789") == strlen(v))
                 n = ptool_int("--queries", v, 1, 1 << 28);
             else
                 tsv = v;
-        } else if (!strcmp(argv[i], "--impl") && i + 1 < argc)
-            impl_name = argv[++i];
-        else if (!strcmp(argv[i], "--threads") && i + 1 < argc)
-            threads = ptool_int("--threads", argv[++i], 1, 64);
-        else if (!strcmp(argv[i], "--passes") && i + 1 < argc)
-            passes = ptool_int("--passes", argv[++i], 1, 100);
+        } else if (!strcmp(argv[i], "--impl"))
+            impl_name = ptool_value(argc, argv, &i);
+        else if (!strcmp(argv[i], "--threads"))
+            threads = ptool_int("--threads", ptool_value(argc, argv, &i), 1, 64);
+        else if (!strcmp(argv[i], "--passes"))
+            passes = ptool_int("--passes", ptool_value(argc, argv, &i), 1, 100);
         else if (argv[i][0] == '-')
             ptool_usage("unknown option %s for bench", argv[i]);
         else if (!file)
