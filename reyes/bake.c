@@ -45,9 +45,10 @@
 #include "scene.h"
 
 static const char bake_usage[] =
-    "usage: reyes bake MESH.obj|SCENE.rib -o OUT.ptx [--pattern NAME] [--res N | --density D]\n"
-    "                  [--type uint8|uint16|half|float] [--channels N] [--mipmaps 0|1]\n"
-    "                  [--object NAME] [--checks N] [--scale S] [--color A] [--color2 B]\n"
+    "usage: reyes bake MESH.obj|SCENE.rib -o OUT.ptx [--pattern NAME]\n"
+    "                  [--res N | --density D [--max-res N]] [--type uint8|uint16|half|float]\n"
+    "                  [--channels N] [--mipmaps 0|1] [--object NAME] [--checks N]\n"
+    "                  [--scale S] [--color A] [--color2 B] [-q]\n"
     "       reyes bake --help\n";
 
 static const char bake_help[] =
@@ -74,7 +75,8 @@ static const char bake_help[] =
     "                        get N/2); default 16\n"
     "    --density D         instead of --res: at least D texels per unit length\n"
     "                        of the limit surface, per face\n"
-    "    --max-res N         largest resolution --density may give (default 4096)\n"
+    "    --max-res N         largest resolution --density may give (a power of\n"
+    "                        two; default 4096)\n"
     "    --type T            uint8 (default), uint16, half, float\n"
     "    --channels N        channels (default 3)\n"
     "    --mipmaps 0|1       write reduction levels (default 1)\n"
@@ -89,7 +91,9 @@ static const char bake_help[] =
     "\n"
     "EXAMPLES\n"
     "    reyes bake scenes/default/default.rib --object roundedcube \\\n"
-    "        --pattern checker3d --res 128 -o scenes/default/cube.ptx\n"
+    "        --pattern checker3d --res 128 --scale 0.5 --color 0.9,0.45,0.15 \\\n"
+    "        --color2 0.95,0.85,0.6 -o scenes/default/cube.ptx\n"
+    "        (the default scene's texture, as make render bakes it)\n"
     "    reyes bake mesh.obj --pattern checker --checks 0 --res 8 -o grid.ptx\n";
 
 typedef enum { PAT_CHECKER, PAT_CHECKER3D, PAT_NOISE, PAT_UV, PAT_FACES, PAT_CONSTANT } pattern;
@@ -662,7 +666,7 @@ int ry_bake_main(int argc, char **argv)
         } else if (!strcmp(a, "--max-res")) {
             NEED();
             i++;
-            if (parse_int_arg(argv[i], 1, 32768, &o.maxres))
+            if (parse_int_arg(argv[i], 1, 32768, &o.maxres) || (o.maxres & (o.maxres - 1)))
                 BAD();
         } else if (!strcmp(a, "--type")) {
             NEED();

@@ -97,6 +97,18 @@ void ry_log_info(ry_log *log, const char *fmt, ...)
     va_end(ap);
 }
 
+void ry_log_verbose(ry_log *log, const char *fmt, ...)
+{
+    if (log->level < RY_VERBOSE)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    pthread_mutex_lock(&log->mu);
+    emit(log, "", NULL, 0, 0, fmt, ap);
+    pthread_mutex_unlock(&log->mu);
+    va_end(ap);
+}
+
 void ry_log_debug(ry_log *log, const char *fmt, ...)
 {
     if (log->level < RY_DEBUG)

@@ -21,12 +21,14 @@ ry_verbosity ry_log_level(const ry_log *log);
 
 /* "file:line:col: error: ..." style messages.  file may be NULL (no place);
  * line or col 0 leaves that part out.  Errors are always printed; warnings
- * unless quiet; info at normal; debug at debug level. */
+ * unless quiet; info at normal; verbose at verbose; debug at debug level. */
 void ry_log_error(ry_log *log, const char *file, int line, int col, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
 void ry_log_warn(ry_log *log, const char *file, int line, int col, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
 void ry_log_info(ry_log *log, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* At -v and above: what a run did, a line per file, frame and loaded shader. */
+void ry_log_verbose(ry_log *log, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 void ry_log_debug(ry_log *log, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* Like ry_log_warn, but only the first call with a given key prints.

@@ -77,7 +77,9 @@ static const char help_text[] =
     "    --no-occlusion        hide every grid, even those wholly behind nearer\n"
     "                          opaque surfaces (same image, slower; debugging)\n"
     "    -q, --quiet           errors only\n"
-    "    -v, --verbose         more messages (-v -v: debug)\n"
+    "    -v, --verbose         a line for each file, frame (time, counts) and\n"
+    "                          loaded shader, and the texture cache's counters;\n"
+    "                          -v -v: also the --stats summary of each frame\n"
     "    -h, --help            this text\n"
     "    --version             version\n"
     "\n"
@@ -126,6 +128,15 @@ static const char help_text[] =
     "    faces of a mesh as this renderer subdivides it; reyes bake --help\n"
     "    lists its options.\n"
     "\n"
+    "ENVIRONMENT\n"
+    "    REYES_PLUGIN_DIR   where to look first for reyes_oiio.so, the\n"
+    "                       OpenImageIO shim that writes PNG, TIFF and JPEG\n"
+    "                       (then the build's lib directory, then ../lib\n"
+    "                       beside the executable)\n"
+    "    REYES_NO_PRELOAD   when set and not 0, the shim is loaded when the\n"
+    "                       first such image is written, not while the frame\n"
+    "                       renders (for profilers that cannot follow it)\n"
+    "\n"
     "EXIT STATUS\n"
     "    0 success (warnings may have been printed), 1 an error, 2 bad usage.\n"
     "    A failed render never leaves an image that looks complete; the\n"
@@ -135,6 +146,7 @@ static const char help_text[] =
     "    of a shot may hold none of the frames asked for).\n"
     "\n"
     "EXAMPLES\n"
+    "    (from the project root the program is bin/reyes)\n"
     "    reyes render scenes/default/default.rib\n"
     "    reyes render --threads 1 --samples 4 -o test.exr shot.rib\n"
     "    reyes render --frames 10-20 -o shot.####.exr shot.rib\n";
@@ -234,6 +246,23 @@ static void texture_json(ptx_cache *c, char *buf, size_t n)
              (unsigned long long)s.resident_bytes, (unsigned long long)s.peak_bytes);
 }
 
+/* -v: the texture cache so far (it is shared by every frame of the run). */
+static void verbose_textures(run *r)
+{
+    if (ry_log_level(r->env.log) < RY_VERBOSE || !r->env.textures)
+        return;
+    ptx_cache_stats s;
+    ptx_cache_stats_get(r->env.textures, &s);
+    if (s.files_opened == 0)
+        return;
+    ry_log_verbose(r->env.log, "textures so far: %llu file%s opened (%llu reopened), %.1f MB "
+                   "read, %llu hits, %llu misses, %llu evictions, %.1f MB at most resident",
+                   (unsigned long long)s.files_opened, s.files_opened == 1 ? "" : "s",
+                   (unsigned long long)s.files_reopened, s.bytes_read / 1048576.0,
+                   (unsigned long long)s.hits, (unsigned long long)s.misses,
+                   (unsigned long long)s.evictions, s.peak_bytes / 1048576.0);
+}
+
 static int on_frame(void *ud, ry_scene *scene)
 {
     run *r = ud;
@@ -273,7 +302,12 @@ static int on_frame(void *ud, ry_scene *scene)
         ry_log_error(r->env.log, r->file, 0, 0, "frame %d: %s", scene->opt.frame, err.msg);
         r->failed = 1;
     } else {
-        if (c->print_stats)
+        ry_log_verbose(r->env.log, "%s: frame %d: %.2f s on %d thread%s; %ld grids, %ld "
+                       "micropolygons, %ld samples, %ld texture lookups", r->file,
+                       scene->opt.frame, st.t[RY_T_TOTAL], st.threads, st.threads == 1 ? "" : "s",
+                       st.grids, st.micropolygons, st.samples, st.texture_lookups);
+        verbose_textures(r);
+        if (c->print_stats || ry_log_level(r->env.log) >= RY_DEBUG)
             ry_stats_print(&st, stderr);
         if (c->stats_json) {
             frame_name(c->stats_json, scene->opt.frame, statsname, sizeof statsname);
@@ -338,10 +372,14 @@ static int render_obj(run *r, const char *path)
     s->lights = calloc(2, sizeof *s->lights);
     if (s->lights) {
         s->nlights = 2;
+        /* a key light over the camera's left shoulder, whichever way the
+         * mesh was turned: given in camera space (x right, y up, z ahead) */
         s->lights[0].shader.name = strdup("distantlight");
-        s->lights[0].light_to_world = ry_mat_identity();
+        ry_mat_invert(&s->opt.world_to_camera, &s->lights[0].light_to_world);
         ry_param p = {"from", {RY_PT_POINT, RY_PC_UNIFORM, 1}, 3, (float[]){-1, 1, -2}, NULL, NULL};
+        ry_param to = {"to", {RY_PT_POINT, RY_PC_UNIFORM, 1}, 3, (float[]){0, 0, 0}, NULL, NULL};
         ry_paramlist_add(&s->lights[0].shader.params, &p);
+        ry_paramlist_add(&s->lights[0].shader.params, &to);
         s->lights[1].shader.name = strdup("ambientlight");
         s->lights[1].light_to_world = ry_mat_identity();
         ry_param q = {"intensity", {RY_PT_FLOAT, RY_PC_UNIFORM, 1}, 1, (float[]){0.15f}, NULL, NULL};
@@ -427,6 +465,7 @@ static int cmd_render(int argc, char **argv)
             if (parse_int(buf, 0, INT_MAX, &c.rib.frame_first))
                 BAD("A or A-B, 0 <= A <= B");
             c.rib.frame_last = c.rib.frame_first;
+            c.rib.frames_set = 1;
             if (dash && parse_int(dash + 1, c.rib.frame_first, INT_MAX, &c.rib.frame_last))
                 BAD("A or A-B, 0 <= A <= B");
         } else if (!strcmp(a, "--threads")) {
@@ -484,6 +523,10 @@ static int cmd_render(int argc, char **argv)
             fputs(help_text, stdout);
             free(files);
             return 0;
+        } else if (!strcmp(a, "--version")) {
+            printf("reyes 0.1\n");
+            free(files);
+            return 0;
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, "reyes: unknown option %s\n%s", a, usage_text);
             goto usage;
@@ -514,12 +557,13 @@ static int cmd_render(int argc, char **argv)
         }
         ry_err err;
         int before = r.frames;
+        ry_log_verbose(r.env.log, "reading %s", files[k]);
         r.t_mark = ry_now();
         int rc = ry_rib_read_file(files[k], &c.rib, on_frame, &r, r.env.log, &err);
         if (rc < 0) {
             ry_log_error(r.env.log, NULL, 0, 0, "%s", err.msg);
             r.failed = 1;
-        } else if (r.frames == before && c.rib.frame_last) {
+        } else if (r.frames == before && c.rib.frames_set) {
             /* one file of a shot may well hold none of the frames asked for */
             ry_log_warn(r.env.log, files[k], 0, 0, "no frame to render (no WorldEnd in the "
                         "--frames range)");

@@ -267,6 +267,8 @@ static void pop(ryi_ri *ri)
 static int frame_wanted(const ryi_ri *ri)
 {
     int first = ri->opts.frame_first, last = ri->opts.frame_last;
+    if (ri->opts.frames_set)
+        return ri->frame >= first && ri->frame <= last;
     if (first == 0 && last == 0)
         return 1;
     return ri->frame >= first && (last == 0 || ri->frame <= last);

@@ -14,7 +14,8 @@
  *   - Frames: options set inside FrameBegin/FrameEnd are restored at
  *     FrameEnd; each WorldEnd hands over one scene whose opt.frame is the
  *     FrameBegin number (0 for a world outside any frame).  frame_first and
- *     frame_last filter on that number (last 0 = no upper bound); filtered
+ *     frame_last filter on that number (last 0 = no upper bound, unless
+ *     frames_set says the range is exactly as given); filtered
  *     worlds are still parsed, but no geometry is built for them.
  *   - ReadArchive "name" looks, in order, beside the file that reads it, on
  *     Option "searchpath" "archive", on opts.archive_path, then in the
@@ -47,6 +48,7 @@ typedef struct ry_rib_opts {
     const char *archive_path; /* extra ':'-separated ReadArchive search path (CLI); may be NULL */
     int max_include_depth;    /* 0 = default (16) */
     int frame_first, frame_last; /* only frames in [first, last] are handed over; 0 0 = all */
+    int frames_set;           /* [first, last] as given, even 0 0 (reyes --frames 0) */
     int forbid_archives;      /* ReadArchive is an error: untrusted input never opens files */
 } ry_rib_opts;
 

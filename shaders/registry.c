@@ -105,6 +105,7 @@ static const ry_shader_class *try_load(ry_shader_lib *lib, const char *dir, size
         dlclose(h);
         return NULL;
     }
+    ry_log_verbose(lib->log, "shader \"%s\": loaded %s", name, path);
     *handle = h;
     return cls;
 }

@@ -1469,11 +1469,14 @@ Test(failure, a_scene_with_no_frame_is_an_error_unless_frames_were_chosen)
     cr_assert_eq(rc, 1, "exit status %d: %s", rc, err);
     cr_assert(strstr(err, path) && strstr(err, "error: no frame to render"), "%s", err);
     free(err);
-    rc = reyes(&err, "--frames 3 -o %s %s", out, path);
-    cr_assert_eq(rc, 0, "exit status %d: %s", rc, err);
-    cr_assert(strstr(err, path) && strstr(err, "warning: no frame to render"), "%s", err);
-    cr_assert(!tu_exists(out), "an image was written");
-    free(err);
+    /* frame 0 is a frame number like any other (a world outside FrameBegin) */
+    for (int k = 0; k < 2; k++) {
+        rc = reyes(&err, "--frames %s -o %s %s", k ? "0" : "3", out, path);
+        cr_assert_eq(rc, 0, "exit status %d: %s", rc, err);
+        cr_assert(strstr(err, path) && strstr(err, "warning: no frame to render"), "%s", err);
+        cr_assert(!tu_exists(out), "an image was written");
+        free(err);
+    }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(out);
     free(path);
@@ -1702,6 +1705,10 @@ Test(cli, usage_errors_exit_2)
         {"render --shading-rate -1 %s", "--shading-rate"},
         {"render --bucket 16 %s", "--bucket"},
         {"render %s --threads", "--threads"},
+        {"render --frames 3-1 %s", "--frames"},
+        /* bake's resolutions are powers of two, its cap too */
+        {"bake %s -o x.ptx --res 100", "\"100\" for --res"},
+        {"bake %s -o x.ptx --density 10 --max-res 100", "\"100\" for --max-res"},
     };
     for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
         char args[1200];
@@ -1826,10 +1833,10 @@ Test(cli, stats_json_has_the_documented_keys_and_counts)
 
 /* A cube textured with a reference Ptex file (6 faces): the texture
  * counters of the run. */
-static json_value *texture_stats(const char *dir)
+/* A cube textured with a reference Ptex file under one ambient light. */
+static void texture_rib(char *rib, size_t n)
 {
-    char rib[2048];
-    snprintf(rib, sizeof rib,
+    snprintf(rib, n,
              "Format 64 48 1\nProjection \"perspective\" \"fov\" [40]\n"
              "Translate 0 0 4\nRotate 30 1 0 0\nRotate 30 0 1 0\nTranslate -0.5 -0.5 -0.5\n"
              "WorldBegin\nLightSource \"ambientlight\" 1 \"intensity\" [1]\n"
@@ -1838,6 +1845,12 @@ static json_value *texture_stats(const char *dir)
              "[0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  0 4 6 2  1 3 7 5] [] [] [] [] "
              "\"P\" [0 0 0  1 0 0  0 1 0  1 1 0  0 0 1  1 0 1  0 1 1  1 1 1]\nWorldEnd\n",
              tu_shared("ptex-reference/cube_u8_rgb_mip.ptx"));
+}
+
+static json_value *texture_stats(const char *dir)
+{
+    char rib[2048];
+    texture_rib(rib, sizeof rib);
     return render_stats(dir, "tex", rib, "--threads 1");
 }
 
@@ -1916,6 +1929,57 @@ Test(cli, stats_counts_do_not_depend_on_threads)
     }
     json_free(one);
     free(dir);
+}
+
+Test(cli, verbose_says_what_each_frame_did_with_the_stats_counts)
+{
+    char *dir = tu_tmpdir("verbose");
+    char rib[2048];
+    texture_rib(rib, sizeof rib);
+    char *path = put(dir, "v.rib", rib), *js = cat(dir, "v.json"), *out = cat(dir, "v.exr");
+    char *err = NULL;
+    /* quiet by default: only "wrote" */
+    cr_assert_eq(reyes(&err, "--threads 1 -o %s %s", out, path), 0, "%s", err);
+    cr_assert_null(strstr(err, "frame 0:"), "%s", err);
+    cr_assert_null(strstr(err, "textures so far"), "%s", err);
+    free(err);
+    cr_assert_eq(reyes(&err, "-v --threads 1 --stats-json %s -o %s %s", js, out, path), 0, "%s",
+                 err);
+    json_value *v = load_stats(js);
+    char want[512];
+    snprintf(want, sizeof want, "%s: frame 0: ", path);
+    cr_assert_not_null(strstr(err, want), "no \"%s\" in:\n%s", want, err);
+    /* the counts of the line are the statistics' */
+    snprintf(want, sizeof want, "on 1 thread; %.0f grids, %.0f micropolygons, %.0f samples, %.0f "
+             "texture lookups", json_num(json_get(v, "grids"), -1),
+             json_num(json_get(v, "micropolygons"), -1), json_num(json_get(v, "samples"), -1),
+             json_num(json_get(v, "texture_lookups"), -1));
+    cr_assert_not_null(strstr(err, want), "no \"%s\" in:\n%s", want, err);
+    snprintf(want, sizeof want, "reading %s", path);
+    cr_assert_not_null(strstr(err, want), "%s", err);
+    cr_assert_not_null(strstr(err, "textures so far: 1 file opened"), "%s", err);
+    cr_assert_null(strstr(err, "render statistics"), "-v alone printed the summary:\n%s", err);
+    free(err);
+    /* -v -v adds each frame's summary */
+    cr_assert_eq(reyes(&err, "-v -v --threads 1 -o %s %s", out, path), 0, "%s", err);
+    cr_assert_not_null(strstr(err, "render statistics"), "%s", err);
+    free(err);
+    json_free(v);
+    free(path);
+    free(js);
+    free(out);
+    free(dir);
+}
+
+Test(cli, render_version_is_the_version)
+{
+    char *out = NULL, *out2 = NULL;
+    cr_assert_eq(tu_run(&out, NULL, "%s render --version", tu_bin("reyes")), 0);
+    cr_assert_eq(tu_run(&out2, NULL, "%s --version", tu_bin("reyes")), 0);
+    cr_assert_str_eq(out, out2);
+    cr_assert(!strncmp(out, "reyes ", 6), "%s", out);
+    free(out);
+    free(out2);
 }
 
 Test(cli, progress_lines_when_not_a_terminal)

@@ -1336,6 +1336,18 @@ Test(rib_frames, several_frames_restore_options)
     cr_expect_eq(r.s[0]->nobjects, 1);
     run_free(&r);
 
+    /* frames_set: the range as given, so 0 0 is frame 0 only (a world
+     * outside any FrameBegin), not every frame */
+    const char *with0 = "WorldBegin\nSphere 1 -1 1 360\nWorldEnd\n"
+                        "FrameBegin 2\nWorldBegin\nWorldEnd\nFrameEnd\n";
+    ry_rib_opts z = {0};
+    z.frames_set = 1;
+    read_any(&r, "t.rib", with0, strlen(with0), &z);
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_expect_eq(r.s[0]->opt.frame, 0);
+    run_free(&r);
+
     /* The callback stops reading; its value comes back. */
     r.stop_after = 1;
     r.stop_value = 7;

@@ -733,6 +733,12 @@ Test(shaders, example_user_shader_loads_by_name_from_the_search_path)
     cr_assert_eq(count(err, "shader"), 0, "no shader warnings expected:\n%s", err);
     free(err);
     check_stripes(out);
+    /* -v names the file the class came from */
+    err = reyes(0, "render -v -o %s --shader-path %s %s", out, shader_dir(), rib);
+    char want[4200];
+    snprintf(want, sizeof want, "shader \"stripes\": loaded %s/stripes.so", shader_dir());
+    cr_assert_eq(count(err, want), 1, "no \"%s\" once in:\n%s", want, err);
+    free(err);
     /* through Option "searchpath" "shader" (absolute here; relative entries
      * are the RIB reader's business) */
     char absdir[4096], opt[4200];
