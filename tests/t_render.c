@@ -1400,7 +1400,7 @@ static const char small_scene[] =
  * seen square-on from 3.2 radii (radius sqrt 2) at 40 degrees covers
  * about (2 / (2 * 4.5 * tan 20))^2 = 0.37 of a square image's width
  * squared, so a third of the alpha is a safe floor; edge-on it is 0. */
-Test(cli, a_flat_obj_is_turned_to_face_the_camera)
+Test(cli, a_flat_obj_is_turned_to_face_the_camera_and_lit)
 {
     char *dir = tu_tmpdir("flatobj");
     static const char *const planes[2] = {
@@ -1419,6 +1419,19 @@ Test(cli, a_flat_obj_is_turned_to_face_the_camera)
         img_load(&im, out);
         double cover = alpha_sum(&im, 3) / (48.0 * 48.0);
         cr_assert_gt(cover, 0.3, "%s: alpha covers %.3f of the image", name, cover);
+        /* and lit: the ambient light alone gives 0.15; the distant light
+         * over the camera's shoulder meets the plane at cos = 2 / sqrt 6
+         * and adds 0.5 (plastic's Kd) times that */
+        int covered = 0;
+        for (int y = 0; y < 48; y++)
+            for (int x = 0; x < 48; x++)
+                if (at(&im, x, y, 3) == 1) {
+                    covered++;
+                    cr_assert_gt(at(&im, x, y, 0), 0.5 * 0.8 + 0.15 - 0.01,
+                                 "%s: pixel %d %d is %g: not lit by the distant light", name, x, y,
+                                 at(&im, x, y, 0));
+                }
+        cr_assert_gt(covered, 100, "%s", name);
         free(im.px);
         free(err);
         free(out);
