@@ -85,39 +85,37 @@ void ry_log_warn(ry_log *log, const char *file, int line, int col, const char *f
     va_end(ap);
 }
 
+/* A message without a place, printed from level `at` up. */
+static void say(ry_log *log, ry_verbosity at, const char *kind, const char *fmt, va_list ap)
+{
+    if (log->level < at)
+        return;
+    pthread_mutex_lock(&log->mu);
+    emit(log, kind, NULL, 0, 0, fmt, ap);
+    pthread_mutex_unlock(&log->mu);
+}
+
 void ry_log_info(ry_log *log, const char *fmt, ...)
 {
-    if (log->level < RY_NORMAL)
-        return;
     va_list ap;
     va_start(ap, fmt);
-    pthread_mutex_lock(&log->mu);
-    emit(log, "", NULL, 0, 0, fmt, ap);
-    pthread_mutex_unlock(&log->mu);
+    say(log, RY_NORMAL, "", fmt, ap);
     va_end(ap);
 }
 
 void ry_log_verbose(ry_log *log, const char *fmt, ...)
 {
-    if (log->level < RY_VERBOSE)
-        return;
     va_list ap;
     va_start(ap, fmt);
-    pthread_mutex_lock(&log->mu);
-    emit(log, "", NULL, 0, 0, fmt, ap);
-    pthread_mutex_unlock(&log->mu);
+    say(log, RY_VERBOSE, "", fmt, ap);
     va_end(ap);
 }
 
 void ry_log_debug(ry_log *log, const char *fmt, ...)
 {
-    if (log->level < RY_DEBUG)
-        return;
     va_list ap;
     va_start(ap, fmt);
-    pthread_mutex_lock(&log->mu);
-    emit(log, "debug: ", NULL, 0, 0, fmt, ap);
-    pthread_mutex_unlock(&log->mu);
+    say(log, RY_DEBUG, "debug: ", fmt, ap);
     va_end(ap);
 }
 
