@@ -18,12 +18,13 @@ static int pow2_at_least(float x)
 void ry_plan_decide(const ry_plan_in *in, ry_plan *out)
 {
     out->nu = out->nv = 0;
+    out->coarse = 0;
     if (in->culled) {
         out->kind = RY_PLAN_CULL;
         return;
     }
     if (in->crosses_eye) {
-        if (in->eyesplits >= in->max_eyesplits) {
+        if (in->eyesplits >= in->max_eyesplits || in->no_split) {
             out->kind = RY_PLAN_EYE_DROP;
             return;
         }
@@ -35,9 +36,18 @@ void ry_plan_decide(const ry_plan_in *in, ry_plan *out)
     float side = sqrtf(in->shading_rate > 1e-6f ? in->shading_rate : 1e-6f);
     int nu = pow2_at_least(in->ulen / side), nv = pow2_at_least(in->vlen / side);
     int gs = in->gridsize > 0 ? in->gridsize : 256;
-    if ((long)nu * nv > gs) {
+    if ((long)nu * nv > gs && !in->no_split) {
         out->kind = nu >= nv ? RY_PLAN_SPLIT_U : RY_PLAN_SPLIT_V;
         return;
+    }
+    /* cannot split: the largest grid allowed, coarsening the direction
+     * whose micropolygons are the shorter, so they stay near square */
+    while ((long)nu * nv > gs) {
+        if (nv == 1 || (nu > 1 && in->ulen / nu < in->vlen / nv))
+            nu >>= 1;
+        else
+            nv >>= 1;
+        out->coarse = 1;
     }
     out->kind = RY_PLAN_DICE;
     out->nu = nu;
@@ -206,7 +216,7 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
  * about a third fewer micropolygons to shade and hide.  Still a pure
  * function of the primitive. */
 static int verify_rates(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
-                        float shading_rate, int gridsize, ry_plan *pl)
+                        float shading_rate, int gridsize, int no_split, ry_plan *pl)
 {
     float rate = shading_rate > 1e-6f ? shading_rate : 1e-6f;
     float side = sqrtf(rate) * 1.00005f, long_side = sqrtf(2 * rate) * 1.00005f;
@@ -233,6 +243,10 @@ static int verify_rates(const ry_robj *o, const ry_prim *p, const ry_camera *cam
             return 0;
         }
         if ((long)nu * nv > gs) {
+            if (no_split) { /* as fine as the grid size allows */
+                pl->coarse = 1;
+                return 0;
+            }
             pl->kind = nu > pl->nu && (nu >= nv || nv == pl->nv) ? RY_PLAN_SPLIT_U : RY_PLAN_SPLIT_V;
             pl->nu = pl->nv = 0;
             return 0;
@@ -255,6 +269,7 @@ int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
     in.max_eyesplits = max_eyesplits;
     in.culled = b->culled;
     in.crosses_eye = b->crosses_eye;
+    in.no_split = !ry_prim_can_split(p);
     if (!in.culled) {
         float u[TEST * TEST], v[TEST * TEST];
         ry_vec3 P[TEST * TEST];
@@ -296,13 +311,20 @@ int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
     }
     ry_plan_decide(&in, out);
     if (out->kind == RY_PLAN_DICE)
-        return verify_rates(o, p, cam, shading_rate, gridsize, out);
+        return verify_rates(o, p, cam, shading_rate, gridsize, in.no_split, out);
     return 0;
+}
+
+int ry_prim_can_split(const ry_prim *p)
+{
+    float mu = 0.5f * (p->u0 + p->u1), mv = 0.5f * (p->v0 + p->v1);
+    return p->depth < RY_MAX_SPLIT_DEPTH && mu > p->u0 && mu < p->u1 && mv > p->v0 && mv < p->v1;
 }
 
 void ry_prim_split(const ry_prim *p, ry_plan_kind how, ry_prim kids[2])
 {
     kids[0] = kids[1] = *p;
+    kids[0].depth = kids[1].depth = p->depth + 1;
     if (how == RY_PLAN_SPLIT_U) {
         float m = 0.5f * (p->u0 + p->u1);
         kids[0].u1 = kids[1].u0 = m;

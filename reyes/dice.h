@@ -27,12 +27,21 @@ typedef struct ry_plan_in {
     int crosses_eye;      /* the bound reaches the eye plane: projection is not usable */
     int eyesplits, max_eyesplits;
     int culled;           /* entirely outside the view or behind the near plane */
+    int no_split;         /* it cannot be split again (ry_prim_can_split): dice it within the
+                           * grid size, coarser than the rate if need be */
 } ry_plan_in;
 
 typedef struct ry_plan {
     ry_plan_kind kind;
     int nu, nv;           /* for RY_PLAN_DICE: powers of two */
+    int coarse;           /* diced coarser than the rate asks, as it could not split */
 } ry_plan;
+
+/* How deep a face's split tree may go: 2^40 leaves a face at the most.
+ * Past it (or where halving a side no longer gives two smaller floats) a
+ * primitive is diced as it is: a surface far larger on screen than float
+ * (u, v) can resolve would otherwise split without end. */
+#define RY_MAX_SPLIT_DEPTH 40
 
 void ry_plan_decide(const ry_plan_in *in, ry_plan *out);
 
@@ -56,6 +65,9 @@ int ry_prim_plan(const ry_robj *o, const ry_prim *p, const ry_camera *cam,
 
 /* Splits into two halves along u or v. */
 void ry_prim_split(const ry_prim *p, ry_plan_kind how, ry_prim kids[2]);
+/* 0 when p is RY_MAX_SPLIT_DEPTH splits deep, or either side is too short
+ * for its halves to be smaller floats than itself. */
+int ry_prim_can_split(const ry_prim *p);
 
 /* Dices the primitive into an nu x nv grid with the variables `vars` (P is
  * always made), in camera space.  N and Ng are oriented by the object's

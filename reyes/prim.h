@@ -67,6 +67,7 @@ typedef struct ry_prim {
     int face;                /* Ptex face */
     float u0, u1, v0, v1;
     int eyesplits;
+    int depth;               /* splits from the root face (ry_prim_split) */
 } ry_prim;
 
 extern const ry_geom_ops ry_geom_mesh, ry_geom_tri, ry_geom_sphere;

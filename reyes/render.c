@@ -415,6 +415,15 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     double t0 = ry_now();
     int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
                           f->opt.eyesplits, &n->plan);
+    if (!rc && n->plan.coarse) {
+        char key[64];
+        snprintf(key, sizeof key, "coarse:%d", p->obj);
+        const ry_object *ob = o->obj;
+        ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
+                         "%s: part of the object is too large on screen to split further (%d "
+                         "splits); it is diced coarser than the shading rate asks",
+                         ob->attrs.name ? ob->attrs.name : "object", p->depth);
+    }
     if (rc) {
         n->plan.kind = RY_PLAN_CULL; /* cannot be evaluated: dropped */
     } else if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
@@ -1034,7 +1043,7 @@ static int setup_roots(frame *f, ry_err *err)
         for (int face = 0; face < o->nfaces; face++) {
             if (o->osd && ry_osd_ptex_is_hole(o->osd, ry_robj_ptex(o, face)))
                 continue;
-            ry_prim p = {k, face, 0, 1, 0, 1, 0};
+            ry_prim p = {k, face, 0, 1, 0, 1, 0, 0};
             ry_rbound b;
             if (ry_prim_bound(o, &p, &f->cam, (float)f->margin + 1, &b) != 0 || b.culled)
                 continue;

@@ -654,6 +654,11 @@ int ryi_geom_sphere(ryi_req *q)
         ryi_req_warn_once(q, "params", "Sphere: primitive variables are not supported and are "
                           "ignored");
     ry_paramlist_free(&pl);
+    if (fabsf(v[3]) > 360) { /* a sweep past a whole turn is the whole turn */
+        ryi_req_warn_once(q, "thetamax", "Sphere: thetamax %g is more than a turn; using %g", v[3],
+                          v[3] > 0 ? 360.0 : -360.0);
+        v[3] = v[3] > 0 ? 360 : -360;
+    }
     if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
         return RY_OK;
     ry_object obj;

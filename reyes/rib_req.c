@@ -790,6 +790,12 @@ static int r_shading_rate(ryi_req *q)
         return rc;
     if (!(r > 0))
         return ryi_req_fail(q, NULL, RY_EINVAL, "shading rate must be positive, got %g", r);
+    if (r < 0.01f) {
+        /* as --shading-rate: finer would ask billions of micropolygons */
+        ryi_req_warn_once(q, "min", "ShadingRate %g is below 0.01, the finest this renderer "
+                          "dices; using 0.01", r);
+        r = 0.01f;
+    }
     ryi_ri_attrs(q->ri)->shading_rate = r;
     return RY_OK;
 }

@@ -45,6 +45,54 @@ static ry_plan decide(float ulen, float vlen, float rate, int gridsize)
     return out;
 }
 
+Test(plan, a_primitive_that_cannot_split_is_diced_within_the_grid_size)
+{
+    /* 1000 x 10 px at rate 1 wants 1024 x 16 micropolygons, past 256: it
+     * splits, unless it cannot, and then it is the largest grid allowed,
+     * halving the direction of the shorter micropolygon side each time
+     * (1024 x 16: 0.98 and 0.63 px, so v; then u, v, u, v, u): 128 x 2,
+     * sides of 7.8 and 5 px, marked coarse */
+    ry_plan_in in;
+    memset(&in, 0, sizeof in);
+    in.ulen = 1000;
+    in.vlen = 10;
+    in.shading_rate = 1;
+    in.gridsize = 256;
+    in.max_eyesplits = 10;
+    ry_plan out;
+    ry_plan_decide(&in, &out);
+    cr_assert_eq(out.kind, RY_PLAN_SPLIT_U);
+    in.no_split = 1;
+    ry_plan_decide(&in, &out);
+    cr_assert_eq(out.kind, RY_PLAN_DICE);
+    cr_assert(out.nu == 128 && out.nv == 2, "%d x %d", out.nu, out.nv);
+    cr_assert(out.coarse);
+    /* crossing the eye plane it cannot split away from it: dropped */
+    in.crosses_eye = 1;
+    ry_plan_decide(&in, &out);
+    cr_assert_eq(out.kind, RY_PLAN_EYE_DROP);
+}
+
+Test(plan, splitting_stops_at_the_depth_limit_and_at_float_precision)
+{
+    ry_prim p = {0, 0, 0, 1, 0, 1, 0, 0};
+    cr_assert(ry_prim_can_split(&p));
+    /* halving [0, 1] along u 23 times leaves [1 - 2^-23, 1], whose
+     * midpoint 1 - 2^-24 is still a float; once more, [1 - 2^-24, 1] has
+     * none between its ends */
+    for (int k = 0; k < 24; k++) {
+        cr_assert(ry_prim_can_split(&p), "after %d splits", k);
+        ry_prim kids[2];
+        ry_prim_split(&p, RY_PLAN_SPLIT_U, kids);
+        cr_assert_eq(kids[1].depth, k + 1);
+        p = kids[1];
+    }
+    cr_assert_eq(p.u1 - p.u0, 0x1p-24f);
+    cr_assert(!ry_prim_can_split(&p), "[%a, %a] split again", p.u0, p.u1);
+    ry_prim q = {0, 0, 0, 1, 0, 1, 0, RY_MAX_SPLIT_DEPTH};
+    cr_assert(!ry_prim_can_split(&q));
+}
+
 Test(plan, worked_examples)
 {
     /* rate 1: sides of 1 pixel; 10 px -> 10 micropolygons -> 16; 3 -> 4 */
@@ -297,7 +345,7 @@ static void world_load(world *w, const char *rib, float rate_override)
         for (int face = 0; face < o->nfaces; face++) {
             if (o->osd && ry_osd_ptex_is_hole(o->osd, face))
                 continue;
-            ry_prim p = {k, face, 0, 1, 0, 1, 0};
+            ry_prim p = {k, face, 0, 1, 0, 1, 0, 0};
             ry_rbound b;
             if (ry_prim_bound(o, &p, &w->cam, w->margin, &b) != 0 || b.culled)
                 continue;
@@ -345,7 +393,7 @@ static void measure(world *w, float rate, mpstats *st)
     for (int k = 0; k < w->nleaves; k++) {
         const leaf *L = &w->leaves[k];
         const ry_robj *o = &w->objs[L->obj];
-        ry_prim p = {L->obj, L->face, L->u0, L->u1, L->v0, L->v1, 0};
+        ry_prim p = {L->obj, L->face, L->u0, L->u1, L->v0, L->v1, 0, 0};
         ry_grid g;
         cr_assert_eq(ry_dice(o, &p, &w->cam, L->nu, L->nv, RY_VAR_P, &g), 0);
         cr_assert_eq(g.nu, L->nu);
@@ -580,8 +628,8 @@ static void shared_edges(const world *w, edge_pairs *e, int check_points)
             /* the points both grids put on the shared stretch are the same
              * points, to the bit */
             const ry_robj *o = &w->objs[A->obj];
-            ry_prim pa = {A->obj, A->face, A->u0, A->u1, A->v0, A->v1, 0};
-            ry_prim pb = {B->obj, B->face, B->u0, B->u1, B->v0, B->v1, 0};
+            ry_prim pa = {A->obj, A->face, A->u0, A->u1, A->v0, A->v1, 0, 0};
+            ry_prim pb = {B->obj, B->face, B->u0, B->u1, B->v0, B->v1, 0, 0};
             ry_grid ga, gb;
             cr_assert_eq(ry_dice(o, &pa, &w->cam, A->nu, A->nv, RY_VAR_P, &ga), 0);
             cr_assert_eq(ry_dice(o, &pb, &w->cam, B->nu, B->nv, RY_VAR_P, &gb), 0);
@@ -682,8 +730,8 @@ static void check_shared_edges(const world *w, int stitch, edge_check *ec)
             }
             ec->pairs++;
             const ry_robj *o = &w->objs[A->obj];
-            ry_prim pa = {A->obj, A->face, A->u0, A->u1, A->v0, A->v1, 0};
-            ry_prim pb = {B->obj, B->face, B->u0, B->u1, B->v0, B->v1, 0};
+            ry_prim pa = {A->obj, A->face, A->u0, A->u1, A->v0, A->v1, 0, 0};
+            ry_prim pb = {B->obj, B->face, B->u0, B->u1, B->v0, B->v1, 0, 0};
             ry_grid ga, gb;
             cr_assert_eq(ry_dice(o, &pa, &w->cam, A->nu, A->nv, RY_VAR_P, &ga), 0);
             cr_assert_eq(ry_dice(o, &pb, &w->cam, B->nu, B->nv, RY_VAR_P, &gb), 0);
@@ -783,7 +831,7 @@ Test(dice, eye_splits_terminate)
     cr_assert_leq(w.dropped, 64);
     for (int k = 0; k < w.nleaves; k++) {
         const leaf *L = &w.leaves[k];
-        ry_prim p = {L->obj, L->face, L->u0, L->u1, L->v0, L->v1, 0};
+        ry_prim p = {L->obj, L->face, L->u0, L->u1, L->v0, L->v1, 0, 0};
         ry_grid g;
         cr_assert_eq(ry_dice(&w.objs[0], &p, &w.cam, L->nu, L->nv, RY_VAR_P, &g), 0);
         for (int i = 0; i < g.npts; i++)

@@ -163,6 +163,14 @@ static void exr_windows(const char *path, int data[4], int disp[4])
 }
 
 /* Names in dir that contain needle. */
+static int count_substr(const char *hay, const char *needle)
+{
+    int n = 0;
+    for (const char *p = hay; (p = strstr(p, needle)); p += strlen(needle))
+        n++;
+    return n;
+}
+
 static int count_names(const char *dir, const char *needle)
 {
     char *out = NULL;
@@ -1339,6 +1347,46 @@ Test(render, crop_window_pixels_follow_the_decimal_rule)
 }
 
 /* --- failures ---------------------------------------------------------------------- */
+
+/* A surface far larger on screen than float (u, v) can split (a square
+ * scaled by 1e15 in front of the camera, or a unit square seen through a
+ * 2e-12 wide screen window) used to split without end and overflow the
+ * stack.  Splitting stops (RY_MAX_SPLIT_DEPTH, or sides whose halves are
+ * no smaller floats), those parts are diced coarser than the rate with one
+ * warning, and the square, which covers the whole view, covers every
+ * pixel. */
+Test(failure, a_surface_too_large_to_split_renders_coarser_with_one_warning)
+{
+    char *dir = tu_tmpdir("toolarge");
+    static const char *const cams[2] = {"", "ScreenWindow -1e-12 1e-12 -1e-12 1e-12\n"};
+    static const char *const xforms[2] = {"Scale 1e15 1e15 1\n", ""};
+    for (int k = 0; k < 2; k++) {
+        char rib[1024];
+        snprintf(rib, sizeof rib,
+                 "Format 32 24 1\nPixelSamples 2 2\nProjection \"perspective\" \"fov\" [40]\n%s"
+                 "Translate 0 0 5\nWorldBegin\nSurface \"constant\"\n%s"
+                 "SubdivisionMesh \"catmull-clark\" [4] [0 1 2 3] [\"interpolateboundary\"] [0 0] "
+                 "[] [] \"P\" [-1 -1 0 1 -1 0 1 1 0 -1 1 0]\nWorldEnd\n", cams[k], xforms[k]);
+        char *path = put(dir, "big.rib", rib), *out = cat(dir, "big.exr");
+        char *err = NULL;
+        int rc = reyes(&err, "-o %s %s", out, path);
+        cr_assert_eq(rc, 0, "case %d: exit status %d: %s", k, rc, err);
+        cr_assert_eq(count_substr(err, "too large on screen to split further"), 1, "case %d: %s", k,
+                     err);
+        img im;
+        img_load(&im, out);
+        for (int y = 0; y < im.h; y++)
+            for (int x = 0; x < im.w; x++)
+                cr_assert_float_eq(at(&im, x, y, 3), 1.0f, 1e-5, "case %d: pixel %d %d alpha %g",
+                                   k, x, y, at(&im, x, y, 3));
+        free(im.px);
+        free(err);
+        free(out);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
 
 Test(failure, a_missing_rib_exits_nonzero_naming_the_file)
 {

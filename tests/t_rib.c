@@ -481,6 +481,26 @@ Test(rib_legacy, triangle)
     run_free(&r);
 }
 
+Test(rib, absurd_shading_rates_and_sphere_sweeps_are_clamped_with_a_warning)
+{
+    /* ShadingRate 1e-30 would ask ~1e30 micropolygons a pixel: 0.01, as
+     * --shading-rate's floor; a sweep past a turn is the turn */
+    run r = {0};
+    read_text(&r, "WorldBegin\nShadingRate 1e-30\nSphere 1 -1 1 1e7\n"
+                  "ShadingRate 0.5\nSphere 1 -1 1 -400\nWorldEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_assert_eq(r.s[0]->nobjects, 2);
+    cr_expect_float_eq(r.s[0]->objects[0].attrs.shading_rate, 0.01f, 0);
+    cr_expect_float_eq(r.s[0]->objects[0].u.sphere.thetamax, 360.0f, 0);
+    cr_expect_float_eq(r.s[0]->objects[1].attrs.shading_rate, 0.5f, 0);
+    cr_expect_float_eq(r.s[0]->objects[1].u.sphere.thetamax, -360.0f, 0);
+    cr_expect(strstr(r.log, "t.rib:2: warning: ShadingRate 1e-30 is below 0.01"), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:3: warning: Sphere: thetamax 1e+07 is more than a turn"), "%s",
+              r.log);
+    run_free(&r);
+}
+
 Test(rib, display_types_other_than_files_are_one_warning_each)
 {
     /* "it" twice (a '+' display too) and "framebuffer": one warning per
