@@ -134,13 +134,60 @@ int ry_img_check_compression(const char *path, const char *format, const char *c
                    compression);
 }
 
+int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err)
+{
+    char cur[PATH_MAX];
+    if (snprintf(cur, sizeof cur, "%s", path) >= (int)sizeof cur)
+        return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
+    struct stat st;
+    for (int hops = 0;; hops++) {
+        if (lstat(cur, &st) != 0) {
+            if (errno != ENOENT && errno != ENOTDIR)
+                return ry_errf(err, RY_EIO, "%s: %s", path, strerror(errno));
+            break; /* nothing there yet: a new file (whose directory the caller checks) */
+        }
+        if (!S_ISLNK(st.st_mode)) {
+            if (S_ISDIR(st.st_mode))
+                return ry_errf(err, RY_EIO, "%s: cannot write it: it is a directory", path);
+            if (!S_ISREG(st.st_mode))
+                return ry_errf(err, RY_EIO, "%s: cannot write it: it is not a regular file (a "
+                               "device, FIFO or socket), which the finished file would replace",
+                               path);
+            break;
+        }
+        /* a link, perhaps to a file not written yet: where it points,
+         * relative to the link's own directory */
+        char to[PATH_MAX], next[PATH_MAX];
+        ssize_t len = hops < 16 ? readlink(cur, to, sizeof to - 1) : -1;
+        if (len < 0)
+            return ry_errf(err, RY_EIO, "%s: %s", path,
+                           hops < 16 ? strerror(errno) : "too many symbolic links");
+        to[len] = 0;
+        const char *slash = strrchr(cur, '/');
+        if (to[0] == '/' || !slash)
+            snprintf(next, sizeof next, "%s", to);
+        else if (snprintf(next, sizeof next, "%.*s/%s", (int)(slash - cur), cur, to) >=
+                 (int)sizeof next)
+            return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
+        memcpy(cur, next, sizeof cur);
+    }
+    if (snprintf(out, n, "%s", cur) >= (int)n)
+        return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
+    return 0;
+}
+
 int ry_img_check_destination(const char *path, ry_err *err)
 {
+    char final[PATH_MAX];
+    int rc = ry_out_final_path(path, final, sizeof final, err);
+    if (rc)
+        return rc;
+    /* the final file's directory (a link's target's) takes the temporary */
     char dir[PATH_MAX];
-    const char *slash = strrchr(path, '/');
+    const char *slash = strrchr(final, '/');
     if (!slash)
         snprintf(dir, sizeof dir, ".");
-    else if (snprintf(dir, sizeof dir, "%.*s", slash == path ? 1 : (int)(slash - path), path) >=
+    else if (snprintf(dir, sizeof dir, "%.*s", slash == final ? 1 : (int)(slash - final), final) >=
              (int)sizeof dir)
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     struct stat st;
@@ -152,22 +199,23 @@ int ry_img_check_destination(const char *path, ry_err *err)
     if (access(dir, W_OK | X_OK) != 0)
         return ry_errf(err, RY_EIO, "%s: cannot write the image: directory %s: %s", path, dir,
                        strerror(errno));
-    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
-        return ry_errf(err, RY_EIO, "%s: cannot write the image: it is a directory", path);
     return 0;
 }
 
 int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
                         ry_err *err)
 {
+    char final[PATH_MAX];
+    int rc = ry_out_final_path(path, final, sizeof final, err);
+    if (rc)
+        return rc;
     /* OpenImageIO picks a format from the extension, so the real one stays
      * at the end of the temporary name. */
     char tmp[PATH_MAX];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld%s", path, (long)getpid(), extension(path)) >=
+    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld%s", final, (long)getpid(), extension(final)) >=
         (int)sizeof tmp)
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     int floats = spec->type == RY_PIX_HALF || spec->type == RY_PIX_FLOAT;
-    int rc;
     if (is_exr(path, spec->format) && floats) {
         rc = ry_exr_write(path, tmp, spec, fill, ud, spec->threads, err);
     } else {
@@ -176,7 +224,7 @@ int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_f
             return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
         rc = shim.write(path, tmp, spec, fill, ud, err);
     }
-    if (!rc && rename(tmp, path) != 0)
+    if (!rc && rename(tmp, final) != 0)
         rc = ry_errf(err, RY_EIO, "%s: cannot rename the finished image into place", path);
     if (rc)
         unlink(tmp);

@@ -16,6 +16,8 @@
 #ifndef RY_IMGOUT_H
 #define RY_IMGOUT_H
 
+#include <stddef.h>
+
 #include "err.h"
 
 #ifdef __cplusplus
@@ -85,6 +87,16 @@ int ry_img_check_compression(const char *path, const char *format, const char *c
  * frame renders, so a mistyped directory does not cost a render; the
  * write itself still reports what only writing finds (a full disk). */
 int ry_img_check_destination(const char *path, ry_err *err);
+
+/* Where a file named `path` (an image, a statistics file) is really
+ * written, into out (n bytes): path itself, or, when path is a symbolic
+ * link, the file it names (which may not exist yet), so the link stays
+ * and its target is written.
+ * A device, FIFO or socket at path (or at the link's end) is refused: the
+ * write goes to a temporary file renamed over the final name, which would
+ * replace the device (as root, /dev/null) instead of writing to it.  0, or
+ * an error naming path. */
+int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err);
 
 /* The shim's entry points, as the shared object exports them.  The writer
  * writes to tmp_path and names path in its messages. */

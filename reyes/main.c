@@ -102,14 +102,17 @@ static const char help_text[] =
     "    on, so the frame shows where.  A face whose data is damaged reads\n"
     "    as zeros, with one warning.  The exit status stays 0, so read the\n"
     "    warnings before trusting such a frame (-q hides them), or render\n"
-    "    with --strict: each of these, and an unknown shader (otherwise the\n"
+    "    with --strict: each of these, a texture with fewer faces or\n"
+    "    channels than the mesh's lookups need, and an unknown shader (else the\n"
     "    default surface, with a warning), then stops the frame with an\n"
     "    error naming the file and the request's place, writes no image for\n"
     "    it and makes the exit status 1.\n"
     "\n"
     "IMAGES\n"
     "    Each Display is written when its frame is done, to NAME.tmp-PID.EXT\n"
-    "    first and renamed into place, so no image is ever half-written.\n"    "    Every Display is a file: a type other than \"file\", \"tiff\",\n"
+    "    first and renamed into place, so no image is ever half-written.  A\n"
+    "    NAME that is a symbolic link is written where it points; one that\n"
+    "    is a device or FIFO is refused before the frame renders.\n"    "    Every Display is a file: a type other than \"file\", \"tiff\",\n"
     "    \"openexr\" or \"png\" (a viewer such as \"it\" or \"framebuffer\")\n"
     "    is written as one too, with a warning, its format chosen by the\n"
     "    name's extension.\n"
@@ -313,8 +316,9 @@ static int on_frame(void *ud, ry_scene *scene)
             frame_name(c->stats_json, scene->opt.frame, statsname, sizeof statsname);
             char tj[1024];
             texture_json(r->env.textures, tj, sizeof tj);
-            if (ry_stats_write_json(&st, tj, statsname) != 0) {
-                ry_log_error(r->env.log, statsname, 0, 0, "cannot write statistics");
+            ry_err se;
+            if (ry_stats_write_json(&st, tj, statsname, &se) != 0) {
+                ry_log_error(r->env.log, NULL, 0, 0, "%s", se.msg);
                 r->failed = 1;
             }
         }
@@ -435,6 +439,8 @@ static int cmd_render(int argc, char **argv)
         if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
             NEED(1);
             c.ro.output = argv[++i];
+            if (!*c.ro.output)
+                BAD("a file name");
         } else if (!strcmp(a, "--res")) {
             NEED(1);
             int w, h;
@@ -509,6 +515,8 @@ static int cmd_render(int argc, char **argv)
         } else if (!strcmp(a, "--stats-json")) {
             NEED(1);
             c.stats_json = argv[++i];
+            if (!*c.stats_json)
+                BAD("a file name");
         } else if (!strcmp(a, "--no-jitter")) {
             c.ro.no_jitter = 1;
         } else if (!strcmp(a, "--strict")) {

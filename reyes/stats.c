@@ -1,11 +1,14 @@
 /* stats.c: merging, printing and JSON of render statistics. */
 #include "stats.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
+
+#include "imgout.h"
 
 double ry_now(void)
 {
@@ -78,17 +81,22 @@ void ry_stats_print(const ry_stats *s, FILE *out)
             s->peak_grid_bytes / 1048576.0, peak_rss() / 1048576.0);
 }
 
-int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path)
+int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path,
+                        ry_err *err)
 {
+    char final[4096];
+    int rc = ry_out_final_path(path, final, sizeof final, err);
+    if (rc)
+        return rc;
     /* a name of this process's own, beside the final one: a truncated name
      * could be the final name itself, and two renders writing one stats
      * file must not share a temporary */
-    char tmp[4096];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid()) >= (int)sizeof tmp)
-        return -1;
+    char tmp[4200];
+    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", final, (long)getpid()) >= (int)sizeof tmp)
+        return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     FILE *f = fopen(tmp, "w");
     if (!f)
-        return -1;
+        return ry_errf(err, RY_EIO, "%s: cannot write the statistics: %s", path, strerror(errno));
     fprintf(f, "{\n  \"threads\": %d,\n  \"times\": {", s->threads);
     for (int k = 0; k < RY_T_COUNT; k++)
         fprintf(f, "%s\"%s\": %.6f", k ? ", " : "", ry_stage_name((ry_stage)k), s->t[k]);
@@ -106,9 +114,10 @@ int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char 
     fprintf(f, "  \"texture\": %s\n}\n", texture_json ? texture_json : "null");
     int bad = ferror(f);
     bad |= fclose(f) != 0;
-    if (bad || rename(tmp, path) != 0) {
+    if (bad || rename(tmp, final) != 0) {
         remove(tmp);
-        return -1;
+        return ry_errf(err, RY_EIO, "%s: cannot write the statistics%s", path,
+                       bad ? " (a write failed)" : ": cannot rename them into place");
     }
     return 0;
 }

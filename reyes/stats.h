@@ -8,6 +8,8 @@
 
 #include <stdio.h>
 
+#include "err.h"
+
 typedef enum {
     RY_T_PARSE, RY_T_SETUP, RY_T_BOUND, RY_T_DICE, RY_T_DISPLACE, RY_T_SHADE,
     RY_T_HIDE, RY_T_FILTER, RY_T_OUTPUT, RY_T_TOTAL, RY_T_COUNT
@@ -33,7 +35,11 @@ double ry_now(void); /* monotonic seconds */
 void ry_stats_add(ry_stats *into, const ry_stats *from);
 /* Human summary and JSON; `texture` is extra JSON (an object) or NULL. */
 void ry_stats_print(const ry_stats *s, FILE *out);
-int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path);
+/* Writes to a temporary name and renames it to path (ry_out_final_path:
+ * through a symbolic link, never over a device).  0, or an error naming
+ * path. */
+int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path,
+                        ry_err *err);
 const char *ry_stage_name(ry_stage st);
 
 #endif

@@ -361,6 +361,43 @@ Test(imgout, destinations_are_checked_before_anything_is_written)
     free(dir);
 }
 
+/* A final name is where the temporary is renamed to: a symbolic link is
+ * followed (to a file that may not exist yet), so the link stays; a FIFO
+ * (as a device would be) is refused, as the rename would replace it. */
+Test(imgout, final_paths_follow_links_and_refuse_what_is_not_a_file)
+{
+    char *dir = tu_tmpdir("final");
+    cr_assert_eq(tu_run(NULL, NULL,
+                        "cd '%s' && touch real.exr && ln -s real.exr link.exr && "
+                        "ln -s link.exr chain.exr && ln -s new.exr ahead.exr && mkfifo fifo.exr && "
+                        "ln -s fifo.exr tofifo.exr && mkdir sub && ln -s ../real.exr sub/up.exr",
+                        dir),
+                 0);
+    struct { const char *name, *want; } good[] = {
+        {"real.exr", "real.exr"}, {"none.exr", "none.exr"},  {"link.exr", "real.exr"},
+        {"chain.exr", "real.exr"}, {"ahead.exr", "new.exr"}, {"sub/up.exr", "sub/../real.exr"},
+    };
+    for (size_t k = 0; k < sizeof good / sizeof *good; k++) {
+        char *path = join(dir, good[k].name), *want = join(dir, good[k].want), out[4096];
+        ry_err err;
+        cr_assert_eq(ry_out_final_path(path, out, sizeof out, &err), 0, "%s: %s", path, err.msg);
+        cr_assert_str_eq(out, want);
+        free(path);
+        free(want);
+    }
+    static const char *const bad[] = {"fifo.exr", "tofifo.exr", "sub"};
+    for (size_t k = 0; k < 3; k++) {
+        char *path = join(dir, bad[k]), out[4096];
+        ry_err err;
+        cr_assert_neq(ry_out_final_path(path, out, sizeof out, &err), 0, "%s was accepted", path);
+        cr_assert(strstr(err.msg, path), "%s", err.msg);
+        cr_assert_neq(ry_img_check_destination(path, &err), 0, "%s was accepted", path);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* The point of writing EXR without OpenImageIO is never loading it: some
  * 260 libraries and about 120 MB.  The dynamic loader says what it maps. */
 Test(imgout, an_exr_render_does_not_load_openimageio)

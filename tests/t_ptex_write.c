@@ -865,6 +865,32 @@ Test(ptex_write, a_failed_close_removes_the_temporary)
     remove_dir(dir);
 }
 
+/* The file is renamed into place, so a symbolic link is followed (the
+ * link stays, its target is written) and a FIFO, as a device would be, is
+ * refused before anything is written. */
+Test(ptex_write, a_link_is_written_through_and_a_fifo_is_refused)
+{
+    char *dir = tu_tmpdir("ptexw"), link[1400], target[1400], fifo[1400];
+    snprintf(link, sizeof link, "%s/link.ptx", dir);
+    snprintf(target, sizeof target, "%s/target.ptx", dir);
+    snprintf(fifo, sizeof fifo, "%s/fifo.ptx", dir);
+    cr_assert_eq(symlink("target.ptx", link), 0);
+    cr_assert_eq(mkfifo(fifo, 0644), 0);
+    ptx_writer_opts o = small_opts();
+    ptx_writer *w;
+    ptx_err e;
+    cr_assert_eq(ptx_writer_open(link, &o, &w, &e), 0, "%s", e.msg);
+    cr_assert_eq(ptx_writer_close(w, &e), 0, "%s", e.msg);
+    struct stat st;
+    cr_assert(lstat(link, &st) == 0 && S_ISLNK(st.st_mode), "the link was replaced");
+    cr_assert(lstat(target, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0, "no target");
+    cr_assert_neq(ptx_writer_open(fifo, &o, &w, &e), 0, "a FIFO was accepted");
+    cr_assert(strstr(e.msg, fifo) && strstr(e.msg, "not a regular file"), "%s", e.msg);
+    cr_assert(lstat(fifo, &st) == 0 && S_ISFIFO(st.st_mode), "the FIFO was replaced");
+    cr_assert_eq(dir_entries(dir), 3, "link, target and FIFO, no temporary");
+    remove_dir(dir);
+}
+
 Test(ptex_write, bad_arguments_are_refused_and_the_writer_goes_on)
 {
     char *dir = tu_tmpdir("ptexw"), path[1400];

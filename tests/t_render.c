@@ -1544,6 +1544,46 @@ Test(failure, a_scene_with_no_frame_is_an_error_unless_frames_were_chosen)
     free(dir);
 }
 
+/* -o and --stats-json name files that are written to a temporary name and
+ * renamed: through a symbolic link to its target (the link stays), never
+ * over a FIFO or a device (as root, -o /dev/null had replaced /dev/null
+ * with an image); that is refused before the frame renders. */
+Test(failure, outputs_follow_links_and_never_replace_a_fifo)
+{
+    char *dir = tu_tmpdir("outlinks");
+    char *path = put(dir, "s.rib", small_scene);
+    cr_assert_eq(tu_run(NULL, NULL, "cd '%s' && ln -s img.exr link.exr && ln -s st.json "
+                        "slink.json && mkfifo fifo.exr", dir), 0);
+    char *link = cat(dir, "link.exr"), *slink = cat(dir, "slink.json"), *fifo = cat(dir, "fifo.exr");
+    char *err = NULL;
+    int rc = reyes(&err, "-o %s --stats-json %s %s", link, slink, path);
+    cr_assert_eq(rc, 0, "exit status %d: %s", rc, err);
+    free(err);
+    struct stat st;
+    cr_assert(lstat(link, &st) == 0 && S_ISLNK(st.st_mode), "the -o link was replaced");
+    cr_assert(lstat(slink, &st) == 0 && S_ISLNK(st.st_mode), "the --stats-json link was replaced");
+    char *img_path = cat(dir, "img.exr"), *st_path = cat(dir, "st.json");
+    img im;
+    img_load(&im, img_path);
+    cr_assert_eq(im.w, 64);
+    free(im.px);
+    json_free(load_stats(st_path));
+    rc = reyes(&err, "--progress -o %s %s", fifo, path);
+    cr_assert_eq(rc, 1, "exit status %d: %s", rc, err);
+    cr_assert(strstr(err, fifo) && strstr(err, "not a regular file"), "%s", err);
+    cr_assert_null(strstr(err, "R90000"), "it rendered first: %s", err);
+    cr_assert(lstat(fifo, &st) == 0 && S_ISFIFO(st.st_mode), "the FIFO was replaced");
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(img_path);
+    free(st_path);
+    free(link);
+    free(slink);
+    free(fifo);
+    free(path);
+    free(dir);
+}
+
 /* A compression the EXR writer does not know is refused before the frame
  * renders (a typo must not cost a render), naming the image and the
  * value: --progress, which reports every 5% of the buckets, says nothing. */
@@ -1767,6 +1807,7 @@ Test(cli, usage_errors_exit_2)
         {"render --bucket 16 %s", "--bucket"},
         {"render %s --threads", "--threads"},
         {"render --frames 3-1 %s", "--frames"},
+        {"render -o '' %s", "for -o (want a file name)"},
         /* bake's resolutions are powers of two, its cap too */
         {"bake %s -o x.ptx --res 100", "\"100\" for --res"},
         {"bake %s -o x.ptx --density 10 --max-res 100", "\"100\" for --max-res"},

@@ -267,8 +267,51 @@ int ptxw_encode_face(ptx_writer *w, const uint8_t *data, int stride, int ulog2, 
 
 /* --- opening ---------------------------------------------------------------------------- */
 
+/* The finished file is renamed over w->path, which would replace a
+ * symbolic link with the file (leaving the link's target as it was) and a
+ * device or FIFO with a regular file (as root, /dev/null).  So a link is
+ * followed, and the file written where it points (which may not exist
+ * yet), and anything else that is not a regular file is refused. */
+static int final_path(ptx_writer *w, ptx_err *err)
+{
+    struct stat st;
+    for (int hops = 0;; hops++) {
+        if (lstat(w->path, &st) != 0)
+            return 0; /* nothing there yet (or nothing to see: the write will say) */
+        if (!S_ISLNK(st.st_mode))
+            break;
+        char *to = NULL, *next = NULL;
+        size_t cap = (size_t)st.st_size + 1;
+        ssize_t len = hops < 16 && (to = malloc(cap)) ? readlink(w->path, to, cap) : -1;
+        if (len < 0 || (size_t)len >= cap) {
+            free(to);
+            return ptxi_err(err, PTX_EIO, "%s: cannot follow the symbolic link", w->path);
+        }
+        to[len] = 0;
+        const char *slash = strrchr(w->path, '/');
+        size_t keep = to[0] == '/' || !slash ? 0 : (size_t)(slash - w->path) + 1;
+        next = malloc(keep + (size_t)len + 1);
+        if (!next) {
+            free(to);
+            return ptxi_err(err, PTX_ENOMEM, "%s: out of memory", w->path);
+        }
+        memcpy(next, w->path, keep);
+        memcpy(next + keep, to, (size_t)len + 1);
+        free(to);
+        free(w->path);
+        w->path = next;
+    }
+    if (!S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode))
+        return ptxi_err(err, PTX_EIO, "%s: cannot write it: it is not a regular file (a device, "
+                        "FIFO or socket), which the finished file would replace", w->path);
+    return 0;
+}
+
 int ptxw_create_tmp(ptx_writer *w, ptx_err *err)
 {
+    int rc = final_path(w, err);
+    if (rc)
+        return rc;
     size_t n = strlen(w->path) + 64;
     char *tmp = malloc(n);
     if (!tmp)
