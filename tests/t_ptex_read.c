@@ -348,6 +348,28 @@ static int jcmp(const json_value *got, const json_value *want, const char *where
 
 /* --- the reference readings ------------------------------------------------------------- */
 
+/* Opening a FIFO would wait for a writer that never comes: it is refused
+ * as not a regular file at once (the timeout fails a hang). */
+Test(ptex_read, a_fifo_is_refused_at_once, .timeout = 10)
+{
+    char *dir = tu_tmpdir("ptex_fifo"), path[1400];
+    snprintf(path, sizeof path, "%s/t.ptx", dir);
+    cr_assert_eq(mkfifo(path, 0644), 0);
+    ptx_cache_opts o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    ptx_cache *c;
+    ptx_err e;
+    cr_assert_eq(ptx_cache_new(&o, &c, &e), 0, "%s", e.msg);
+    ptx_texture *t = NULL;
+    cr_assert_neq(ptx_cache_get(c, path, &t, &e), 0, "a FIFO opened");
+    cr_assert(strstr(e.msg, path) && strstr(e.msg, "not a regular file"), "%s", e.msg);
+    ptx_cache_free(c);
+    unlink(path);
+    rmdir(dir);
+    free(dir);
+}
+
 Test(ptex_read, info_json_matches_the_reference_for_every_file, .timeout = 120)
 {
     tu_list files = all_files();
@@ -428,6 +450,72 @@ static int row_key_cmp(const void *a, const void *b)
     if (x->u != y->u)
         return x->u - y->u;
     return x->v - y->v;
+}
+
+/* The texel (u, v) of a `ptex dump` (rows of constant v, texels two
+ * spaces apart, channels by commas) into out; its channel count. */
+static int dump_texel(const char *dump, int u, int v, double *out)
+{
+    const char *line = strchr(dump, '\n'); /* past the # line */
+    for (int k = 0; line && k < v; k++)
+        line = strchr(line + 1, '\n');
+    if (!line)
+        return -1;
+    const char *t = line + 1;
+    for (int k = 0; k < u && t; k++) {
+        t = strstr(t, "  ");
+        if (t)
+            t += 2;
+    }
+    return t ? parse_floats(t, out) : -1;
+}
+
+/* `ptex dump --face F --res U,V` prints, at every full-resolution and
+ * reduced level the reference lists (premultiply off), the texels (0, 0)
+ * and (u/2, v/2) the public library's getData gave. */
+Test(ptex_read, ptex_dump_prints_the_reference_texels, .timeout = 120)
+{
+    tu_list files = find_ptx("ptex-reference");
+    int checked = 0;
+    for (int i = 0; i < files.n; i++) {
+        const char *path = files.v[i];
+        lvtable want = read_levels(path);
+        for (int k = 0; k < want.n; k++) {
+            const lvrow *r = &want.r[k];
+            /* the full resolution of each face, and one reduction */
+            if (r->pm || (k > 0 && want.r[k - 1].face == r->face && want.r[k - 1].pm == 0 &&
+                          (k < 2 || want.r[k - 2].face == r->face)))
+                continue;
+            char *out = NULL, *errs = NULL;
+            int st = tu_run(&out, &errs, "%s dump '%s' --face %d --res %d,%d", tu_bin("ptex"),
+                            path, r->face, r->u, r->v);
+            cr_assert_eq(st, 0, "ptex dump %s face %d: exit %d: %s", path, r->face, st, errs);
+            double t[MAXCH];
+            int n = dump_texel(out, 0, 0, t);
+            cr_assert_eq(n, r->n00, "%s face %d res %d,%d: %d channels at (0, 0)", path, r->face,
+                         r->u, r->v, n);
+            for (int c = 0; c < n; c++)
+                cr_assert_float_eq(t[c], r->t00[c], 1e-7, "%s face %d res %d,%d texel 0,0", path,
+                                   r->face, r->u, r->v);
+            n = dump_texel(out, (1 << r->u) / 2, (1 << r->v) / 2, t);
+            cr_assert_eq(n, r->nmid, "%s face %d res %d,%d: %d channels at the middle", path,
+                         r->face, r->u, r->v, n);
+            for (int c = 0; c < n; c++)
+                cr_assert_float_eq(t[c], r->tmid[c], 1e-7, "%s face %d res %d,%d middle texel",
+                                   path, r->face, r->u, r->v);
+            checked++;
+            free(out);
+            free(errs);
+        }
+        free(want.r);
+    }
+    cr_assert_gt(checked, 100, "only %d dumps checked", checked);
+    /* --res is two numbers */
+    char *errs = NULL;
+    int st = tu_run(NULL, &errs, "%s dump '%s' --face 0 --res 1,2,3", tu_bin("ptex"), files.v[0]);
+    cr_assert_eq(st, 2, "--res 1,2,3: exit %d: %s", st, errs);
+    free(errs);
+    tu_list_free(&files);
 }
 
 Test(ptex_read, ptex_levels_prints_the_reference_rows, .timeout = 120)

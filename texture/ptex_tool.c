@@ -420,7 +420,9 @@ static int cmd_dump(int argc, char **argv)
         if (!strcmp(argv[i], "--face")) {
             face = ptool_int("--face", ptool_value(argc, argv, &i), 0, 1 << 30);
         } else if (!strcmp(argv[i], "--res")) {
-            if (sscanf(ptool_value(argc, argv, &i), "%d,%d", &ru, &rv) != 2 || ru < 0 || rv < 0 || ru > 20 || rv > 20)
+            char tail;
+            if (sscanf(ptool_value(argc, argv, &i), "%d,%d%c", &ru, &rv, &tail) != 2 || ru < 0 ||
+                rv < 0 || ru > 20 || rv > 20)
                 ptool_usage("bad --res \"%s\" (want ULOG2,VLOG2)", argv[i]);
         } else if (!strcmp(argv[i], "--premult")) {
             premult = ptool_int("--premult", ptool_value(argc, argv, &i), 0, 1);

@@ -107,11 +107,11 @@ static int ensure_open(ptx_texture *t, ptx_err *err)
     pthread_mutex_lock(&c->mu);
     make_room(c, t);
     pthread_mutex_unlock(&c->mu);
-    int fd = open(t->path, O_RDONLY | O_CLOEXEC);
+    int fd = open(t->path, O_RDONLY | O_CLOEXEC | O_NONBLOCK); /* as ptxi_open */
     if (fd < 0)
         return ptxi_err(err, PTX_EIO, "%s: cannot reopen: %s", t->path, strerror(errno));
     struct stat st;
-    if (fstat(fd, &st) != 0 || (uint64_t)st.st_size != t->filesize) {
+    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || (uint64_t)st.st_size != t->filesize) {
         close(fd);
         return ptxi_err(err, PTX_EIO, "%s: the file changed size since it was opened", t->path);
     }

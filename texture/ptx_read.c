@@ -312,7 +312,9 @@ int ptxi_open(ptx_cache *c, ptx_texture *t, ptx_err *err)
     t->fd = -1;
     pthread_mutex_init(&t->io_mu, NULL);
     pthread_mutex_init(&t->meta_mu, NULL);
-    int fd = open(t->path, O_RDONLY | O_CLOEXEC);
+    /* O_NONBLOCK: opening a FIFO would otherwise wait for a writer, before
+     * fstat could refuse it (on a regular file the flag changes nothing) */
+    int fd = open(t->path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0)
         return ptxi_err(err, PTX_EIO, "%s: cannot open: %s", t->path, strerror(errno));
     struct stat st;

@@ -107,7 +107,7 @@ int ptx_writer_edit(const char *path, ptx_writer **out, ptx_err *err)
     }
     struct stat st;
     int rc = 0;
-    w->srcfd = open(path, O_RDONLY | O_CLOEXEC);
+    w->srcfd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK); /* a FIFO: refused below, not waited on */
     if (w->srcfd < 0)
         rc = ptxi_err(err, PTX_EIO, "%s: cannot open: %s", path, strerror(errno));
     else if (fstat(w->srcfd, &st) != 0 || !S_ISREG(st.st_mode))
