@@ -274,6 +274,58 @@ static int arith(ex *e, val *out, int (*sub)(ex *, val *), const char *ops)
 static int prod(ex *e, val *out) { return arith(e, out, unary, "*/"); }
 static int sum(ex *e, val *out) { return arith(e, out, prod, "+-"); }
 
+/* How much a POSIX ERE expands when compiled, roughly: each atom counts
+ * 1 (a group, what it holds), times the bound of a {m,n} after it.  The
+ * compiler unrolls counted repetition, so "((a{255}){255}){255}" is 16
+ * million copies, gigabytes and minutes inside regcomp, where no limit
+ * reaches. */
+static double regex_size(const char *p)
+{
+    double stack[32], sum = 0, last = 0;
+    int depth = 0;
+    while (*p) {
+        char c = *p++;
+        if (c == '\\' && *p) {
+            p++;
+            sum += last = 1;
+        } else if (c == '[') {
+            if (*p == '^')
+                p++;
+            if (*p == ']')
+                p++;
+            while (*p && *p != ']')
+                p++;
+            if (*p)
+                p++;
+            sum += last = 1;
+        } else if (c == '(') {
+            if (depth == 32)
+                return 1e300;
+            stack[depth++] = sum;
+            sum = last = 0;
+        } else if (c == ')' && depth > 0) {
+            last = sum;
+            sum = stack[--depth] + last;
+        } else if (c == '{') {
+            long lo = strtol(p, (char **)&p, 10), hi = lo;
+            if (*p == ',')
+                hi = p[1] == '}' ? lo + 1 : strtol(p + 1, (char **)&p, 10);
+            while (*p && *p != '}')
+                p++;
+            if (*p)
+                p++;
+            double times = (double)(hi > lo ? hi : lo);
+            sum += last * (times - 1);
+            last *= times;
+        } else if (c != '*' && c != '+' && c != '?' && c != '|' && c != '^' && c != '$') {
+            sum += last = 1;
+        }
+    }
+    while (depth > 0)
+        sum += stack[--depth];
+    return sum;
+}
+
 static int cmp(ex *e, val *out)
 {
     if (sum(e, out))
@@ -292,7 +344,11 @@ static int cmp(ex *e, val *out)
     if (op == 4) {
         char ba[64], bb[64];
         regex_t re;
-        if (regcomp(&re, as_text(&r, bb, sizeof bb), REG_EXTENDED | REG_NOSUB) != 0)
+        const char *pat = as_text(&r, bb, sizeof bb);
+        if (regex_size(pat) > 10000)
+            return fail(e, "regular expression too large once its counted repetitions are "
+                           "unrolled (at most 10000 atoms)");
+        if (regcomp(&re, pat, REG_EXTENDED | REG_NOSUB) != 0)
             return fail(e, "bad regular expression");
         res = regexec(&re, as_text(out, ba, sizeof ba), 0, NULL, 0) == 0;
         regfree(&re);

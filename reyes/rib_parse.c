@@ -33,6 +33,10 @@
 #include "rib_lex.h"
 
 #define DEFAULT_MAX_DEPTH 16
+/* Archives read in all, counting each read of the same one: archives that
+ * each read the next ten times, 15 deep, are no loop and within the depth,
+ * but 10^15 reads. */
+#define DEFAULT_MAX_ARCHIVE_READS 100000
 
 typedef struct argrec {
     ryi_argkind kind;
@@ -57,6 +61,7 @@ struct ryi_parser {
     ry_log *log;
     char *cli_archive_path;
     int max_depth;
+    long archive_reads, max_archive_reads;
     int forbid_archives;
     openfile *files;
     int nfiles;
@@ -77,6 +82,7 @@ struct ryi_parser {
     int in_motion, motion_ran;
     int skip_depth;         /* inside ObjectBegin/ArchiveBegin bodies */
     const char *skip_end;   /* the request that ends the outermost one */
+    ryi_loc skip_loc;       /* where the outermost one began */
     int eof_line, eof_col;  /* where the last file read ended */
 };
 
@@ -298,6 +304,7 @@ static int control(ryi_parser *p, ryi_req *q, int *rc)
                                   "not instanced", q->name);
                 p->skip_end = skips[k].end;
                 p->skip_depth = 1;
+                p->skip_loc = q->loc;
             } else if (p->skip_depth && strcmp(p->skip_end, skips[k].end) == 0) {
                 p->skip_depth++;
             }
@@ -480,11 +487,18 @@ static int parse_bytes(ryi_parser *p, const char *name, const char *data, size_t
     if (!file || push_file(p, name))
         return ry_errf(err, RY_ENOMEM, "%s: out of memory", name);
     ryi_lex *lx;
+    int skipping = p->skip_depth;
     int rc = ryi_lex_new(file, data, len, &lx, err);
     if (rc == RY_OK) {
         rc = parse_lexer(p, lx, file, err);
         ryi_lex_free(lx);
     }
+    /* a body opened in this file must close in it: an archive's unclosed
+     * ObjectBegin would otherwise swallow the rest of the file that read it */
+    if (rc == RY_OK && p->skip_depth > 0 && !skipping)
+        rc = ry_errf(err, RY_EPARSE, "%s:%d:%d: the body begun here is not closed before the end "
+                     "of %s (no %s)", p->skip_loc.file, p->skip_loc.line, p->skip_loc.col, name,
+                     p->skip_end);
     pop_file(p);
     return rc;
 }
@@ -577,6 +591,11 @@ int ryi_parse_archive(ryi_parser *p, const ryi_loc *loc, const char *archive, ry
         return ry_errf(err, RY_EINVAL,
                        "%s:%d:%d: ReadArchive: archives nested deeper than %d (reading \"%s\")",
                        loc->file, loc->line, loc->col, p->max_depth, path);
+    if (++p->archive_reads > p->max_archive_reads)
+        return ry_errf(err, RY_EINVAL,
+                       "%s:%d:%d: ReadArchive: more than %ld archives read for one scene file "
+                       "(archives that each read others many times?), reading \"%s\"",
+                       loc->file, loc->line, loc->col, p->max_archive_reads, path);
     size_t len;
     char *data = read_whole(path, &len, err, loc);
     if (!data)
@@ -613,6 +632,8 @@ int ry_rib_read_buffer(const char *name, const char *data, size_t len, const ry_
         name = "<buffer>";
     p.log = log;
     p.max_depth = opts && opts->max_include_depth > 0 ? opts->max_include_depth : DEFAULT_MAX_DEPTH;
+    p.max_archive_reads = opts && opts->max_archive_reads > 0 ? opts->max_archive_reads
+                                                               : DEFAULT_MAX_ARCHIVE_READS;
     p.forbid_archives = opts && opts->forbid_archives;
     p.ri = ryi_ri_new(opts, fn, ud, log);
     if (!p.ri || (opts && opts->archive_path && !(p.cli_archive_path = strdup(opts->archive_path)))) {

@@ -520,6 +520,11 @@ Test(rib, display_types_other_than_files_are_one_warning_each)
     cr_assert_eq(r.n, 1);
     cr_expect_eq(r.s[0]->opt.ndisplays, 6, "the displays are all kept");
     run_free(&r);
+    /* a Display with no name is no image */
+    read_text(&r, "Display \"+\" \"file\" \"rgb\"\nWorldBegin\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EINVAL);
+    cr_expect(strstr(r.err.msg, "t.rib:1:1: Display: the image needs a name"), "%s", r.err.msg);
+    run_free(&r);
 }
 
 Test(rib_legacy, warnings_name_what_is_ignored)
@@ -1226,6 +1231,60 @@ Test(rib_archive, include_loop)
     free(dir);
 }
 
+Test(rib_archive, archives_read_in_all_are_capped)
+{
+    /* f0 reads f1 ten times, f1 reads f2 ten times: 10 + 100 reads; f2
+     * reading f3 ten times makes 1110, past a cap of 200 */
+    char *dir = tu_tmpdir("rib_fan");
+    const char *ten = "ReadArchive \"%s\"\n";
+    for (int k = 0; k < 3; k++) {
+        char name[16], next[16], text[512] = "";
+        snprintf(name, sizeof name, "f%d.rib", k);
+        snprintf(next, sizeof next, "f%d.rib", k + 1);
+        for (int i = 0; i < 10; i++)
+            snprintf(text + strlen(text), sizeof text - strlen(text), ten, next);
+        free(write_tmp(dir, name, text));
+    }
+    char *top = write_tmp(dir, "top.rib", "WorldBegin\nReadArchive \"f0.rib\"\nWorldEnd\n");
+    free(write_tmp(dir, "f3.rib", "# empty\n"));
+    ry_rib_opts o = {0};
+    o.max_archive_reads = 2000;
+    run r = {0};
+    read_any(&r, top, NULL, 0, &o);
+    assert_ok(&r);
+    run_free(&r);
+    o.max_archive_reads = 200;
+    read_any(&r, top, NULL, 0, &o);
+    cr_expect_eq(r.rc, RY_EINVAL);
+    cr_expect(strstr(r.err.msg, "ReadArchive: more than 200 archives read"), "%s", r.err.msg);
+    run_free(&r);
+    free(top);
+    free(dir);
+}
+
+Test(rib_archive, a_body_opened_in_an_archive_must_close_in_it)
+{
+    /* else the archive's ObjectBegin swallows the rest of the file that
+     * read it, which then fails far from the cause */
+    char *dir = tu_tmpdir("rib_objarch");
+    free(write_tmp(dir, "ob.rib", "\nObjectBegin 1\nSphere 1 -1 1 360\n"));
+    char *top = write_tmp(dir, "top.rib", "WorldBegin\nReadArchive \"ob.rib\"\n"
+                                          "Sphere 2 -2 2 360\nWorldEnd\n");
+    run r = {0};
+    read_any(&r, top, NULL, 0, NULL);
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "ob.rib:2:1: the body begun here is not closed before the end of"),
+              "%s", r.err.msg);
+    run_free(&r);
+    /* the same at the end of the scene file itself */
+    read_text(&r, "WorldBegin\nObjectBegin 1\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:2:1: the body begun here is not closed"), "%s", r.err.msg);
+    run_free(&r);
+    free(top);
+    free(dir);
+}
+
 Test(rib_archive, depth_limit_and_relative_names)
 {
     char *dir = tu_tmpdir("rib_depth");
@@ -1488,6 +1547,19 @@ Test(rib_frames, conditionals)
     run_free(&r);
     read_text(&r, "Else\n");
     cr_expect_eq(r.rc, RY_EPARSE);
+    run_free(&r);
+
+    /* counted repetition the regex compiler would unroll past 10000 atoms
+     * (here 100 x 200) is refused before it compiles; within it, as usual */
+    read_text(&r, "IfBegin \"'aaa' =~ '(a{100}){200}'\"\nIfEnd\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "regular expression too large"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "IfBegin \"'xaab' =~ '^x(a{1,3}|[bc]){2}b$'\"\n  Exposure 3 1\nIfEnd\n"
+                  "WorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_expect_float_eq(r.s[0]->opt.exposure_gain, 3.0f, 0);
     run_free(&r);
 }
 
