@@ -240,11 +240,20 @@ int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const r
     const ptx_info *in = ptx_texture_info(s->tex);
     int face = g->faceid + lk->faceoffset;
     if (face < 0 || face >= in->nfaces || lk->firstchan >= in->nchannels || lk->firstchan < 0) {
-        char key[1200];
-        snprintf(key, sizeof key, "ptexrange:%s", file);
-        ry_shade_warn_once(ctx, key, "texture \"%s\" has %d faces and %d channels; face %d "
-                           "channel %d is out of range (missing colour used)", file, in->nfaces,
-                           in->nchannels, face, lk->firstchan);
+        /* a texture made for another mesh, most likely */
+        ry_srcloc at = binding_place(ctx);
+        if (ctx->frame->strict) {
+            ry_shade_fail(ctx, RY_EINVAL, at.file, at.line, "texture \"%s\" has %d faces and %d "
+                          "channels; face %d channel %d is out of range (an error with --strict)",
+                          file, in->nfaces, in->nchannels, face, lk->firstchan);
+        } else {
+            char key[1200];
+            snprintf(key, sizeof key, "ptexrange:%s", file);
+            ry_log_warn_once(ctx->frame->log, key, at.file, at.line, 0, "texture \"%s\" has %d "
+                             "faces and %d channels; face %d channel %d is out of range (missing "
+                             "colour used)", file, in->nfaces, in->nchannels, face,
+                             lk->firstchan);
+        }
         fill_missing(g, lk, 0, out);
         return 0;
     }

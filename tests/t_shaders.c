@@ -866,7 +866,7 @@ static void damage_first_face(const char *path)
     free(b);
 }
 
-Test(shaders, strict_makes_damaged_texture_data_an_error_and_passes_a_sound_file)
+Test(shaders, strict_makes_damaged_or_mismatched_texture_data_an_error_and_passes_a_sound_file)
 {
     /* micropolygons of a pixel, 32 a side: the filter reads the face's
      * 16 x 16 level 0, the one damaged below */
@@ -888,6 +888,15 @@ Test(shaders, strict_makes_damaged_texture_data_an_error_and_passes_a_sound_file
     char place[1100];
     snprintf(place, sizeof place, "%s:%d:", rib, line_of(rib, "Surface"));
     expect_strict_failure(d, rib, place, "texture \"c.ptx\" is damaged");
+    /* a texture made for another mesh: its one face, asked for face 5 */
+    bake(d, "p.rib", "c.ptx", "--pattern checker --res 16");
+    plane_scene(d, "p.rib", 32, 1, "",
+                "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"] \"float faceoffset\" [5]");
+    err = reyes(0, "render -o %s %s", out, rib);
+    cr_assert_not_null(strstr(err, place), "the warning has no place:\n%s", err);
+    cr_assert_not_null(strstr(err, "face 5 channel 0 is out of range"), "%s", err);
+    free(err);
+    expect_strict_failure(d, rib, place, "face 5 channel 0 is out of range");
     free(ptx);
     free(rib);
     free(out);
