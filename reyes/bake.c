@@ -114,6 +114,7 @@ typedef struct bake_opts {
     int checks;
     float scale;       /* 0: automatic */
     float color[2][MAXCH];
+    int ncolor[2];          /* values given for each (0: the default) */
     int quiet;
 } bake_opts;
 
@@ -496,6 +497,8 @@ static void free_input(input *in)
 
 /* --- the command -------------------------------------------------------------------------- */
 
+/* Comma-separated values into out, the last repeated to MAXCH; how many
+ * were given, or -1. */
 static int parse_colour(const char *s, float *out)
 {
     int n = 0;
@@ -515,9 +518,11 @@ static int parse_colour(const char *s, float *out)
     }
     if (n == 0)
         return -1;
+    if (*p)
+        return -1; /* more than MAXCH */
     for (int c = n; c < MAXCH; c++)
         out[c] = out[n - 1];
-    return 0;
+    return n;
 }
 
 static int parse_int_arg(const char *s, int lo, int hi, int *out)
@@ -704,7 +709,7 @@ int ry_bake_main(int argc, char **argv)
         } else if (!strcmp(a, "--color") || !strcmp(a, "--color2")) {
             NEED();
             i++;
-            if (parse_colour(argv[i], o.color[a[7] == '2']))
+            if ((o.ncolor[a[7] == '2'] = parse_colour(argv[i], o.color[a[7] == '2'])) < 0)
                 BAD();
         } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {
             o.quiet = 1;
@@ -732,6 +737,12 @@ int ry_bake_main(int argc, char **argv)
     }
     if (!o.res && !(o.density > 0))
         o.res = 16;
+    for (int k = 0; k < 2; k++)
+        if (o.ncolor[k] > o.nchan) {
+            fprintf(stderr, "reyes bake: --color%s has %d values for %d channel%s\n%s",
+                    k ? "2" : "", o.ncolor[k], o.nchan, o.nchan > 1 ? "s" : "", bake_usage);
+            return 2;
+        }
     ry_log *log = ry_log_new(stderr, o.quiet ? RY_QUIET : RY_NORMAL);
     if (!log) {
         fprintf(stderr, "reyes bake: out of memory\n");

@@ -353,6 +353,9 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         if (!pt)
             pt = ry_param_string(&d->params, "pixeltype", NULL);
         type = pt && !strcmp(pt, "half") ? RY_PIX_HALF : RY_PIX_FLOAT;
+        if (pt && strcmp(pt, "half") && strcmp(pt, "float"))
+            ry_log_warn(log, name, 0, 0, "exrpixeltype \"%s\" is not half or float; writing "
+                        "float", pt);
     } else if (q.one == 0) {
         if (!strcmp(fmt, "tiff")) {
             type = RY_PIX_FLOAT;

@@ -283,6 +283,13 @@ static int on_frame(void *ud, ry_scene *scene)
         frame_name(ro.output, scene->opt.frame, outname, sizeof outname);
         ro.output = outname;
     }
+    /* without '#' every frame writes the same file: say so once */
+    const char *same = ro.output && !strchr(c->ro.output, '#') ? "-o"
+                       : c->stats_json && !strchr(c->stats_json, '#') ? "--stats-json" : NULL;
+    if (same && r->frames == 2)
+        ry_log_warn_once(r->env.log, "same-output", NULL, 0, 0, "%s %s has no '#' for the frame "
+                         "number: each frame replaces the last one's file", same,
+                         !strcmp(same, "-o") ? c->ro.output : c->stats_json);
     if (scene->opt.ndisplays == 0 && !ro.output) {
         ry_log_warn(r->env.log, r->file, 0, 0, "no Display request; writing ri.tif");
         ro.output = "ri.tif";

@@ -1811,6 +1811,7 @@ Test(cli, usage_errors_exit_2)
         /* bake's resolutions are powers of two, its cap too */
         {"bake %s -o x.ptx --res 100", "\"100\" for --res"},
         {"bake %s -o x.ptx --density 10 --max-res 100", "\"100\" for --max-res"},
+        {"bake %s -o x.ptx --color 1,0,0,1", "--color has 4 values for 3 channels"},
     };
     for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
         char args[1200];
@@ -2070,6 +2071,38 @@ Test(cli, verbose_says_what_each_frame_did_with_the_stats_counts)
     free(path);
     free(js);
     free(out);
+    free(dir);
+}
+
+/* Frames written to one -o name without '#' replace each other: said
+ * once; with '#', each has its own file and nothing is said.  A Display
+ * exrpixeltype that is neither half nor float is said too. */
+Test(cli, frames_sharing_one_output_name_are_one_warning)
+{
+    char *dir = tu_tmpdir("sameout");
+    char *path = put(dir, "f.rib", "Format 16 12 1\nFrameBegin 1\nWorldBegin\nWorldEnd\nFrameEnd\n"
+                                   "FrameBegin 2\nWorldBegin\nWorldEnd\nFrameEnd\n"
+                                   "FrameBegin 3\nWorldBegin\nWorldEnd\nFrameEnd\n");
+    char *one = cat(dir, "one.exr"), *each = cat(dir, "f.#.exr");
+    char *err = NULL;
+    cr_assert_eq(reyes(&err, "-o %s %s", one, path), 0, "%s", err);
+    cr_assert_eq(count_substr(err, "has no '#' for the frame number"), 1, "%s", err);
+    free(err);
+    cr_assert_eq(reyes(&err, "-o %s %s", each, path), 0, "%s", err);
+    cr_assert_eq(count_substr(err, "warning"), 0, "%s", err);
+    free(err);
+    char *d = put(dir, "d.rib", "Format 16 12 1\nDisplay \"d.exr\" \"openexr\" \"rgba\" "
+                                "\"string exrpixeltype\" [\"double\"]\nWorldBegin\nWorldEnd\n");
+    char *dout = cat(dir, "d.exr");
+    cr_assert_eq(reyes(&err, "-o %s %s", dout, d), 0, "%s", err);
+    cr_assert_not_null(strstr(err, "exrpixeltype \"double\" is not half or float"), "%s", err);
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dout);
+    free(d);
+    free(one);
+    free(each);
+    free(path);
     free(dir);
 }
 
