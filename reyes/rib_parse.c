@@ -62,6 +62,7 @@ struct ryi_parser {
     char *cli_archive_path;
     int max_depth;
     long archive_reads, max_archive_reads;
+    size_t max_numbers;     /* in one request (MAX_REQUEST_NUMBERS) */
     int forbid_archives;
     openfile *files;
     int nfiles;
@@ -109,8 +110,15 @@ static int nomem(const char *file, const ryi_token *t, ry_err *err)
     return ry_errf(err, RY_ENOMEM, "%s:%d:%d: out of memory", file, t->line, t->col);
 }
 
+/* Numbers one request may hold: 2^27 (a gigabyte as doubles, ten times a
+ * 10-million-point mesh's).  A small gzip RIB can inflate to gigabytes of
+ * digits, which would otherwise be held four times over as doubles. */
+#define MAX_REQUEST_NUMBERS ((size_t)1 << 27)
+
 static int push_num(ryi_parser *p, double v)
 {
+    if (p->nnums >= p->max_numbers)
+        return -2;
     if (grow((void **)&p->nums, &p->capnums, p->nnums + 1, sizeof *p->nums))
         return -1;
     p->nums[p->nnums++] = v;
@@ -182,7 +190,11 @@ static int collect(ryi_parser *p, ryi_lex *lx, ryi_token *tok, ry_err *err)
                 char d[96];
                 if (t.kind == RYI_TK_NUMBER && kind != RYI_ARG_STR) {
                     kind = RYI_ARG_NUM;
-                    if (push_num(p, t.num))
+                    int pr = push_num(p, t.num);
+                    if (pr == -2)
+                        return ry_errf(err, RY_ENOMEM, "%s:%d:%d: more than %zu numbers in the "
+                                       "request's arrays", file, t.line, t.col, p->max_numbers);
+                    if (pr)
                         return nomem(file, &t, err);
                 } else if (t.kind == RYI_TK_STRING && kind != RYI_ARG_NUM) {
                     kind = RYI_ARG_STR;
@@ -634,6 +646,8 @@ int ry_rib_read_buffer(const char *name, const char *data, size_t len, const ry_
     p.max_depth = opts && opts->max_include_depth > 0 ? opts->max_include_depth : DEFAULT_MAX_DEPTH;
     p.max_archive_reads = opts && opts->max_archive_reads > 0 ? opts->max_archive_reads
                                                                : DEFAULT_MAX_ARCHIVE_READS;
+    p.max_numbers = opts && opts->max_request_numbers > 0 ? opts->max_request_numbers
+                                                           : MAX_REQUEST_NUMBERS;
     p.forbid_archives = opts && opts->forbid_archives;
     p.ri = ryi_ri_new(opts, fn, ud, log);
     if (!p.ri || (opts && opts->archive_path && !(p.cli_archive_path = strdup(opts->archive_path)))) {

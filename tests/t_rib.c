@@ -1285,6 +1285,27 @@ Test(rib_archive, a_body_opened_in_an_archive_must_close_in_it)
     free(dir);
 }
 
+Test(rib, numbers_in_one_request_are_capped)
+{
+    /* a few hundred kilobytes of gzip can inflate to gigabytes of digits;
+     * past the cap (13 here: a triangle's 1 + 3 + 9; 2^27 by default) a
+     * request is an error at the number that passes it */
+    ry_rib_opts o = {0};
+    o.max_request_numbers = 13;
+    run r = {0};
+    const char *ok = "WorldBegin\nPointsPolygons [3] [0 1 2] \"P\" [0 0 0 1 0 0 0 1 0]\nWorldEnd\n";
+    read_any(&r, "t.rib", ok, strlen(ok), &o);
+    assert_ok(&r);
+    run_free(&r);
+    const char *big = "WorldBegin\nPointsPolygons [4] [0 1 2 3]\n"
+                      "\"P\" [0 0 0 1 0 0 1 1 0 0 1 0]\nWorldEnd\n";
+    read_any(&r, "t.rib", big, strlen(big), &o);
+    cr_expect_eq(r.rc, RY_ENOMEM);
+    cr_expect(strstr(r.err.msg, "t.rib:3:") && strstr(r.err.msg, "more than 13 numbers"), "%s",
+              r.err.msg);
+    run_free(&r);
+}
+
 Test(rib_archive, depth_limit_and_relative_names)
 {
     char *dir = tu_tmpdir("rib_depth");
