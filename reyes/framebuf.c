@@ -418,13 +418,23 @@ int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_o
     return 0;
 }
 
-int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override, ry_err *err)
+int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override,
+                               ry_log *log, ry_err *err)
 {
     for (int d = 0; d < opt->ndisplays; d++) {
         const ry_display *disp = &opt->displays[d];
         const char *name = display_name(opt, d, primary_override);
         if (!name)
             continue;
+        for (int e = 0; e < d; e++) {
+            const char *other = display_name(opt, e, primary_override);
+            if (other && !strcmp(other, name)) {
+                ry_log_warn(log, disp->loc.file, disp->loc.line, 0, "Display \"%s\" (mode \"%s\") "
+                            "names the file an earlier Display writes; the later one replaces it",
+                            name, disp->mode ? disp->mode : "rgba");
+                break;
+            }
+        }
         int rc = ry_img_check_compression(name, format_of(disp, name),
                                           ry_param_string(&disp->params, "compression", NULL), err);
         if (!rc)

@@ -77,8 +77,9 @@ int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_o
 
 /* What can be known wrong about the displays before the frame renders
  * (an unknown compression, a directory that is not there), so a typo does
- * not cost a render. */
-int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override, ry_err *err);
+ * not cost a render; two displays of one file are a warning. */
+int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override,
+                               ry_log *log, ry_err *err);
 
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,
                       const ry_img_meta *meta, int nmeta, int threads, ry_log *log, ry_err *err);

@@ -99,6 +99,7 @@ typedef struct frame {
     ry_err first_err;
     pthread_mutex_t err_mu;
     atomic_size_t grid_bytes, peak_bytes;
+    atomic_int aov_written[RY_MAX_AOV]; /* a shader output slot some grid wrote */
     ry_progress progress;
 } frame;
 
@@ -303,6 +304,8 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
             case RY_AOV_FACEID: d[0] = (float)g->faceid; continue;
             case RY_AOV_SHADER: {
                 const ry_aov *a = ry_grid_find_aov(g, sl->name);
+                if (a && i == 0)
+                    atomic_store_explicit(&f->aov_written[s], 1, memory_order_relaxed);
                 for (int c = 0; c < sl->nfloats; c++)
                     d[c] = a && c < a->nfloats ? a->data[(size_t)i * a->nfloats + c] : 0;
                 continue;
@@ -1223,7 +1226,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
      * of a second, which the shaders' dlopen above would otherwise have
      * waited for. */
     if (!rc)
-        rc = ry_framebuf_check_displays(&f->opt, ro->output, err);
+        rc = ry_framebuf_check_displays(&f->opt, ro->output, env->log, err);
     if (!rc && ry_framebuf_needs_image_library(&f->opt, ro->output))
         ry_img_preload();
     size_t tsize = 1u << 18; /* nodes stay for the frame */
@@ -1278,6 +1281,14 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
             if (err)
                 *err = f->first_err;
         }
+        /* a Display of a variable nothing wrote is black: a misspelt mode,
+         * or a shader that does not output it */
+        for (int k = 0; !rc && k < f->fb.nslots; k++)
+            if (f->fb.slot[k].source == RY_AOV_SHADER && !atomic_load(&f->aov_written[k]))
+                ry_log_warn(env->log, NULL, 0, 0, "Display mode \"%s\": no shader wrote it in "
+                            "frame %d, so its channels are 0 (not a variable this renderer "
+                            "knows, or an output the shaders do not have)", f->fb.slot[k].name,
+                            f->opt.frame);
     }
     stats->peak_grid_bytes = atomic_load(&f->peak_bytes);
     if (!rc) {

@@ -468,9 +468,9 @@ static int r_display(ryi_req *q)
                           type);
     }
     int extra = name[0] == '+';
-    if (!name[extra]) {
+    if (!name[extra] || !*mode) {
         ry_paramlist_free(&pl);
-        return ryi_req_fail(q, NULL, RY_EINVAL, "the image needs a name");
+        return ryi_req_fail(q, NULL, RY_EINVAL, "the image needs a %s", *mode ? "name" : "mode");
     }
     if (!extra) { /* a Display without '+' replaces the whole list */
         for (int k = 0; k < o->ndisplays; k++) {

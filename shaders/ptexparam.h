@@ -38,7 +38,12 @@ static inline ry_ptex_lookup ry_ptex_params(const ry_shader_inst *inst, int firs
     lk.lerp = inst->val[RY_PP_LERP].f[0] != 0;
     lk.firstchan = firstchan;
     lk.nchan = nchan;
-    lk.faceoffset = (int)lroundf(inst->val[RY_PP_FACEOFFSET].f[0]);
+    /* clamped first: past an int, lroundf's result is undefined, and face
+     * ids (below 2^26) plus the offset must not overflow either; a face
+     * that far off is out of range, which the lookup says */
+    float fo = inst->val[RY_PP_FACEOFFSET].f[0];
+    lk.faceoffset = fo > 0x1p30f ? 1 << 30 : fo < -0x1p30f ? -(1 << 30)
+                    : fo == fo ? (int)lroundf(fo) : 0;
     lk.missing = missing;
     return lk;
 }

@@ -2106,6 +2106,45 @@ Test(cli, frames_sharing_one_output_name_are_one_warning)
     free(dir);
 }
 
+/* A Display of a variable no shader wrote (a misspelt mode) is zeros,
+ * and said, where known variables are not; two Displays of one file are
+ * said; an empty mode is an error. */
+Test(cli, display_mistakes_are_said_a_variable_nothing_wrote_two_of_one_file_no_mode)
+{
+    char *dir = tu_tmpdir("aovnone");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Format 16 12 1\nDisplay \"%s/a.exr\" \"file\" \"rgba\"\n"
+             "Display \"+%s/n.exr\" \"file\" \"N\"\nDisplay \"+%s/x.exr\" \"file\" \"nosuchvar\"\n"
+             "WorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n",
+             dir, dir, dir);
+    char *path = put(dir, "s.rib", rib);
+    char *err = NULL;
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_assert_eq(count_substr(err, "warning"), 1, "%s", err);
+    cr_assert_not_null(strstr(err, "Display mode \"nosuchvar\": no shader wrote it"), "%s", err);
+    free(err);
+    /* two displays of one file: the later replaces the earlier, said */
+    snprintf(rib, sizeof rib, "Format 16 12 1\nDisplay \"%s/a.exr\" \"file\" \"rgba\"\n"
+             "Display \"+%s/a.exr\" \"file\" \"N\"\nWorldBegin\nWorldEnd\n", dir, dir);
+    char *twice = put(dir, "t.rib", rib);
+    cr_assert_eq(reyes(&err, "%s", twice), 0, "%s", err);
+    cr_assert_not_null(strstr(err, "t.rib:3: warning: Display \""), "%s", err);
+    cr_assert_not_null(strstr(err, "names the file an earlier Display writes"), "%s", err);
+    free(err);
+    free(twice);
+    char *bad = put(dir, "b.rib", "Format 16 12 1\nDisplay \"b.exr\" \"file\" \"\"\n"
+                                  "WorldBegin\nWorldEnd\n");
+    cr_assert_eq(reyes(&err, "%s", bad), 1, "%s", err);
+    cr_assert_not_null(strstr(err, "b.rib:2:1: Display: the image needs a mode"), "%s", err);
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(bad);
+    free(path);
+    free(dir);
+}
+
 Test(cli, render_version_is_the_version)
 {
     char *out = NULL, *out2 = NULL;

@@ -897,6 +897,12 @@ Test(shaders, strict_makes_damaged_or_mismatched_texture_data_an_error_and_passe
     cr_assert_not_null(strstr(err, "face 5 channel 0 is out of range"), "%s", err);
     free(err);
     expect_strict_failure(d, rib, place, "face 5 channel 0 is out of range");
+    /* an offset past an int is clamped to 2^30, not converted into garbage */
+    plane_scene(d, "p.rib", 32, 1, "",
+                "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"] \"float faceoffset\" [1e30]");
+    err = reyes(0, "render -o %s %s", out, rib);
+    cr_assert_not_null(strstr(err, "face 1073741824 channel 0 is out of range"), "%s", err);
+    free(err);
     free(ptx);
     free(rib);
     free(out);
