@@ -16,6 +16,7 @@
  * space through `cam_to_world` when looked up inside a world. */
 #include "ri.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -57,7 +58,9 @@ struct ryi_ri {
     block *stack;
     int nstack, capstack;
     decl *decls;
-    int ndecls;
+    int ndecls, capdecls;
+    int *decl_slots;      /* open addressing over decls: index + 1, 0 = empty */
+    int nslots;           /* a power of two, at least twice ndecls */
     ry_paramlist user_opt;
     csys *cs;
     int ncs;
@@ -114,6 +117,7 @@ void ryi_ri_free(ryi_ri *ri)
     for (int k = 0; k < ri->ndecls; k++)
         free(ri->decls[k].name);
     free(ri->decls);
+    free(ri->decl_slots);
     ry_paramlist_free(&ri->user_opt);
     for (int k = 0; k < ri->ncs; k++)
         free(ri->cs[k].name);
@@ -329,12 +333,13 @@ static int world_begin(ryi_ri *ri, const ryi_loc *loc, ry_err *err)
 static int world_end(ryi_ri *ri, const ryi_loc *loc, ry_err *err)
 {
     ry_scene *s = ri->scene;
-    for (int k = 0; k < s->nlights; k++) {
+    /* on: the lights the world's attributes hold at its end (one pass
+     * each way, not one scan of them per light) */
+    for (int k = 0; k < s->nlights; k++)
         s->lights[k].on = 0;
-        for (int j = 0; j < ri->attrs.nlights; j++)
-            if (ri->attrs.lights[j] == k)
-                s->lights[k].on = 1;
-    }
+    for (int j = 0; j < ri->attrs.nlights; j++)
+        if (ri->attrs.lights[j] >= 0 && ri->attrs.lights[j] < s->nlights)
+            s->lights[ri->attrs.lights[j]].on = 1;
     ri->scene = NULL;
     ri->in_world = 0;
     pop(ri);
@@ -525,31 +530,72 @@ int ryi_ri_coordsys_transform(ryi_ri *ri, const ryi_loc *loc, const char *name, 
 
 /* ---------------------------------------------------- declarations, user */
 
+/* Declarations are looked up by name for every parameter of every
+ * request, and generated scenes declare tens of thousands: a hash index,
+ * not a scan (40000 Declares had taken 2 s). */
+static uint32_t name_hash(const char *s)
+{
+    uint32_t h = 2166136261u;
+    for (; *s; s++)
+        h = (h ^ (unsigned char)*s) * 16777619u;
+    return h;
+}
+
+/* The slot of name in the index: its decl's, or the empty one it would take. */
+static int decl_slot(const ryi_ri *ri, const char *name)
+{
+    unsigned mask = (unsigned)ri->nslots - 1, k = name_hash(name) & mask;
+    while (ri->decl_slots[k] && strcmp(ri->decls[ri->decl_slots[k] - 1].name, name) != 0)
+        k = (k + 1) & mask;
+    return (int)k;
+}
+
+static int reindex(ryi_ri *ri, int nslots)
+{
+    int *slots = calloc((size_t)nslots, sizeof *slots);
+    if (!slots)
+        return -1;
+    free(ri->decl_slots);
+    ri->decl_slots = slots;
+    ri->nslots = nslots;
+    for (int k = 0; k < ri->ndecls; k++)
+        ri->decl_slots[decl_slot(ri, ri->decls[k].name)] = k + 1;
+    return 0;
+}
+
 int ryi_ri_declare(ryi_ri *ri, const char *name, const ry_pdecl *d, ry_err *err)
 {
-    for (int k = 0; k < ri->ndecls; k++)
-        if (strcmp(ri->decls[k].name, name) == 0) {
-            ri->decls[k].d = *d;
-            return RY_OK;
-        }
-    decl *nd = realloc(ri->decls, (size_t)(ri->ndecls + 1) * sizeof *nd);
-    if (!nd)
+    if (ri->nslots < 2 * (ri->ndecls + 1) && reindex(ri, ri->nslots ? 2 * ri->nslots : 64))
         return ry_errf(err, RY_ENOMEM, "out of memory in Declare");
-    ri->decls = nd;
-    if (!(nd[ri->ndecls].name = strdup(name)))
+    int slot = decl_slot(ri, name);
+    if (ri->decl_slots[slot]) {
+        ri->decls[ri->decl_slots[slot] - 1].d = *d;
+        return RY_OK;
+    }
+    if (ri->ndecls == ri->capdecls) {
+        int cap = ri->capdecls ? 2 * ri->capdecls : 32;
+        decl *nd = realloc(ri->decls, (size_t)cap * sizeof *nd);
+        if (!nd)
+            return ry_errf(err, RY_ENOMEM, "out of memory in Declare");
+        ri->decls = nd;
+        ri->capdecls = cap;
+    }
+    if (!(ri->decls[ri->ndecls].name = strdup(name)))
         return ry_errf(err, RY_ENOMEM, "out of memory in Declare");
-    nd[ri->ndecls++].d = *d;
+    ri->decls[ri->ndecls++].d = *d;
+    ri->decl_slots[slot] = ri->ndecls;
     return RY_OK;
 }
 
 int ryi_ri_find_decl(const ryi_ri *ri, const char *name, ry_pdecl *out)
 {
-    for (int k = 0; k < ri->ndecls; k++)
-        if (strcmp(ri->decls[k].name, name) == 0) {
-            *out = ri->decls[k].d;
-            return 1;
-        }
-    return 0;
+    if (!ri->nslots)
+        return 0;
+    int k = ri->decl_slots[decl_slot(ri, name)];
+    if (!k)
+        return 0;
+    *out = ri->decls[k - 1].d;
+    return 1;
 }
 
 int ryi_ri_user_option(ryi_ri *ri, const ry_param *p, ry_err *err)

@@ -731,6 +731,33 @@ Test(rib_req, string_expected)
     run_free(&r);
 }
 
+Test(rib_req, many_declarations_each_keep_their_type_and_redeclaring_replaces)
+{
+    /* 5000 names (the index grows and rehashes many times), each even one
+     * a color and each odd one a float, then every 7th redeclared a point;
+     * a Surface uses a sample of them */
+    size_t cap = 5000 * 48 + 4096, len = 0;
+    char *text = malloc(cap);
+    for (int k = 0; k < 5000; k++)
+        len += (size_t)snprintf(text + len, cap - len, "Declare \"d%d\" \"uniform %s\"\n", k,
+                                k % 2 ? "float" : "color");
+    for (int k = 0; k < 5000; k += 7)
+        len += (size_t)snprintf(text + len, cap - len, "Declare \"d%d\" \"uniform point\"\n", k);
+    len += (size_t)snprintf(text + len, cap - len, "WorldBegin\nSurface \"s\" \"d4996\" [1 2 3] "
+                            "\"d4999\" [1] \"d4991\" [1 2 3] \"d0\" [1 2 3]\n"
+                            "Sphere 1 -1 1 360\nWorldEnd\n");
+    run r = {0};
+    read_text(&r, text);
+    free(text);
+    assert_ok(&r);
+    const ry_paramlist *p = &obj(&r, 0, 0)->attrs.surface.params;
+    cr_expect_eq(must_find(p, "d4996")->decl.type, RY_PT_COLOR); /* even, 4996 = 7 * 713 + 5 */
+    cr_expect_eq(must_find(p, "d4999")->decl.type, RY_PT_FLOAT); /* odd, 7 * 714 + 1 */
+    cr_expect_eq(must_find(p, "d4991")->decl.type, RY_PT_POINT); /* 7 * 713 */
+    cr_expect_eq(must_find(p, "d0")->decl.type, RY_PT_POINT);
+    run_free(&r);
+}
+
 Test(rib_req, declare_and_inline_types)
 {
     run r = {0};
