@@ -21,6 +21,7 @@
  * Argument buffers are shared by nested archives: a handler's arguments are
  * only valid until it calls ryi_parse_archive, which copies what it needs. */
 #include <ctype.h>
+#include <errno.h>
 #include <limits.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -431,7 +432,7 @@ static char *read_whole(const char *path, size_t *len, ry_err *err, const ryi_lo
     if (from)
         snprintf(where, sizeof where, "%s:%d:%d: ReadArchive: ", from->file, from->line, from->col);
     if (!f) {
-        ry_errf(err, RY_EIO, "%scannot open \"%s\"", where, path);
+        ry_errf(err, RY_EIO, "%scannot open \"%s\": %s", where, path, strerror(errno));
         return NULL;
     }
     size_t cap = 1 << 16, n = 0;
@@ -452,7 +453,7 @@ static char *read_whole(const char *path, size_t *len, ry_err *err, const ryi_lo
             break;
         n += got;
     }
-    int bad = ferror(f);
+    int bad = ferror(f), why = errno;
     fclose(f);
     if (!buf) {
         ry_errf(err, RY_ENOMEM, "%sout of memory reading \"%s\"", where, path);
@@ -460,7 +461,7 @@ static char *read_whole(const char *path, size_t *len, ry_err *err, const ryi_lo
     }
     if (bad) {
         free(buf);
-        ry_errf(err, RY_EIO, "%scannot read \"%s\"", where, path);
+        ry_errf(err, RY_EIO, "%scannot read \"%s\": %s", where, path, strerror(why));
         return NULL;
     }
     *len = n;

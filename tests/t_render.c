@@ -1396,7 +1396,17 @@ Test(failure, a_missing_rib_exits_nonzero_naming_the_file)
     int rc = reyes(&err, "%s", path);
     cr_assert_eq(rc, 1, "exit status %d", rc);
     cr_assert_not_null(strstr(err, path), "the message does not name the file: %s", err);
+    cr_assert_not_null(strstr(err, "No such file or directory"), "no reason given: %s", err);
     free(err);
+    /* a directory by a scene's name: why it cannot be read */
+    char *sub = cat(dir, "sub.rib");
+    cr_assert_eq(mkdir(sub, 0755), 0);
+    rc = reyes(&err, "%s", sub);
+    cr_assert_eq(rc, 1, "exit status %d", rc);
+    cr_assert(strstr(err, sub) && strstr(err, "Is a directory"), "%s", err);
+    free(err);
+    rmdir(sub);
+    free(sub);
     free(path);
     free(dir);
 }
