@@ -9,7 +9,8 @@
  *      equal a single-threaded pass;
  *   2. the renderer: one frame rendered with 1 and with 3 threads, which
  *      must give identical pixels (and race-free bucket, node-cache and
- *      texture code).
+ *      texture code);
+ *   3. a --strict frame that fails on every worker at once.
  * Exit status 0 when everything agreed; TSan itself reports races. */
 #include <math.h>
 #include <pthread.h>
@@ -203,6 +204,42 @@ static int render_test(const char *rib, const char *out1, const char *out3)
     return bad;
 }
 
+/* --strict with no texture cache: every worker's first lookup is an error
+ * (ry_shade_fail), and the frame must stop on all three threads at once
+ * without a race on the first error, with that error, and no image. */
+static int strict_test(const char *rib, const char *out)
+{
+    ry_log *log = ry_log_new(stderr, RY_QUIET);
+    frames fr = {NULL};
+    ry_err err;
+    ry_rib_read_file(rib, NULL, keep, &fr, log, &err);
+    if (!fr.scene) {
+        fprintf(stderr, "tsan: %s: %s\n", rib, err.msg);
+        ry_log_free(log);
+        return 1;
+    }
+    ry_render_env env = {log, ry_shader_lib_new(log), NULL};
+    ry_render_opts ro;
+    memset(&ro, 0, sizeof ro);
+    ro.xres = 96;
+    ro.yres = 72;
+    ro.threads = 3;
+    ro.output = out;
+    ro.strict = 1;
+    ry_stats st;
+    remove(out);
+    int rc = ry_render_frame(fr.scene, &ro, &env, &st, &err);
+    FILE *f = fopen(out, "rb");
+    int bad = rc == 0 || !strstr(err.msg, "--strict") || f != NULL;
+    if (f)
+        fclose(f);
+    ry_scene_free(fr.scene);
+    ry_shader_lib_free(env.shaders);
+    ry_log_free(log);
+    printf("tsan: --strict failure on 3 threads: %s\n", bad ? "WRONG" : "stopped, no image");
+    return bad;
+}
+
 int main(int argc, char **argv)
 {
     const char *ptx = argc > 1 ? argv[1] : "../shared/ptex-reference/fan5_f32_rgba_mip.ptx";
@@ -217,5 +254,7 @@ int main(int argc, char **argv)
     snprintf(o1, sizeof o1, "%s/tsan_1.exr", dir);
     snprintf(o3, sizeof o3, "%s/tsan_3.exr", dir);
     bad |= render_test(rib, o1, o3);
+    snprintf(o1, sizeof o1, "%s/tsan_strict.exr", dir);
+    bad |= strict_test(rib, o1);
     return bad;
 }
