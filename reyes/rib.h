@@ -48,7 +48,10 @@ typedef struct ry_rib_opts {
     const char *archive_path; /* extra ':'-separated ReadArchive search path (CLI); may be NULL */
     int max_include_depth;    /* 0 = default (16) */
     long max_archive_reads;   /* archives read in all, repeats counted; 0 = default (100000) */
-    size_t max_request_numbers; /* numbers in one request's arrays; 0 = default (2^27) */
+    size_t max_request_numbers; /* numbers in one request's arrays (and 64 more than an 8th
+                                 * as many strings, 4096 more than twice as many bytes of
+                                 * them, 64 more than a 32nd as many separate values);
+                                 * 0 = default (2^27) */
     int frame_first, frame_last; /* only frames in [first, last] are handed over; 0 0 = all */
     int frames_set;           /* [first, last] as given, even 0 0 (reyes --frames 0) */
     int forbid_archives;      /* ReadArchive is an error: untrusted input never opens files */

@@ -274,11 +274,13 @@ static int arith(ex *e, val *out, int (*sub)(ex *, val *), const char *ops)
 static int prod(ex *e, val *out) { return arith(e, out, unary, "*/"); }
 static int sum(ex *e, val *out) { return arith(e, out, prod, "+-"); }
 
-/* How much a POSIX ERE expands when compiled, roughly: each atom counts
- * 1 (a group, what it holds), times the bound of a {m,n} after it.  The
- * compiler unrolls counted repetition, so "((a{255}){255}){255}" is 16
- * million copies, gigabytes and minutes inside regcomp, where no limit
- * reaches. */
+/* How much a POSIX ERE expands when compiled, roughly: every token counts
+ * at least 1 (glibc builds a node for an empty group, an anchor or an
+ * operator too), a group what it holds, and a {m,n} after an atom
+ * multiplies it by the larger bound (never by less than 1: a {0} is
+ * unrolled all the same).  The compiler unrolls counted repetition, so
+ * "((a{255}){255}){255}" is 16 million copies, gigabytes and minutes
+ * inside regcomp, where no limit reaches, and "((){255}){255}" crashes it. */
 static double regex_size(const char *p)
 {
     double stack[32], sum = 0, last = 0;
@@ -304,7 +306,7 @@ static double regex_size(const char *p)
             stack[depth++] = sum;
             sum = last = 0;
         } else if (c == ')' && depth > 0) {
-            last = sum;
+            last = sum + 1;
             sum = stack[--depth] + last;
         } else if (c == '{') {
             long lo = strtol(p, (char **)&p, 10), hi = lo;
@@ -315,10 +317,16 @@ static double regex_size(const char *p)
             if (*p)
                 p++;
             double times = (double)(hi > lo ? hi : lo);
-            sum += last * (times - 1);
+            if (times < 1)
+                times = 1;
+            sum += last * (times - 1) + 1;
             last *= times;
-        } else if (c != '*' && c != '+' && c != '?' && c != '|' && c != '^' && c != '$') {
-            sum += last = 1;
+        } else {
+            sum += 1; /* an operator or anchor: a node, and it may repeat what it follows */
+            if (c != '*' && c != '+' && c != '?')
+                last = 1;
+            else
+                last += 1;
         }
     }
     while (depth > 0)
@@ -345,9 +353,9 @@ static int cmp(ex *e, val *out)
         char ba[64], bb[64];
         regex_t re;
         const char *pat = as_text(&r, bb, sizeof bb);
-        if (regex_size(pat) > 10000)
+        if (regex_size(pat) > 500)
             return fail(e, "regular expression too large once its counted repetitions are "
-                           "unrolled (at most 10000 atoms)");
+                           "unrolled (at most 500 pieces)");
         if (regcomp(&re, pat, REG_EXTENDED | REG_NOSUB) != 0)
             return fail(e, "bad regular expression");
         res = regexec(&re, as_text(out, ba, sizeof ba), 0, NULL, 0) == 0;

@@ -111,8 +111,9 @@ static int nomem(const char *file, const ryi_token *t, ry_err *err)
     return ry_errf(err, RY_ENOMEM, "%s:%d:%d: out of memory", file, t->line, t->col);
 }
 
-/* Numbers one request may hold: 2^27 (a gigabyte as doubles, ten times a
- * 10-million-point mesh's).  A small gzip RIB can inflate to gigabytes of
+/* Numbers one request's arrays may hold: 2^27 (a gigabyte as doubles, ten
+ * times a 10-million-point mesh's); the caps on its strings and separate
+ * values follow from it (push_str, push_rec).  A small gzip RIB can inflate to gigabytes of
  * digits, which would otherwise be held four times over as doubles. */
 #define MAX_REQUEST_NUMBERS ((size_t)1 << 27)
 
@@ -126,8 +127,14 @@ static int push_num(ryi_parser *p, double v)
     return 0;
 }
 
+/* Strings are held as their bytes plus two words each, and a separate
+ * value (a bare number, a string, an array) as a record and a view of
+ * some 50 bytes: their caps scale with the numbers' so a request stays
+ * within a few gigabytes whatever it holds. */
 static int push_str(ryi_parser *p, const char *s, size_t len)
 {
+    if (p->nstrs >= p->max_numbers / 8 + 64 || p->nchars + len >= 2 * p->max_numbers + 4096)
+        return -2;
     if (grow((void **)&p->chars, &p->capchars, p->nchars + len + 1, 1) ||
         grow((void **)&p->stroffs, &p->capstrs, p->nstrs + 1, sizeof *p->stroffs))
         return -1;
@@ -140,12 +147,26 @@ static int push_str(ryi_parser *p, const char *s, size_t len)
 
 static int push_rec(ryi_parser *p, const argrec *r)
 {
+    if ((size_t)p->nrecs >= p->max_numbers / 32 + 64)
+        return -2;
     size_t cap = (size_t)p->caprecs;
     if (grow((void **)&p->recs, &cap, (size_t)p->nrecs + 1, sizeof *p->recs) || cap > INT_MAX)
         return -1;
     p->caprecs = (int)cap;
     p->recs[p->nrecs++] = *r;
     return 0;
+}
+
+/* A push that failed: past a cap (-2), or out of memory. */
+static int push_failed(const ryi_parser *p, int pr, const char *file, const ryi_token *t,
+                       ry_err *err)
+{
+    if (pr == -2)
+        return ry_errf(err, RY_ENOMEM, "%s:%d:%d: the request is too large: more than %zu "
+                       "numbers in its arrays, %zu strings, %zu bytes of strings or %zu separate "
+                       "values", file, t->line, t->col, p->max_numbers, p->max_numbers / 8 + 64,
+                       2 * p->max_numbers + 4096, p->max_numbers / 32 + 64);
+    return nomem(file, t, err);
 }
 
 /* Reads arguments until the next request name (left in *tok). */
@@ -165,14 +186,14 @@ static int collect(ryi_parser *p, ryi_lex *lx, ryi_token *tok, ry_err *err)
             return RY_OK;
         case RYI_TK_NUMBER:
             r.off = p->nnums;
-            if (push_num(p, tok->num) || push_rec(p, &r))
-                return nomem(file, tok, err);
+            if ((rc = push_num(p, tok->num)) || (rc = push_rec(p, &r)))
+                return push_failed(p, rc, file, tok, err);
             break;
         case RYI_TK_STRING:
             r.kind = RYI_ARG_STR;
             r.off = p->nstrs;
-            if (push_str(p, tok->text, tok->len) || push_rec(p, &r))
-                return nomem(file, tok, err);
+            if ((rc = push_str(p, tok->text, tok->len)) || (rc = push_rec(p, &r)))
+                return push_failed(p, rc, file, tok, err);
             break;
         case RYI_TK_RBRACK:
             return ry_errf(err, RY_EPARSE, "%s:%d:%d: expected a value, got ']' without '['", file,
@@ -191,16 +212,12 @@ static int collect(ryi_parser *p, ryi_lex *lx, ryi_token *tok, ry_err *err)
                 char d[96];
                 if (t.kind == RYI_TK_NUMBER && kind != RYI_ARG_STR) {
                     kind = RYI_ARG_NUM;
-                    int pr = push_num(p, t.num);
-                    if (pr == -2)
-                        return ry_errf(err, RY_ENOMEM, "%s:%d:%d: more than %zu numbers in the "
-                                       "request's arrays", file, t.line, t.col, p->max_numbers);
-                    if (pr)
-                        return nomem(file, &t, err);
+                    if ((rc = push_num(p, t.num)))
+                        return push_failed(p, rc, file, &t, err);
                 } else if (t.kind == RYI_TK_STRING && kind != RYI_ARG_NUM) {
                     kind = RYI_ARG_STR;
-                    if (push_str(p, t.text, t.len))
-                        return nomem(file, &t, err);
+                    if ((rc = push_str(p, t.text, t.len)))
+                        return push_failed(p, rc, file, &t, err);
                 } else if (t.kind == RYI_TK_NUMBER || t.kind == RYI_TK_STRING) {
                     return ry_errf(err, RY_EPARSE,
                                    "%s:%d:%d: expected %s in the array opened at %d:%d, got %s",
@@ -218,8 +235,8 @@ static int collect(ryi_parser *p, ryi_lex *lx, ryi_token *tok, ry_err *err)
             }
             r.kind = kind == RYI_ARG_STR ? RYI_ARG_STR : RYI_ARG_NUM;
             r.off = r.kind == RYI_ARG_STR ? soff : noff;
-            if (push_rec(p, &r))
-                return nomem(file, tok, err);
+            if ((rc = push_rec(p, &r)))
+                return push_failed(p, rc, file, tok, err);
             break;
         }
         }
@@ -583,6 +600,11 @@ int ryi_parse_archive(ryi_parser *p, const ryi_loc *loc, const char *archive, ry
         return ry_errf(err, RY_EIO, "%s:%d:%d: ReadArchive: cannot find archive \"%s\" (looked in %s%s)",
                        loc->file, loc->line, loc->col, name, tried,
                        name[0] == '/' ? "" : ", the current directory");
+    if (++p->archive_reads > p->max_archive_reads) /* OBJ archives count too */
+        return ry_errf(err, RY_EINVAL,
+                       "%s:%d:%d: ReadArchive: more than %ld archives read for one scene file "
+                       "(archives that each read others many times?), reading \"%s\"",
+                       loc->file, loc->line, loc->col, p->max_archive_reads, path);
     if (ends_with_obj(path))
         return ryi_geom_obj(p->ri, loc, path, err);
     char *canon = realpath(path, NULL);
@@ -604,11 +626,6 @@ int ryi_parse_archive(ryi_parser *p, const ryi_loc *loc, const char *archive, ry
         return ry_errf(err, RY_EINVAL,
                        "%s:%d:%d: ReadArchive: archives nested deeper than %d (reading \"%s\")",
                        loc->file, loc->line, loc->col, p->max_depth, path);
-    if (++p->archive_reads > p->max_archive_reads)
-        return ry_errf(err, RY_EINVAL,
-                       "%s:%d:%d: ReadArchive: more than %ld archives read for one scene file "
-                       "(archives that each read others many times?), reading \"%s\"",
-                       loc->file, loc->line, loc->col, p->max_archive_reads, path);
     size_t len;
     char *data = read_whole(path, &len, err, loc);
     if (!data)

@@ -1328,9 +1328,31 @@ Test(rib, numbers_in_one_request_are_capped)
                       "\"P\" [0 0 0 1 0 0 1 1 0 0 1 0]\nWorldEnd\n";
     read_any(&r, "t.rib", big, strlen(big), &o);
     cr_expect_eq(r.rc, RY_ENOMEM);
-    cr_expect(strstr(r.err.msg, "t.rib:3:") && strstr(r.err.msg, "more than 13 numbers"), "%s",
+    cr_expect(strstr(r.err.msg, "t.rib:3:") && strstr(r.err.msg, "more than 13 numbers in its arrays"), "%s",
               r.err.msg);
     run_free(&r);
+    /* strings and separate values are capped too, from the same figure:
+     * at 64, 72 strings, 4224 bytes of them, 66 separate values */
+    o.max_request_numbers = 64;
+    char over[3][6000];
+    strcpy(over[0], "Option \"user\" \"string s\" [");
+    for (int k = 0; k < 73; k++)
+        strcat(over[0], "\"a\" ");
+    strcat(over[0], "]\n");
+    strcpy(over[1], "Option \"user\" \"string s\" [\"");
+    memset(over[1] + strlen(over[1]), 'a', 4300);
+    strcpy(over[1] + strlen("Option \"user\" \"string s\" [\"") + 4300, "\"]\n");
+    strcpy(over[2], "Attribute");
+    for (int k = 0; k < 67; k++)
+        strcat(over[2], " \"a\"");
+    strcat(over[2], "\n");
+    for (int k = 0; k < 3; k++) {
+        read_any(&r, "t.rib", over[k], strlen(over[k]), &o);
+        cr_expect_eq(r.rc, RY_ENOMEM, "case %d: %s", k, r.err.msg);
+        cr_expect(strstr(r.err.msg, "t.rib:1:") && strstr(r.err.msg, "the request is too large"),
+                  "case %d: %s", k, r.err.msg);
+        run_free(&r);
+    }
 }
 
 Test(rib_archive, depth_limit_and_relative_names)
@@ -1597,12 +1619,21 @@ Test(rib_frames, conditionals)
     cr_expect_eq(r.rc, RY_EPARSE);
     run_free(&r);
 
-    /* counted repetition the regex compiler would unroll past 10000 atoms
-     * (here 100 x 200) is refused before it compiles; within it, as usual */
-    read_text(&r, "IfBegin \"'aaa' =~ '(a{100}){200}'\"\nIfEnd\n");
-    cr_expect_eq(r.rc, RY_EPARSE);
-    cr_expect(strstr(r.err.msg, "regular expression too large"), "%s", r.err.msg);
-    run_free(&r);
+    /* counted repetition the regex compiler would unroll past 500 pieces is
+     * refused before it compiles (glibc took gigabytes and minutes on the
+     * first, crashed on the second, and a {0} or empty groups must not
+     * hide the cost); within it, as usual */
+    static const char *const costly[] = {"(a{100}){200}", "((){255}){255}", "((^){255}){255}",
+                                         "((a{255}){255}){255}{0}", "((a?)*){9999}"};
+    for (int k = 0; k < 5; k++) {
+        char text[128];
+        snprintf(text, sizeof text, "IfBegin \"'aaa' =~ '%s'\"\nIfEnd\n", costly[k]);
+        read_text(&r, text);
+        cr_expect_eq(r.rc, RY_EPARSE, "%s", costly[k]);
+        cr_expect(strstr(r.err.msg, "regular expression too large"), "%s: %s", costly[k],
+                  r.err.msg);
+        run_free(&r);
+    }
     read_text(&r, "IfBegin \"'xaab' =~ '^x(a{1,3}|[bc]){2}b$'\"\n  Exposure 3 1\nIfEnd\n"
                   "WorldBegin\nWorldEnd\n");
     assert_ok(&r);
