@@ -134,6 +134,26 @@ int ry_img_check_compression(const char *path, const char *format, const char *c
                    compression);
 }
 
+/* The kernel's rule for following links (fs.protected_symlinks), which
+ * following them by hand would bypass: a link in a sticky world-writable
+ * directory (/tmp) is followed only if it is the caller's own or that
+ * directory owner's.  Else another user's /tmp/r.exr -> /etc/shadow would
+ * have a root render replace /etc/shadow. */
+static int link_is_safe(const char *link, const struct stat *lst)
+{
+    char dir[PATH_MAX];
+    const char *slash = strrchr(link, '/');
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else
+        snprintf(dir, sizeof dir, "%.*s", slash == link ? 1 : (int)(slash - link), link);
+    struct stat ds;
+    if (stat(dir, &ds) != 0)
+        return 0;
+    return !((ds.st_mode & S_ISVTX) && (ds.st_mode & S_IWOTH)) || lst->st_uid == geteuid() ||
+           lst->st_uid == ds.st_uid;
+}
+
 int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err)
 {
     char cur[PATH_MAX];
@@ -157,6 +177,9 @@ int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err)
         }
         /* a link, perhaps to a file not written yet: where it points,
          * relative to the link's own directory */
+        if (!link_is_safe(cur, &st))
+            return ry_errf(err, RY_EIO, "%s: not followed: a symbolic link of another user in "
+                           "a shared (sticky, world-writable) directory", path);
         char to[PATH_MAX], next[PATH_MAX];
         ssize_t len = hops < 16 ? readlink(cur, to, sizeof to - 1) : -1;
         if (len < 0)

@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "imgout.h"
 #include "testutil.h"
@@ -393,6 +394,23 @@ Test(imgout, final_paths_follow_links_and_refuse_what_is_not_a_file)
         cr_assert(strstr(err.msg, path), "%s", err.msg);
         cr_assert_neq(ry_img_check_destination(path, &err), 0, "%s was accepted", path);
         free(path);
+    }
+    /* the kernel's protected_symlinks rule, which following by hand must
+     * keep: another user's link in a sticky world-writable directory is
+     * not followed (making one needs root, as CI is; else this part waits) */
+    if (geteuid() == 0) {
+        char *shared = join(dir, "shared"), *theirs = join(dir, "shared/theirs.exr");
+        char *mine = join(dir, "shared/mine.exr"), out[4096];
+        cr_assert_eq(tu_run(NULL, NULL, "mkdir '%s' && chmod 1777 '%s' && ln -s ../real.exr '%s' && "
+                            "chown -h 12345 '%s' && ln -s ../real.exr '%s'", shared, shared,
+                            theirs, theirs, mine), 0);
+        ry_err err;
+        cr_assert_neq(ry_out_final_path(theirs, out, sizeof out, &err), 0, "%s was followed", theirs);
+        cr_assert(strstr(err.msg, theirs) && strstr(err.msg, "not followed"), "%s", err.msg);
+        cr_assert_eq(ry_out_final_path(mine, out, sizeof out, &err), 0, "%s", err.msg);
+        free(shared);
+        free(theirs);
+        free(mine);
     }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);

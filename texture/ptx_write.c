@@ -267,6 +267,31 @@ int ptxw_encode_face(ptx_writer *w, const uint8_t *data, int stride, int ulog2, 
 
 /* --- opening ---------------------------------------------------------------------------- */
 
+/* The kernel's rule for following links (fs.protected_symlinks), which
+ * following them by hand would bypass: a link in a sticky world-writable
+ * directory (/tmp) is followed only if it is the caller's own or that
+ * directory owner's. */
+static int link_is_safe(const char *link, const struct stat *lst)
+{
+    const char *slash = strrchr(link, '/');
+    size_t n = !slash ? 1 : slash == link ? 1 : (size_t)(slash - link);
+    char *dir = malloc(n + 1);
+    if (!dir)
+        return 0;
+    if (!slash)
+        memcpy(dir, ".", 2);
+    else {
+        memcpy(dir, link, n);
+        dir[n] = 0;
+    }
+    struct stat ds;
+    int ok = stat(dir, &ds) == 0 &&
+             (!((ds.st_mode & S_ISVTX) && (ds.st_mode & S_IWOTH)) || lst->st_uid == geteuid() ||
+              lst->st_uid == ds.st_uid);
+    free(dir);
+    return ok;
+}
+
 /* The finished file is renamed over w->path, which would replace a
  * symbolic link with the file (leaving the link's target as it was) and a
  * device or FIFO with a regular file (as root, /dev/null).  So a link is
@@ -280,6 +305,9 @@ static int final_path(ptx_writer *w, ptx_err *err)
             return 0; /* nothing there yet (or nothing to see: the write will say) */
         if (!S_ISLNK(st.st_mode))
             break;
+        if (!link_is_safe(w->path, &st))
+            return ptxi_err(err, PTX_EIO, "%s: not followed: a symbolic link of another user in a "
+                            "shared (sticky, world-writable) directory", w->path);
         char *to = NULL, *next = NULL;
         size_t cap = (size_t)st.st_size + 1;
         ssize_t len = hops < 16 && (to = malloc(cap)) ? readlink(w->path, to, cap) : -1;
