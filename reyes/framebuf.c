@@ -426,12 +426,15 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
         const char *name = display_name(opt, d, primary_override);
         if (!name)
             continue;
-        for (int e = 0; e < d; e++) {
+        for (int e = 0; e < d && d < 256; e++) { /* pairs: a frame has a few Displays */
             const char *other = display_name(opt, e, primary_override);
             if (other && !strcmp(other, name)) {
-                ry_log_warn(log, disp->loc.file, disp->loc.line, 0, "Display \"%s\" (mode \"%s\") "
-                            "names the file an earlier Display writes; the later one replaces it",
-                            name, disp->mode ? disp->mode : "rgba");
+                char key[1100];
+                snprintf(key, sizeof key, "samefile:%s", name);
+                ry_log_warn_once(log, key, disp->loc.file, disp->loc.line, 0,
+                                 "Display \"%s\" (mode \"%s\") names the file an earlier "
+                                 "Display writes; the later one replaces it", name,
+                                 disp->mode ? disp->mode : "rgba");
                 break;
             }
         }

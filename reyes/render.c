@@ -423,9 +423,9 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
         snprintf(key, sizeof key, "coarse:%d", p->obj);
         const ry_object *ob = o->obj;
         ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
-                         "%s: part of the object is too large on screen to split further (%d "
-                         "splits); it is diced coarser than the shading rate asks",
-                         ob->attrs.name ? ob->attrs.name : "object", p->depth);
+                         "%s: part of the object is too large on screen to split further; it "
+                         "is diced coarser than the shading rate asks",
+                         ob->attrs.name ? ob->attrs.name : "object");
     }
     if (rc) {
         n->plan.kind = RY_PLAN_CULL; /* cannot be evaluated: dropped */
@@ -458,10 +458,16 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
         char key[64];
         snprintf(key, sizeof key, "eyesplit:%d", p->obj);
         const ry_object *ob = o->obj;
-        ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
-                         "%s: part of the object still crosses the eye plane after %d eye "
-                         "splits and is not rendered", ob->attrs.name ? ob->attrs.name : "object",
-                         f->opt.eyesplits);
+        if (p->eyesplits >= f->opt.eyesplits)
+            ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
+                             "%s: part of the object still crosses the eye plane after %d eye "
+                             "splits and is not rendered",
+                             ob->attrs.name ? ob->attrs.name : "object", f->opt.eyesplits);
+        else
+            ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
+                             "%s: part of the object crosses the eye plane and is too small in "
+                             "(u, v) to split further; it is not rendered",
+                             ob->attrs.name ? ob->attrs.name : "object");
     }
     w->st.t[RY_T_BOUND] += ry_now() - t0;
     return n;

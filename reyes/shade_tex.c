@@ -277,6 +277,12 @@ int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const r
     }
     ctx->texture_lookups += g->npts;
     strict_damage_check(ctx, s);
+    if (got < nchan && ctx->frame->strict && !ctx->err.code) {
+        ry_srcloc at = binding_place(ctx);
+        ry_shade_fail(ctx, RY_EINVAL, at.file, at.line, "texture \"%s\" has %d channels; the "
+                      "shader reads %d from channel %d (an error with --strict)", file,
+                      in->nchannels, nchan, lk->firstchan);
+    }
     if (got < nchan) {
         /* channels past the file's: the missing colour, laid out per point */
         float *tmp = ry_shade_scratch(ctx, (size_t)g->npts * got * sizeof(float));

@@ -879,6 +879,15 @@ Test(shaders, strict_makes_damaged_or_mismatched_texture_data_an_error_and_passe
     char *err = reyes(0, "render --strict -o %s %s", out, rib);
     cr_assert(tu_exists(out), "--strict refused a sound texture:\n%s", err);
     free(err);
+    char *plain = path_in(d, "plain.exr");
+    free(reyes(0, "render -q -o %s %s", plain, rib));
+    img a = read_img(out), b = read_img(plain);
+    cr_assert(a.w == b.w && a.h == b.h && a.nch == b.nch &&
+              !memcmp(a.p, b.p, (size_t)a.w * a.h * a.nch * sizeof(float)),
+              "--strict changed the image of a sound texture");
+    free(a.p);
+    free(b.p);
+    free(plain);
     char *ptx = path_in(d, "c.ptx");
     damage_first_face(ptx);
     /* the damage is read: without --strict, a warning and zeros, exit 0 */
@@ -897,6 +906,12 @@ Test(shaders, strict_makes_damaged_or_mismatched_texture_data_an_error_and_passe
     cr_assert_not_null(strstr(err, "face 5 channel 0 is out of range"), "%s", err);
     free(err);
     expect_strict_failure(d, rib, place, "face 5 channel 0 is out of range");
+    /* a texture with fewer channels than the shader reads (ptexcolor: 3) */
+    bake(d, "p.rib", "c.ptx", "--pattern checker --res 16 --channels 2");
+    plane_scene(d, "p.rib", 32, 1, "", "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"]");
+    free(reyes(0, "render -q -o %s %s", out, rib));
+    expect_strict_failure(d, rib, place, "texture \"c.ptx\" has 2 channels; the shader reads 3");
+    bake(d, "p.rib", "c.ptx", "--pattern checker --res 16");
     /* an offset past an int is clamped to 2^30, not converted into garbage */
     plane_scene(d, "p.rib", 32, 1, "",
                 "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"] \"float faceoffset\" [1e30]");

@@ -233,8 +233,12 @@ const ptxi_fdata *ptxi_get_miss(ptx_texture *t, ptxi_reader *r, int faceid, int 
             made = ptxi_reduce_face(t, src, ulog2, vlog2, which);
         }
     }
-    if (!made)
+    if (!made) { /* out of memory for the block or its reduction: said, as damage is */
+        ptxi_err(&err, PTX_ENOMEM, "%s: out of memory for face %d at 2^%d x 2^%d", t->path,
+                 faceid, ulog2, vlog2);
+        report(t, faceid, &err);
         return zero_face(t, faceid, ulog2, vlog2);
+    }
     made->ulog2 = (int8_t)ku;
     made->vlog2 = (int8_t)kv;
     return ptxi_cache_insert(t, faceid, made);
