@@ -28,6 +28,7 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -125,6 +126,23 @@ static void fail(frame *f, int code, const char *msg)
         atomic_store(&f->failed, 1);
     }
     pthread_mutex_unlock(&f->err_mu);
+}
+
+/* A warning about object `obj`, once a run for each `what`, at the
+ * object's request and naming it: "NAME: message". */
+static void object_warn_once(frame *f, const char *what, int obj, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static void object_warn_once(frame *f, const char *what, int obj, const char *fmt, ...)
+{
+    char key[64], msg[512];
+    snprintf(key, sizeof key, "%s:%d", what, obj);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    const ry_object *ob = f->objs[obj].obj;
+    ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0, "%s: %s",
+                     ob->attrs.name ? ob->attrs.name : "object", msg);
 }
 
 /* --- buckets ------------------------------------------------------------------ */
@@ -370,14 +388,9 @@ static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const r
         if (over) {
             /* parts of the grid may be missing from buckets its bound did not reach */
             w->st.displace_exceeded += over;
-            char key[64];
-            snprintf(key, sizeof key, "dbound:%d", p->obj);
-            const ry_object *ob = o->obj;
-            ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
-                             "%s: displacement moves points past its displacement bound (%g); "
-                             "raise Attribute \"displacementbound\" \"sphere\"",
-                             ob->attrs.name ? ob->attrs.name : "object",
-                             ob->attrs.displacement_bound);
+            object_warn_once(f, "dbound", p->obj, "displacement moves points past its "
+                             "displacement bound (%g); raise Attribute \"displacementbound\" "
+                             "\"sphere\"", o->obj->attrs.displacement_bound);
         }
         ry_grid_normals_from_P(&g, o->flip_normals);
         memcpy(g.N, g.Ng, (size_t)g.npts * sizeof *g.N);
@@ -418,15 +431,9 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     double t0 = ry_now();
     int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
                           f->opt.eyesplits, &n->plan);
-    if (!rc && n->plan.coarse) {
-        char key[64];
-        snprintf(key, sizeof key, "coarse:%d", p->obj);
-        const ry_object *ob = o->obj;
-        ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
-                         "%s: part of the object is too large on screen to split further; it "
-                         "is diced coarser than the shading rate asks",
-                         ob->attrs.name ? ob->attrs.name : "object");
-    }
+    if (!rc && n->plan.coarse)
+        object_warn_once(f, "coarse", p->obj, "part of the object is too large on screen to split "
+                         "further; it is diced coarser than the shading rate asks");
     if (rc) {
         n->plan.kind = RY_PLAN_CULL; /* cannot be evaluated: dropped */
     } else if (n->plan.kind == RY_PLAN_SPLIT_U || n->plan.kind == RY_PLAN_SPLIT_V) {
@@ -455,19 +462,12 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                 n->kidr[k][c] = r[c];
         }
     } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
-        char key[64];
-        snprintf(key, sizeof key, "eyesplit:%d", p->obj);
-        const ry_object *ob = o->obj;
         if (p->eyesplits >= f->opt.eyesplits)
-            ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
-                             "%s: part of the object still crosses the eye plane after %d eye "
-                             "splits and is not rendered",
-                             ob->attrs.name ? ob->attrs.name : "object", f->opt.eyesplits);
+            object_warn_once(f, "eyesplit", p->obj, "part of the object still crosses the eye "
+                             "plane after %d eye splits and is not rendered", f->opt.eyesplits);
         else
-            ry_log_warn_once(f->env->log, key, ob->loc.file, ob->loc.line, 0,
-                             "%s: part of the object crosses the eye plane and is too small in "
-                             "(u, v) to split further; it is not rendered",
-                             ob->attrs.name ? ob->attrs.name : "object");
+            object_warn_once(f, "eyesplit", p->obj, "part of the object crosses the eye plane "
+                             "and is too small in (u, v) to split further; it is not rendered");
     }
     w->st.t[RY_T_BOUND] += ry_now() - t0;
     return n;
