@@ -30,11 +30,13 @@
 
 #include <errno.h>
 #include <math.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "log.h"
 #include "obj.h"
@@ -557,6 +559,34 @@ static int write_meta(ptx_writer *w, const ry_mesh *m, ptx_err *err)
     return 0;
 }
 
+/* A bake killed mid-write (SIGINT, SIGTERM, SIGHUP: a farm's kill, ^C)
+ * would leave the writer's temporary file beside the output.  A signal
+ * handler can reach only what is global, hence the one piece of global
+ * state here: the name to remove, set while the file is open. */
+static char tmp_to_remove[4096];
+
+static void remove_and_die(int sig)
+{
+    if (tmp_to_remove[0])
+        unlink(tmp_to_remove);
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+static void remove_on_signal(const char *tmp)
+{
+    static const int sigs[] = {SIGINT, SIGTERM, SIGHUP};
+    if (!tmp) {
+        for (int k = 0; k < 3; k++)
+            signal(sigs[k], SIG_DFL);
+        tmp_to_remove[0] = 0;
+        return;
+    }
+    snprintf(tmp_to_remove, sizeof tmp_to_remove, "%s", tmp);
+    for (int k = 0; k < 3; k++)
+        signal(sigs[k], remove_and_die);
+}
+
 static int bake(const bake_opts *o, ry_log *log)
 {
     input in;
@@ -599,6 +629,8 @@ static int bake(const bake_opts *o, ry_log *log)
     ptx_writer *w = NULL;
     ptx_err pe;
     int rc = ptx_writer_open(o->output, &wo, &w, &pe);
+    if (!rc)
+        remove_on_signal(ptx_writer_tmp_path(w));
     for (int f = 0; !rc && f < nfaces; f++)
         rc = bake_face(&j, w, f, &pe);
     if (!rc)
@@ -609,6 +641,7 @@ static int bake(const bake_opts *o, ry_log *log)
     } else {
         rc = ptx_writer_close(w, &pe);
     }
+    remove_on_signal(NULL); /* renamed into place, or removed */
     if (rc)
         ry_log_error(log, o->output, 0, 0, "%s", pe.msg);
     else

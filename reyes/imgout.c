@@ -160,6 +160,11 @@ int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err)
     if (snprintf(cur, sizeof cur, "%s", path) >= (int)sizeof cur)
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     struct stat st;
+    /* what the name reaches, as the kernel follows it: a link into /proc
+     * (/dev/stdout on a pipe) names no file the walk below could see */
+    if (stat(path, &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode))
+        return ry_errf(err, RY_EIO, "%s: cannot write it: it is not a regular file (a device, "
+                       "FIFO or socket), which the finished file would replace", path);
     for (int hops = 0;; hops++) {
         if (lstat(cur, &st) != 0) {
             if (errno != ENOENT && errno != ENOTDIR)

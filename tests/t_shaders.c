@@ -1234,6 +1234,31 @@ Test(shaders, bake_gives_the_face_tables_the_original_ptex_tools_wrote, .timeout
     free(d);
 }
 
+/* A bake ended by SIGTERM (a farm's kill) while it writes removes its
+ * temporary file and leaves no output: the test waits until the
+ * temporary is there, so the signal comes mid-write. */
+Test(shaders, a_bake_killed_mid_write_leaves_nothing, .timeout = 60)
+{
+    char *d = tu_tmpdir("sh_bakekill");
+    char bin[4096], mesh[4096];
+    cr_assert(realpath(tu_bin("reyes"), bin) && realpath(tu_shared("meshes/catmark_cube.obj"), mesh));
+    char *out = NULL;
+    int rc = tu_run(&out, NULL,
+                    "cd '%s' && { '%s' bake -q '%s' --res 4096 -o big.ptx & pid=$!; "
+                    "for i in $(seq 200); do ls big.ptx.tmp* >/dev/null 2>&1 && break; sleep 0.05; "
+                    "done; ls big.ptx.tmp* >/dev/null 2>&1 && echo tmp-seen; kill -TERM $pid; "
+                    "wait $pid; echo status=$?; ls -A; }",
+                    d, bin, mesh);
+    cr_assert_eq(rc, 0, "%s", out);
+    cr_assert_not_null(strstr(out, "tmp-seen"), "the bake never wrote its temporary: %s", out);
+    cr_assert_not_null(strstr(out, "status=143"), "not ended by the signal: %s", out);
+    const char *listing = strstr(out, "status=143");
+    cr_assert(!strstr(listing, "big.ptx"), "left behind: %s", listing);
+    free(out);
+    tu_run(NULL, NULL, "rm -rf '%s'", d);
+    free(d);
+}
+
 Test(shaders, bake_density_follows_the_surface_size)
 {
     /* A flat 4 x 1 rectangle (bilinear: the limit surface is the polygon,

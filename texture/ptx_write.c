@@ -335,6 +335,8 @@ static int final_path(ptx_writer *w, ptx_err *err)
     return 0;
 }
 
+const char *ptx_writer_tmp_path(const ptx_writer *w) { return w->tmppath; }
+
 int ptxw_create_tmp(ptx_writer *w, ptx_err *err)
 {
     int rc = final_path(w, err);
