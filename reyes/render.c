@@ -303,6 +303,10 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
     }
     for (int s = 0; s < f->fb.nslots; s++) {
         const ry_aov_slot *sl = &f->fb.slot[s];
+        /* a shader's output is found by name once a grid, not once a point */
+        const ry_aov *a = sl->source == RY_AOV_SHADER ? ry_grid_find_aov(g, sl->name) : NULL;
+        if (a)
+            atomic_store_explicit(&f->aov_written[s], 1, memory_order_relaxed);
         for (int i = 0; i < np; i++) {
             float *d = &aov[(size_t)i * na + sl->offset];
             const ry_vec3 *vsrc = NULL;
@@ -320,14 +324,10 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
             case RY_AOV_S: fsrc = g->s; break;
             case RY_AOV_T: fsrc = g->t; break;
             case RY_AOV_FACEID: d[0] = (float)g->faceid; continue;
-            case RY_AOV_SHADER: {
-                const ry_aov *a = ry_grid_find_aov(g, sl->name);
-                if (a && i == 0)
-                    atomic_store_explicit(&f->aov_written[s], 1, memory_order_relaxed);
+            case RY_AOV_SHADER:
                 for (int c = 0; c < sl->nfloats; c++)
                     d[c] = a && c < a->nfloats ? a->data[(size_t)i * a->nfloats + c] : 0;
                 continue;
-            }
             }
             if (vsrc) {
                 ry_vec3 v = vsrc[i];

@@ -150,14 +150,23 @@ static int keep(void *ud, ry_scene *s)
     return 1;
 }
 
-static int render_test(const char *rib, const char *out1, const char *out3)
+/* The first frame of rib, or NULL (said). */
+static ry_scene *load_scene(const char *rib, ry_log *log)
 {
-    ry_log *log = ry_log_new(stderr, RY_QUIET);
     frames fr = {NULL};
     ry_err err;
     ry_rib_read_file(rib, NULL, keep, &fr, log, &err);
-    if (!fr.scene) {
+    if (!fr.scene)
         fprintf(stderr, "tsan: %s: %s\n", rib, err.msg);
+    return fr.scene;
+}
+
+static int render_test(const char *rib, const char *out1, const char *out3)
+{
+    ry_log *log = ry_log_new(stderr, RY_QUIET);
+    frames fr = {load_scene(rib, log)};
+    ry_err err;
+    if (!fr.scene) {
         ry_log_free(log);
         return 1;
     }
@@ -210,11 +219,9 @@ static int render_test(const char *rib, const char *out1, const char *out3)
 static int strict_test(const char *rib, const char *out)
 {
     ry_log *log = ry_log_new(stderr, RY_QUIET);
-    frames fr = {NULL};
+    frames fr = {load_scene(rib, log)};
     ry_err err;
-    ry_rib_read_file(rib, NULL, keep, &fr, log, &err);
     if (!fr.scene) {
-        fprintf(stderr, "tsan: %s: %s\n", rib, err.msg);
         ry_log_free(log);
         return 1;
     }
