@@ -19,6 +19,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "textfile.h"
+
 /* Far beyond any real polygon, small enough that sizes never overflow. */
 #define OBJ_MAX_FACE_VERTS 65536
 #define OBJ_MAX_ITEMS (INT_MAX / 4)
@@ -246,34 +248,10 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
 int ry_obj_load(const char *path, ry_mesh *out, ry_err *err)
 {
     memset(out, 0, sizeof *out);
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return ry_errf(err, RY_EIO, "%s: cannot open: %s", path, strerror(errno));
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    for (;;) {
-        if (!buf) {
-            fclose(f);
-            return ry_errf(err, RY_ENOMEM, "%s: out of memory reading the file", path);
-        }
-        size_t got = fread(buf + n, 1, cap - n, f);
-        n += got;
-        if (got == 0)
-            break;
-        if (n == cap) {
-            char *nb = cap < ((size_t)1 << 40) ? realloc(buf, cap * 2) : NULL;
-            if (!nb)
-                free(buf);
-            buf = nb;
-            cap *= 2;
-        }
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(buf);
-        return ry_errf(err, RY_EIO, "%s: read error", path);
-    }
+    size_t n;
+    char *buf = ry_text_read(path, NULL, &n, err);
+    if (!buf)
+        return err ? err->code : RY_EIO;
     int rc = ry_obj_parse(path, buf, n, out, err);
     free(buf);
     return rc;

@@ -32,6 +32,7 @@
 #include "rib.h"
 #include "rib_int.h"
 #include "rib_lex.h"
+#include "textfile.h"
 
 #define DEFAULT_MAX_DEPTH 16
 /* Archives read in all, counting each read of the same one: archives that
@@ -442,47 +443,13 @@ static int parse_lexer(ryi_parser *p, ryi_lex *lx, const char *file, ry_err *err
     return RY_OK;
 }
 
+/* A scene file's bytes; `from` is the ReadArchive that names it, if any. */
 static char *read_whole(const char *path, size_t *len, ry_err *err, const ryi_loc *from)
 {
-    FILE *f = fopen(path, "rb");
     char where[600] = "";
     if (from)
         snprintf(where, sizeof where, "%s:%d:%d: ReadArchive: ", from->file, from->line, from->col);
-    if (!f) {
-        ry_errf(err, RY_EIO, "%scannot open \"%s\": %s", where, path, strerror(errno));
-        return NULL;
-    }
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    while (buf) {
-        if (n == cap) {
-            char *nb = cap < SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
-            if (!nb) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = nb;
-            cap *= 2;
-        }
-        size_t got = fread(buf + n, 1, cap - n, f);
-        if (got == 0)
-            break;
-        n += got;
-    }
-    int bad = ferror(f), why = errno;
-    fclose(f);
-    if (!buf) {
-        ry_errf(err, RY_ENOMEM, "%sout of memory reading \"%s\"", where, path);
-        return NULL;
-    }
-    if (bad) {
-        free(buf);
-        ry_errf(err, RY_EIO, "%scannot read \"%s\": %s", where, path, strerror(why));
-        return NULL;
-    }
-    *len = n;
-    return buf;
+    return ry_text_read(path, where, len, err);
 }
 
 static int push_file(ryi_parser *p, const char *name)

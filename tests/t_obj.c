@@ -164,6 +164,26 @@ Test(obj, missing_file_is_an_io_error)
     cr_assert(strstr(e.msg, "/nonexistent/x.obj"), "%s", e.msg);
 }
 
+/* An OBJ is text: reading stops at the first NUL byte, with its place. */
+Test(obj, a_file_that_is_not_text_is_an_error_at_its_first_nul)
+{
+    char *dir = tu_tmpdir("obj_nul");
+    cr_assert(dir);
+    char path[1300];
+    snprintf(path, sizeof path, "%s/m.obj", dir);
+    static const char text[] = "v 0 0 0\nv 1 0 0\nv\0 1 1 0\nf 1 2 3\n";
+    cr_assert_eq(tu_write_file(path, text, sizeof text - 1), 0);
+    ry_mesh m;
+    ry_err e = {0};
+    cr_assert_eq(ry_obj_load(path, &m, &e), RY_EPARSE);
+    char where[1400];
+    snprintf(where, sizeof where, "%s:3:2: a NUL byte", path);
+    cr_expect(strstr(e.msg, where), "%s", e.msg);
+    cr_assert_eq(ry_obj_load("/dev/zero", &m, &e), RY_EPARSE);
+    cr_expect(strstr(e.msg, "/dev/zero:1:1: a NUL byte"), "%s", e.msg);
+    free(dir);
+}
+
 /* Every shared mesh loads, with the face and vertex counts of index.tsv. */
 Test(obj, every_shared_mesh_loads_with_indexed_counts)
 {

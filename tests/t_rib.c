@@ -658,6 +658,47 @@ Test(rib_lex, binary_rib_is_unsupported)
     run_free(&r);
 }
 
+/* A scene file is text: reading stops at its first NUL byte, with an error
+ * there and nothing parsed, instead of reading what is not text to its end
+ * (an image given by mistake, or /dev/zero, which has none). */
+Test(rib_lex, a_file_that_is_not_text_stops_at_its_first_nul)
+{
+    char *dir = tu_tmpdir("rib_nul");
+    cr_assert(dir);
+    char path[1300];
+    snprintf(path, sizeof path, "%s/f.rib", dir);
+    /* a whole frame first, then a NUL in a comment, which the lexer would skip */
+    static const char text[] = "Format 8 8 1\nWorldBegin\nSphere 1 -1 1 360\nWorldEnd\n"
+                               "# then\0 more";
+    cr_assert_eq(tu_write_file(path, text, sizeof text - 1), 0);
+    run r = {0};
+    read_file(&r, path);
+    cr_expect_eq(r.rc, RY_EPARSE);
+    char where[1400];
+    snprintf(where, sizeof where, "%s:5:7: a NUL byte", path);
+    cr_expect(strstr(r.err.msg, where), "%s", r.err.msg);
+    cr_expect_eq(r.n, 0, "a frame was parsed from a file that is not text");
+    run_free(&r);
+
+    /* a gzip stream has NULs and is read as it is */
+    snprintf(path, sizeof path, "%s/g.rib.gz", dir);
+    gzFile gz = gzopen(path, "wb");
+    cr_assert(gz);
+    cr_assert_gt(gzwrite(gz, text, 50), 0);
+    cr_assert_eq(gzclose(gz), Z_OK);
+    read_file(&r, path);
+    assert_ok(&r);
+    cr_expect_eq(r.n, 1);
+    run_free(&r);
+
+    /* a device without end: an error at once, not memory filled */
+    read_file(&r, "/dev/zero");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "/dev/zero:1:1: a NUL byte"), "%s", r.err.msg);
+    run_free(&r);
+    free(dir);
+}
+
 Test(rib_lex, gzip_file)
 {
     char *dir = tu_tmpdir("rib_gz");
