@@ -846,22 +846,39 @@ Test(ptex_write, an_aborted_writer_leaves_no_file)
     remove_dir(dir);
 }
 
-/* A failure at close (here the rename: the target is a directory) removes
- * the temporary and reports why. */
+/* A failure at close (here the rename: a directory made at the name after
+ * the open) removes the temporary and reports why. */
 Test(ptex_write, a_failed_close_removes_the_temporary)
 {
     char *dir = tu_tmpdir("ptexw"), path[1400];
     snprintf(path, sizeof path, "%s/x.ptx", dir);
-    cr_assert_eq(mkdir(path, 0755), 0);
     ptx_writer_opts o = small_opts();
     ptx_writer *w;
     ptx_err e;
     cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
+    cr_assert_eq(mkdir(path, 0755), 0); /* rename() never replaces a directory with a file */
     cr_assert_eq(ptx_writer_close(w, &e), PTX_EIO);
     cr_assert(strstr(e.msg, "rename"), "%s", e.msg);
     cr_assert_eq(dir_entries(dir), 1, "only the directory in the way");
     struct stat st;
     cr_assert(stat(path, &st) == 0 && S_ISDIR(st.st_mode));
+    remove_dir(dir);
+}
+
+/* A directory already at the name is refused when the writer opens, not
+ * after a bake's faces are written and the rename fails. */
+Test(ptex_write, a_directory_at_the_name_is_refused_at_open)
+{
+    char *dir = tu_tmpdir("ptexw"), path[1400];
+    snprintf(path, sizeof path, "%s/x.ptx", dir);
+    cr_assert_eq(mkdir(path, 0755), 0);
+    ptx_writer_opts o = small_opts();
+    ptx_writer *w = NULL;
+    ptx_err e;
+    cr_assert_eq(ptx_writer_open(path, &o, &w, &e), PTX_EIO);
+    cr_assert_null(w);
+    cr_assert(strstr(e.msg, "is a directory"), "%s", e.msg);
+    cr_assert_eq(dir_entries(dir), 1, "nothing but the directory in the way");
     remove_dir(dir);
 }
 

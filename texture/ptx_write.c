@@ -296,7 +296,8 @@ static int link_is_safe(const char *link, const struct stat *lst)
  * symbolic link with the file (leaving the link's target as it was) and a
  * device or FIFO with a regular file (as root, /dev/null).  So a link is
  * followed, and the file written where it points (which may not exist
- * yet), and anything else that is not a regular file is refused. */
+ * yet), and anything else that is not a regular file is refused, before
+ * a bake spends its time (a directory would fail only at the rename). */
 static int final_path(ptx_writer *w, ptx_err *err)
 {
     struct stat st;
@@ -329,7 +330,9 @@ static int final_path(ptx_writer *w, ptx_err *err)
         free(w->path);
         w->path = next;
     }
-    if (!S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode))
+    if (S_ISDIR(st.st_mode))
+        return ptxi_err(err, PTX_EIO, "%s: cannot write it: it is a directory", w->path);
+    if (!S_ISREG(st.st_mode))
         return ptxi_err(err, PTX_EIO, "%s: cannot write it: it is not a regular file (a device, "
                         "FIFO or socket), which the finished file would replace", w->path);
     return 0;
