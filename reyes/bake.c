@@ -559,10 +559,12 @@ static int write_meta(ptx_writer *w, const ry_mesh *m, ptx_err *err)
     return 0;
 }
 
-/* A bake killed mid-write (SIGINT, SIGTERM, SIGHUP: a farm's kill, ^C)
- * would leave the writer's temporary file beside the output.  A signal
- * handler can reach only what is global, hence the one piece of global
- * state here: the name to remove, set while the file is open. */
+/* The writer's temporary is an unnamed file the kernel frees however the
+ * process ends, where the file system has those (O_TMPFILE).  Elsewhere
+ * it has a name, which a bake killed mid-write (SIGINT, SIGTERM, SIGHUP: a
+ * farm's kill, ^C) would leave beside the output.  A signal handler can
+ * reach only what is global, hence the one piece of global state here:
+ * the name to remove, set while the file is open. */
 static char tmp_to_remove[4096];
 
 static void remove_and_die(int sig)

@@ -819,7 +819,9 @@ Test(ptex_write, an_aborted_writer_leaves_no_file)
     ptx_writer *w;
     ptx_err e;
     cr_assert_eq(ptx_writer_open(path, &o, &w, &e), 0, "%s", e.msg);
-    cr_assert_eq(dir_entries(dir), 1, "the temporary exists while writing");
+    /* the temporary has no name (O_TMPFILE) where the file system allows */
+    cr_assert_eq(dir_entries(dir), ptx_writer_tmp_path(w) ? 1 : 0,
+                 "nothing but a named temporary while writing");
     cr_assert(!tu_exists(path), "nothing at the target before close");
     ptx_faceinfo fi = grid_face(0, 3, 3);
     fi.adjfaces[1] = fi.adjfaces[2] = -1;

@@ -1234,27 +1234,35 @@ Test(shaders, bake_gives_the_face_tables_the_original_ptex_tools_wrote, .timeout
     free(d);
 }
 
-/* A bake ended by SIGTERM (a farm's kill) while it writes removes its
- * temporary file and leaves no output: the test waits until the
- * temporary is there, so the signal comes mid-write. */
-Test(shaders, a_bake_killed_mid_write_leaves_nothing, .timeout = 60)
+/* A bake ended while it writes leaves nothing: by SIGTERM (a farm's kill)
+ * and by SIGKILL, which no handler sees.  Its temporary is an unnamed file
+ * (O_TMPFILE) the kernel frees, or on a file system without those a named
+ * one its signal handler removes (SIGTERM only).  The test waits until the
+ * bake has its temporary open, so the signal comes mid-write. */
+Test(shaders, a_bake_killed_mid_write_leaves_nothing, .timeout = 90)
 {
     char *d = tu_tmpdir("sh_bakekill");
     char bin[4096], mesh[4096];
     cr_assert(realpath(tu_bin("reyes"), bin) && realpath(tu_shared("meshes/catmark_cube.obj"), mesh));
-    char *out = NULL;
-    int rc = tu_run(&out, NULL,
-                    "cd '%s' && { '%s' bake -q '%s' --res 4096 -o big.ptx & pid=$!; "
-                    "for i in $(seq 200); do ls big.ptx.tmp* >/dev/null 2>&1 && break; sleep 0.05; "
-                    "done; ls big.ptx.tmp* >/dev/null 2>&1 && echo tmp-seen; kill -TERM $pid; "
-                    "wait $pid; echo status=$?; ls -A; }",
-                    d, bin, mesh);
-    cr_assert_eq(rc, 0, "%s", out);
-    cr_assert_not_null(strstr(out, "tmp-seen"), "the bake never wrote its temporary: %s", out);
-    cr_assert_not_null(strstr(out, "status=143"), "not ended by the signal: %s", out);
-    const char *listing = strstr(out, "status=143");
-    cr_assert(!strstr(listing, "big.ptx"), "left behind: %s", listing);
-    free(out);
+    static const struct { const char *sig; const char *status; } kills[] = {
+        {"TERM", "status=143"}, {"KILL", "status=137"}};
+    for (int k = 0; k < 2; k++) {
+        char *out = NULL;
+        int rc = tu_run(&out, NULL,
+                        "cd '%s' && { '%s' bake -q '%s' --res 4096 -o big.ptx & pid=$!; "
+                        "for i in $(seq 200); do "
+                        "  { ls big.ptx.tmp* || ls -l /proc/$pid/fd | grep -F \"$(pwd -P)/#\"; } "
+                        "    >/dev/null 2>&1 && echo tmp-seen && break; sleep 0.05; "
+                        "done; kill -%s $pid; wait $pid; echo status=$?; ls -A; }",
+                        d, bin, mesh, kills[k].sig);
+        cr_assert_eq(rc, 0, "%s", out);
+        cr_assert_not_null(strstr(out, "tmp-seen"), "the bake never opened its temporary: %s",
+                           out);
+        const char *listing = strstr(out, kills[k].status);
+        cr_assert_not_null(listing, "not ended by SIG%s: %s", kills[k].sig, out);
+        cr_assert(!strstr(listing, "big.ptx"), "SIG%s left behind: %s", kills[k].sig, listing);
+        free(out);
+    }
     tu_run(NULL, NULL, "rm -rf '%s'", d);
     free(d);
 }

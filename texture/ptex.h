@@ -287,8 +287,10 @@ int ptx_writer_meta(ptx_writer *w, const char *key, ptx_metatype type, const voi
 int ptx_writer_close(ptx_writer *w, ptx_err *err);
 /* Abandons the writer and its temporary file. */
 void ptx_writer_abort(ptx_writer *w);
-/* The temporary file the data goes to until close: for a program that
- * must remove it when a signal ends it mid-write. */
+/* The temporary file the data goes to until close, for a program that
+ * must remove it when a signal ends it mid-write; NULL when it has no
+ * name (an O_TMPFILE file, which the kernel frees however the process
+ * ends). */
 const char *ptx_writer_tmp_path(const ptx_writer *w);
 
 #ifdef __cplusplus

@@ -242,11 +242,11 @@ int ptxw_edit_close(ptx_writer *w, ptx_err *err)
         uint8_t sz[8];
         ptxw_le64(sz, w->filesize + (uint64_t)w->pad + w->records.n - w->editdatapos);
         if (pwrite(w->fd, sz, 8, 64 + 24) != 8)
-            rc = ptxi_err(err, PTX_EIO, "%s: cannot write %s: %s", w->path, w->tmppath,
+            rc = ptxi_err(err, PTX_EIO, "%s: cannot write %s: %s", w->path, ptxw_tmp_name(w),
                           strerror(errno));
     }
     if (!rc && fchmod(w->fd, (mode_t)w->mode) != 0)
-        rc = ptxi_err(err, PTX_EIO, "%s: cannot set the mode of %s: %s", w->path, w->tmppath,
+        rc = ptxi_err(err, PTX_EIO, "%s: cannot set the mode of %s: %s", w->path, ptxw_tmp_name(w),
                       strerror(errno));
     if (!rc)
         rc = ptxw_commit(w, err);

@@ -32,8 +32,9 @@ typedef struct ptxw_meta {
 
 struct ptx_writer {
     int edit;                   /* incremental: append edit records */
-    char *path, *tmppath;
+    char *path, *tmppath;       /* tmppath: NULL while the temporary has no name */
     int fd;                     /* the temporary, open for writing */
+    int anon;                   /* the temporary was made unnamed (O_TMPFILE) */
     ptx_meshtype meshtype;
     ptx_dtype dt;
     int nchannels, alphachan, nfaces, mipmaps;
@@ -99,8 +100,11 @@ int ptxw_encode_meta(ptx_writer *w, ptxw_buf *out, uint32_t *zip, uint32_t *mem,
 
 /* Writes all of p or fails with a message naming the temporary. */
 int ptxw_write(ptx_writer *w, const void *p, size_t n, ptx_err *err);
-/* Creates the temporary next to w->path (mode from the umask). */
+/* Creates the temporary in w->path's directory (mode from the umask):
+ * unnamed where the file system allows, so a killed process leaves none. */
 int ptxw_create_tmp(ptx_writer *w, ptx_err *err);
+/* The temporary as messages name it. */
+const char *ptxw_tmp_name(const ptx_writer *w);
 /* Syncs, closes and renames the temporary into place; on failure removes it. */
 int ptxw_commit(ptx_writer *w, ptx_err *err);
 /* Frees the writer; removes the temporary if it is still there. */

@@ -23,6 +23,7 @@
  * Argument errors leave the writer as it was; running out of memory while
  * encoding leaves it failed, and close reports the failure, since a face
  * silently missing from the file would be worse than no file. */
+#define _GNU_SOURCE /* O_TMPFILE, Linux's */
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -271,19 +272,28 @@ int ptxw_encode_face(ptx_writer *w, const uint8_t *data, int stride, int ulog2, 
  * following them by hand would bypass: a link in a sticky world-writable
  * directory (/tmp) is followed only if it is the caller's own or that
  * directory owner's. */
-static int link_is_safe(const char *link, const struct stat *lst)
+/* The directory part of a path ("." for none), malloc'd. */
+static char *dir_of(const char *path)
 {
-    const char *slash = strrchr(link, '/');
-    size_t n = !slash ? 1 : slash == link ? 1 : (size_t)(slash - link);
+    const char *slash = strrchr(path, '/');
+    size_t n = !slash ? 1 : slash == path ? 1 : (size_t)(slash - path);
     char *dir = malloc(n + 1);
     if (!dir)
-        return 0;
+        return NULL;
     if (!slash)
         memcpy(dir, ".", 2);
     else {
-        memcpy(dir, link, n);
+        memcpy(dir, path, n);
         dir[n] = 0;
     }
+    return dir;
+}
+
+static int link_is_safe(const char *link, const struct stat *lst)
+{
+    char *dir = dir_of(link);
+    if (!dir)
+        return 0;
     struct stat ds;
     int ok = stat(dir, &ds) == 0 &&
              (!((ds.st_mode & S_ISVTX) && (ds.st_mode & S_IWOTH)) || lst->st_uid == geteuid() ||
@@ -340,21 +350,28 @@ static int final_path(ptx_writer *w, ptx_err *err)
 
 const char *ptx_writer_tmp_path(const ptx_writer *w) { return w->tmppath; }
 
-int ptxw_create_tmp(ptx_writer *w, ptx_err *err)
+const char *ptxw_tmp_name(const ptx_writer *w)
 {
-    int rc = final_path(w, err);
-    if (rc)
-        return rc;
+    return w->tmppath ? w->tmppath : "its unnamed temporary file";
+}
+
+/* Gives the temporary a name beside w->path that no one else picks (our
+ * pid, this writer, a retry count): by creating it (fd < 0) or, for the
+ * unnamed file open at fd, by linking it there.  The name goes to
+ * w->tmppath. */
+static int name_tmp(ptx_writer *w, int fd, ptx_err *err)
+{
     size_t n = strlen(w->path) + 64;
-    char *tmp = malloc(n);
+    char *tmp = malloc(n), proc[64];
     if (!tmp)
         return nomem(w, err);
-    /* O_EXCL with a name no one else picks: our pid, this writer, a retry count */
+    snprintf(proc, sizeof proc, "/proc/self/fd/%d", fd);
     for (int attempt = 0; attempt < 100; attempt++) {
         snprintf(tmp, n, "%s.tmp%ld.%lx.%d", w->path, (long)getpid(),
                  (unsigned long)(uintptr_t)w & 0xffffffu, attempt);
-        w->fd = open(tmp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        if (w->fd >= 0) {
+        int ok = fd < 0 ? (w->fd = open(tmp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666)) >= 0
+                        : linkat(AT_FDCWD, proc, AT_FDCWD, tmp, AT_SYMLINK_FOLLOW) == 0;
+        if (ok) {
             w->tmppath = tmp;
             return 0;
         }
@@ -362,10 +379,38 @@ int ptxw_create_tmp(ptx_writer *w, ptx_err *err)
             break;
     }
     int e = errno;
-    ptxi_err(err, PTX_EIO, "%s: cannot create the temporary file %s: %s", w->path, tmp,
-             strerror(e));
+    ptxi_err(err, PTX_EIO, "%s: cannot %s the temporary file %s: %s", w->path,
+             fd < 0 ? "create" : "name", tmp, strerror(e));
     free(tmp);
     return PTX_EIO;
+}
+
+int ptxw_create_tmp(ptx_writer *w, ptx_err *err)
+{
+    int rc = final_path(w, err);
+    if (rc)
+        return rc;
+#ifdef O_TMPFILE
+    /* An unnamed file in the output's directory, if its file system has
+     * them: if the process dies before the commit, by any means (SIGKILL,
+     * the OOM killer, a crash), the kernel frees it and nothing is left
+     * beside the output.  The commit names it through /proc/self/fd, so
+     * that must be there too; else a named temporary, as below. */
+    char *dir = dir_of(w->path), proc[64];
+    int fd = dir ? open(dir, O_TMPFILE | O_RDWR | O_CLOEXEC, 0666) : -1;
+    free(dir);
+    if (fd >= 0) {
+        struct stat st;
+        snprintf(proc, sizeof proc, "/proc/self/fd/%d", fd);
+        if (stat(proc, &st) == 0) {
+            w->fd = fd;
+            w->anon = 1;
+            return 0;
+        }
+        close(fd);
+    }
+#endif
+    return name_tmp(w, -1, err);
 }
 
 static int check_opts(const ptx_writer_opts *o, const char *path, ptx_err *err)
@@ -832,7 +877,7 @@ int ptxw_write(ptx_writer *w, const void *p, size_t n, ptx_err *err)
         if (k < 0 && errno == EINTR)
             continue;
         if (k <= 0)
-            return ptxi_err(err, PTX_EIO, "%s: cannot write %s: %s", w->path, w->tmppath,
+            return ptxi_err(err, PTX_EIO, "%s: cannot write %s: %s", w->path, ptxw_tmp_name(w),
                             k < 0 ? strerror(errno) : "no space written");
         b += k;
         n -= (size_t)k;
@@ -845,9 +890,14 @@ int ptxw_commit(ptx_writer *w, ptx_err *err)
     int rc = 0;
     /* the data must be on disk before the name points at it */
     if (fsync(w->fd) != 0)
-        rc = ptxi_err(err, PTX_EIO, "%s: cannot sync %s: %s", w->path, w->tmppath, strerror(errno));
+        rc = ptxi_err(err, PTX_EIO, "%s: cannot sync %s: %s", w->path, ptxw_tmp_name(w),
+                      strerror(errno));
+    /* an unnamed temporary gets a name, then is renamed over the output
+     * like a named one: the rename is what replaces an old file whole */
+    if (!rc && w->anon)
+        rc = name_tmp(w, w->fd, err);
     if (close(w->fd) != 0 && !rc)
-        rc = ptxi_err(err, PTX_EIO, "%s: cannot close %s: %s", w->path, w->tmppath,
+        rc = ptxi_err(err, PTX_EIO, "%s: cannot close %s: %s", w->path, ptxw_tmp_name(w),
                       strerror(errno));
     w->fd = -1;
     if (!rc && rename(w->tmppath, w->path) != 0)
