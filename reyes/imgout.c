@@ -7,8 +7,10 @@
  * process.  The shim is looked for, in order, in $REYES_PLUGIN_DIR, in
  * the build's library directory (compiled in), and beside the executable
  * (../lib). */
+#define _GNU_SOURCE /* O_TMPFILE, Linux's */
 #include <dlfcn.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -230,6 +232,31 @@ int ry_img_check_destination(const char *path, ry_err *err)
     return 0;
 }
 
+/* An unnamed file (O_TMPFILE) in the directory of final, and the /proc
+ * name it is opened by; -1 where the file system or /proc has none. */
+static int open_anon(const char *final, char *name, size_t n)
+{
+#ifdef O_TMPFILE
+    char dir[PATH_MAX];
+    const char *slash = strrchr(final, '/');
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else
+        snprintf(dir, sizeof dir, "%.*s", slash == final ? 1 : (int)(slash - final), final);
+    int fd = open(dir, O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
+    if (fd < 0)
+        return -1;
+    struct stat st;
+    snprintf(name, n, "/proc/self/fd/%d", fd);
+    if (stat(name, &st) == 0 && S_ISREG(st.st_mode))
+        return fd;
+    close(fd);
+#else
+    (void)final; (void)name; (void)n;
+#endif
+    return -1;
+}
+
 int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_fn fill, void *ud,
                         ry_err *err)
 {
@@ -243,19 +270,36 @@ int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_f
     if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld%s", final, (long)getpid(), extension(final)) >=
         (int)sizeof tmp)
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
+    /* Where the file system has them (O_TMPFILE), the image goes to an
+     * unnamed file in the final file's directory, which the kernel frees
+     * however the process ends: a render killed mid-write (SIGKILL, the
+     * OOM killer) leaves nothing.  The writers open it by its /proc name;
+     * complete, it gets the temporary name and is renamed over the final. */
+    char anon_path[64] = "";
+    int anon = open_anon(final, anon_path, sizeof anon_path);
+    const char *into = anon >= 0 ? anon_path : tmp;
     int floats = spec->type == RY_PIX_HALF || spec->type == RY_PIX_FLOAT;
     if (is_exr(path, spec->format) && floats) {
-        rc = ry_exr_write(path, tmp, spec, fill, ud, spec->threads, err);
+        rc = ry_exr_write(path, into, spec, fill, ud, spec->threads, err);
     } else {
         pthread_once(&once, load);
         if (!shim.write)
-            return ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
-        rc = shim.write(path, tmp, spec, fill, ud, err);
+            rc = ry_errf(err, RY_EINTERNAL, "%s: %s", path, shim.why);
+        else
+            rc = shim.write(path, into, spec, fill, ud, err);
+    }
+    if (!rc && anon >= 0) {
+        unlink(tmp); /* a leftover of a process with our pid: it would have been overwritten */
+        if (linkat(AT_FDCWD, anon_path, AT_FDCWD, tmp, AT_SYMLINK_FOLLOW) != 0)
+            rc = ry_errf(err, RY_EIO, "%s: cannot name the finished image %s: %s", path, tmp,
+                         strerror(errno));
     }
     if (!rc && rename(tmp, final) != 0)
         rc = ry_errf(err, RY_EIO, "%s: cannot rename the finished image into place", path);
     if (rc)
         unlink(tmp);
+    if (anon >= 0)
+        close(anon);
     return rc;
 }
 

@@ -1718,8 +1718,11 @@ Test(failure, killed_mid_render_leaves_no_image)
     free(dir);
 }
 
-/* Kills the render the moment a temporary image appears (the library is
- * writing it) and checks that its final name does not exist. */
+/* Kills the render (SIGKILL, which no handler sees) the moment it has a
+ * temporary image open: an unnamed file in the directory (O_TMPFILE), or
+ * NAME.tmp-PID.EXT where the file system has none.  Then every image at a
+ * final name is whole, the one being written is not there, and no unnamed
+ * temporary can remain. */
 Test(failure, killed_while_writing_leaves_no_image_at_the_final_name)
 {
     char *dir = tu_tmpdir("killw");
@@ -1736,34 +1739,47 @@ Test(failure, killed_while_writing_leaves_no_image_at_the_final_name)
     char *path = put(dir, "w.rib", rib);
     char *so = NULL;
     int rc = tu_run(&so, NULL,
-                    "( exec %s render -q %s ) & pid=$!; i=0; caught=0; "
+                    "real=$(cd %s && pwd -P); ( exec %s render -q %s ) & pid=$!; i=0; caught=0; "
                     "while [ $i -lt 4000 ]; do "
-                    "  if ls -a %s | grep -q '\\.tmp-'; then kill -9 $pid; caught=1; break; fi; "
+                    "  if ls -a %s | grep -q '\\.tmp-' || "
+                    "     ls -l /proc/$pid/fd 2>/dev/null | grep -qF \"$real/#\"; then "
+                    "    kill -9 $pid; caught=1; break; fi; "
                     "  if [ -e %s/p.exr ]; then break; fi; "
                     "  i=$((i+1)); sleep 0.002; "
                     "done; wait $pid; echo caught=$caught",
-                    tu_bin("reyes"), path, dir, dir);
+                    dir, tu_bin("reyes"), path, dir, dir);
     cr_assert_eq(rc, 0);
     if (!strstr(so, "caught=1")) {
         free(so);
         tu_run(NULL, NULL, "rm -rf '%s'", dir);
         cr_skip_test("the write finished between two looks; nothing to judge");
     }
-    /* every temporary file is NAME.tmp-PID.EXT; NAME must not exist */
+    /* a named temporary is NAME.tmp-PID.EXT, and NAME must not exist */
     DIR *d = opendir(dir);
     cr_assert_not_null(d);
-    int tmps = 0;
+    int finals = 0;
     for (struct dirent *e; (e = readdir(d));) {
         char *t = strstr(e->d_name, ".tmp-");
-        if (!t)
+        if (t) {
+            char final[512];
+            snprintf(final, sizeof final, "%s/%.*s", dir, (int)(t - e->d_name), e->d_name);
+            cr_assert(!tu_exists(final), "%s exists beside its unfinished %s", final, e->d_name);
             continue;
-        tmps++;
-        char final[512];
-        snprintf(final, sizeof final, "%s/%.*s", dir, (int)(t - e->d_name), e->d_name);
-        cr_assert(!tu_exists(final), "%s exists beside its unfinished %s", final, e->d_name);
+        }
+        size_t n = strlen(e->d_name);
+        if (n < 4 || strcmp(e->d_name + n - 4, ".exr"))
+            continue;
+        /* an image at its final name was finished before the kill */
+        char *full = cat(dir, e->d_name);
+        img im;
+        img_load(&im, full);
+        cr_assert(im.w == 900 && im.h == 900, "%s is %dx%d", full, im.w, im.h);
+        free(im.px);
+        free(full);
+        finals++;
     }
     closedir(d);
-    cr_assert_geq(tmps, 1);
+    cr_assert_lt(finals, 3, "all three images were there after the kill mid-write");
     tu_run(NULL, NULL, "rm -rf '%s'", dir); /* tens of MB of unfinished images */
     free(so);
     free(path);
