@@ -191,18 +191,36 @@ static int ieq(const char *a, const char *b)
 }
 
 /* The OIIO format for a display, from its type and then its extension. */
-static const char *format_of(const ry_display *d, const char *name)
+/* The format an image extension names, or NULL. */
+static const char *format_of_ext(const char *e)
 {
-    const char *t = d->type ? d->type : "file";
-    if (ieq(t, "tiff")) return "tiff";
-    if (ieq(t, "openexr") || ieq(t, "exr")) return "openexr";
-    if (ieq(t, "png")) return "png";
-    const char *e = ext_of(name);
     if (ieq(e, "exr")) return "openexr";
     if (ieq(e, "png")) return "png";
     if (ieq(e, "jpg") || ieq(e, "jpeg")) return "jpeg";
     if (ieq(e, "tif") || ieq(e, "tiff")) return "tiff";
-    return "tiff";
+    return NULL;
+}
+
+/* The format a Display type names, or NULL ("file", a viewer's). */
+static const char *format_of_type(const char *t)
+{
+    if (!t) return NULL;
+    if (ieq(t, "tiff")) return "tiff";
+    if (ieq(t, "openexr") || ieq(t, "exr")) return "openexr";
+    if (ieq(t, "png")) return "png";
+    return NULL;
+}
+
+/* A name's image extension decides its format, then the Display type,
+ * then TIFF: `-o out.png` on a scene whose Display is "openexr" must not
+ * write OpenEXR into out.png (the disagreement is a warning, from
+ * ry_framebuf_check_displays). */
+static const char *format_of(const ry_display *d, const char *name)
+{
+    const char *f = format_of_ext(ext_of(name));
+    if (!f)
+        f = format_of_type(d->type);
+    return f ? f : "tiff";
 }
 
 typedef struct chan {
@@ -437,6 +455,18 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
                                  disp->mode ? disp->mode : "rgba");
                 break;
             }
+        }
+        const char *byext = format_of_ext(ext_of(name)), *bytype = format_of_type(disp->type);
+        if (byext && bytype && strcmp(byext, bytype)) {
+            char key[1100];
+            snprintf(key, sizeof key, "typeext:%s", name);
+            ry_log_warn_once(log, key, disp->loc.file, disp->loc.line, 0,
+                             "Display type \"%s\" and the name \"%s\" disagree; writing %s, "
+                             "as the name's extension says", disp->type, name,
+                             !strcmp(byext, "openexr") ? "OpenEXR"
+                             : !strcmp(byext, "png")   ? "PNG"
+                             : !strcmp(byext, "jpeg")  ? "JPEG"
+                                                       : "TIFF");
         }
         int rc = ry_img_check_compression(name, format_of(disp, name),
                                           ry_param_string(&disp->params, "compression", NULL), err);

@@ -1527,6 +1527,42 @@ Test(failure, an_unknown_image_extension_is_written_as_tiff_with_a_warning)
     free(dir);
 }
 
+/* The name's image extension decides the format: -o out.png on a scene
+ * whose Display type is "openexr" writes PNG, not OpenEXR bytes in a .png,
+ * and says the two disagree.  A name without an image extension keeps the
+ * type's format, without a word. */
+Test(failure, an_image_extension_decides_the_format_over_the_display_type)
+{
+    char *dir = tu_tmpdir("typeext");
+    char rib[1024];
+    snprintf(rib, sizeof rib, "Display \"%s/o.pic\" \"openexr\" \"rgba\"\n%s", dir, small_scene);
+    char *path = put(dir, "s.rib", rib);
+    static const struct { const char *name, *magic; size_t n; int warns; } cases[] = {
+        {"o.png", "\x89PNG", 4, 1},
+        {"o.tif", "II*", 3, 1},
+        {"o.exr", "\x76\x2f\x31\x01", 4, 0},
+        {NULL, "\x76\x2f\x31\x01", 4, 0}, /* the RIB's o.pic, as the type says */
+    };
+    for (int k = 0; k < 4; k++) {
+        char *out = cat(dir, cases[k].name ? cases[k].name : "o.pic");
+        char *err = NULL;
+        int rc = cases[k].name ? reyes(&err, "-o %s %s", out, path) : reyes(&err, "%s", path);
+        cr_assert_eq(rc, 0, "%s", err);
+        int warned = strstr(err, "s.rib:1:") && strstr(err, "disagree");
+        cr_assert_eq(warned, cases[k].warns, "%s: %s", out, err);
+        size_t len = 0;
+        char *b = tu_read_file(out, &len);
+        cr_assert(b && len > 8 && !memcmp(b, cases[k].magic, cases[k].n), "%s has the wrong format",
+                  out);
+        free(b);
+        free(err);
+        free(out);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
 /* A scene file that renders nothing (empty, or a fragment without
  * WorldEnd) is an error, not a silent success; with --frames it is only a
  * warning, since one file of a shot may hold none of the frames asked for. */
