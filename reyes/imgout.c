@@ -89,6 +89,12 @@ static void *preload_main(void *arg)
     return NULL;
 }
 
+/* The preload thread, joined by ry_img_preload_settle: process-wide like
+ * the handle it loads. */
+static pthread_mutex_t preload_lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_t preload_thread;
+static int preload_running;
+
 void ry_img_preload(void)
 {
     static atomic_int started;
@@ -99,13 +105,22 @@ void ry_img_preload(void)
     const char *no = getenv("REYES_NO_PRELOAD");
     if (no && *no && *no != '0')
         return;
-    pthread_t t;
-    pthread_attr_t a;
-    pthread_attr_init(&a);
-    pthread_attr_setdetachstate(&a, PTHREAD_CREATE_DETACHED);
-    if (pthread_create(&t, &a, preload_main, NULL) != 0)
+    pthread_mutex_lock(&preload_lock);
+    if (pthread_create(&preload_thread, NULL, preload_main, NULL) == 0)
+        preload_running = 1;
+    else
         pthread_once(&once, load); /* no thread: load now */
-    pthread_attr_destroy(&a);
+    pthread_mutex_unlock(&preload_lock);
+}
+
+void ry_img_preload_settle(void)
+{
+    pthread_mutex_lock(&preload_lock);
+    if (preload_running) {
+        pthread_join(preload_thread, NULL);
+        preload_running = 0;
+    }
+    pthread_mutex_unlock(&preload_lock);
 }
 
 static const char *extension(const char *path)

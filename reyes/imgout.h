@@ -69,6 +69,11 @@ int ry_img_read(const char *path, int *w, int *h, int *nch, float **pixels, ry_e
 /* Starts loading the shim in the background (returns at once); later
  * calls do nothing.  The render calls it once its shaders are loaded. */
 void ry_img_preload(void);
+/* Waits for that loading to end, if it is under way.  A frame calls it as
+ * it ends, so that no process exits (a failed frame, an error in the next
+ * one) while another thread is inside dlopen, running the libraries'
+ * constructors as exit runs their destructors. */
+void ry_img_preload_settle(void);
 
 /* Whether writing `path` as `format` (NULL = from the extension, as in
  * ry_img_spec) loads OpenImageIO. */

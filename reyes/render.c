@@ -1323,5 +1323,6 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
 done:
     frame_release(f);
     free(f);
+    ry_img_preload_settle(); /* a failed frame may be the process's last act */
     return rc;
 }
