@@ -35,6 +35,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -589,8 +590,32 @@ static void remove_on_signal(const char *tmp)
         signal(sigs[k], remove_and_die);
 }
 
+/* -o mesh.obj for -o mesh.ptx would replace the mesh: a file already at
+ * the output name must be a Ptex file (which baking again replaces).
+ * Returns 0 if the name is fine. */
+static int check_output(const bake_opts *o, ry_log *log)
+{
+    const char *dot = strrchr(o->output, '.');
+    if (!dot || strchr(dot, '/') || strcasecmp(dot, ".ptx"))
+        ry_log_warn(log, o->output, 0, 0, "the output name does not end in .ptx; a Ptex file "
+                    "is written all the same");
+    FILE *f = fopen(o->output, "rb");
+    if (!f)
+        return 0; /* nothing there yet, or what is there the writer will report */
+    char head[4];
+    size_t got = fread(head, 1, sizeof head, f);
+    fclose(f);
+    if (got == 0 || (got == 4 && !memcmp(head, "Ptex", 4)))
+        return 0;
+    ry_log_error(log, o->output, 0, 0, "not replaced: the file there is not a Ptex file (the "
+                 "mesh? a scene?); remove it first or write the texture elsewhere");
+    return 1;
+}
+
 static int bake(const bake_opts *o, ry_log *log)
 {
+    if (check_output(o, log))
+        return 1;
     input in;
     if (load_input(o, log, &in) != 0) {
         free_input(&in);

@@ -221,12 +221,40 @@ int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err)
     return 0;
 }
 
+/* Whether b starts as a file of a format this renderer writes does. */
+static int starts_as_image(const unsigned char *b, size_t n)
+{
+    static const unsigned char sig[][4] = {
+        {0x76, 0x2f, 0x31, 0x01}, /* OpenEXR */
+        {'I', 'I', '*', 0}, {'M', 'M', 0, '*'}, /* TIFF */
+        {0x89, 'P', 'N', 'G'}, {0xff, 0xd8, 0xff, 0}, /* PNG, JPEG (3 bytes) */
+    };
+    for (size_t k = 0; k < sizeof sig / sizeof *sig; k++) {
+        size_t len = k == 4 ? 3 : 4;
+        if (n >= len && !memcmp(b, sig[k], len))
+            return 1;
+    }
+    return 0;
+}
+
 int ry_img_check_destination(const char *path, ry_err *err)
 {
     char final[PATH_MAX];
     int rc = ry_out_final_path(path, final, sizeof final, err);
     if (rc)
         return rc;
+    /* -o scene.rib for -o scene.exr, or -o the texture the scene reads:
+     * replacing a file that is not an image is never what was meant */
+    int fd = open(final, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd >= 0) {
+        unsigned char head[4];
+        ssize_t got = read(fd, head, sizeof head);
+        close(fd);
+        if (got > 0 && !starts_as_image(head, (size_t)got))
+            return ry_errf(err, RY_EIO, "%s: not replaced: the file there is not an image (a "
+                           "scene? a texture?); remove it first or write the image elsewhere",
+                           path);
+    }
     /* the final file's directory (a link's target's) takes the temporary */
     char dir[PATH_MAX];
     const char *slash = strrchr(final, '/');

@@ -1527,6 +1527,57 @@ Test(failure, an_unknown_image_extension_is_written_as_tiff_with_a_warning)
     free(dir);
 }
 
+/* An output name that reaches a file which is not of the kind written (the
+ * scene itself, a texture, the mesh) is refused before anything renders
+ * or bakes, and the file stays as it was; an image, or an empty file, is
+ * replaced as before. */
+Test(failure, an_output_over_a_file_of_another_kind_is_refused)
+{
+    char *dir = tu_tmpdir("overwrite");
+    char *scene = put(dir, "s.rib", small_scene);
+    char *ptex = put(dir, "t.ptx", "Ptex\1\0\0\0 not a real one");
+    char *obj = put(dir, "m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
+    const char *victims[2] = {scene, ptex};
+    for (int k = 0; k < 2; k++) {
+        size_t n0, n1;
+        char *before = tu_read_file(victims[k], &n0), *err = NULL;
+        int rc = reyes(&err, "-o %s %s", victims[k], scene);
+        cr_expect_eq(rc, 1, "render over %s: %s", victims[k], err);
+        cr_expect(strstr(err, "not replaced"), "%s", err);
+        char *after = tu_read_file(victims[k], &n1);
+        cr_expect(n0 == n1 && !memcmp(before, after, n0), "%s was changed", victims[k]);
+        free(before);
+        free(after);
+        free(err);
+    }
+    /* a bake over its own mesh */
+    size_t n0, n1;
+    char *before = tu_read_file(obj, &n0), *err = NULL;
+    int rc = tu_run(NULL, &err, "%s bake -q %s -o %s", tu_bin("reyes"), obj, obj);
+    cr_expect_eq(rc, 1, "%s", err);
+    cr_expect(strstr(err, "not replaced"), "%s", err);
+    char *after = tu_read_file(obj, &n1);
+    cr_expect(n0 == n1 && !memcmp(before, after, n0), "the mesh was changed");
+    free(before);
+    free(after);
+    free(err);
+    /* an empty file, then the image now there, are replaced */
+    char *image = put(dir, "i.exr", "");
+    for (int k = 0; k < 2; k++) {
+        cr_expect_eq(reyes(&err, "-q -o %s %s", image, scene), 0, "%s", err);
+        free(err);
+    }
+    char *head = tu_read_file(image, &n0);
+    cr_expect(head && n0 > 4 && !memcmp(head, "\x76\x2f\x31\x01", 4), "i.exr is not an EXR");
+    free(head);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(image);
+    free(obj);
+    free(ptex);
+    free(scene);
+    free(dir);
+}
+
 /* The name's image extension decides the format: -o out.png on a scene
  * whose Display type is "openexr" writes PNG, not OpenEXR bytes in a .png,
  * and says the two disagree.  A name without an image extension keeps the
