@@ -237,23 +237,23 @@ static int starts_as_image(const unsigned char *b, size_t n)
     return 0;
 }
 
-int ry_img_check_destination(const char *path, ry_err *err)
+int ry_out_check_destination(const char *path, const char *kind,
+                             int (*fits)(const unsigned char *head, size_t n), ry_err *err)
 {
     char final[PATH_MAX];
     int rc = ry_out_final_path(path, final, sizeof final, err);
     if (rc)
         return rc;
     /* -o scene.rib for -o scene.exr, or -o the texture the scene reads:
-     * replacing a file that is not an image is never what was meant */
-    int fd = open(final, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+     * replacing a file of another kind is never what was meant */
+    int fd = fits ? open(final, O_RDONLY | O_NONBLOCK | O_CLOEXEC) : -1;
     if (fd >= 0) {
         unsigned char head[4];
         ssize_t got = read(fd, head, sizeof head);
         close(fd);
-        if (got > 0 && !starts_as_image(head, (size_t)got))
-            return ry_errf(err, RY_EIO, "%s: not replaced: the file there is not an image (a "
-                           "scene? a texture?); remove it first or write the image elsewhere",
-                           path);
+        if (got > 0 && !fits(head, (size_t)got))
+            return ry_errf(err, RY_EIO, "%s: not replaced: the file there is not %s (a scene? a "
+                           "texture?); remove it first or write elsewhere", path, kind);
     }
     /* the final file's directory (a link's target's) takes the temporary */
     char dir[PATH_MAX];
@@ -265,14 +265,19 @@ int ry_img_check_destination(const char *path, ry_err *err)
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     struct stat st;
     if (stat(dir, &st) != 0)
-        return ry_errf(err, RY_EIO, "%s: cannot write the image: directory %s: %s", path, dir,
+        return ry_errf(err, RY_EIO, "%s: cannot write %s: directory %s: %s", path, kind, dir,
                        strerror(errno));
     if (!S_ISDIR(st.st_mode))
-        return ry_errf(err, RY_EIO, "%s: cannot write the image: %s is not a directory", path, dir);
+        return ry_errf(err, RY_EIO, "%s: cannot write %s: %s is not a directory", path, kind, dir);
     if (access(dir, W_OK | X_OK) != 0)
-        return ry_errf(err, RY_EIO, "%s: cannot write the image: directory %s: %s", path, dir,
+        return ry_errf(err, RY_EIO, "%s: cannot write %s: directory %s: %s", path, kind, dir,
                        strerror(errno));
     return 0;
+}
+
+int ry_img_check_destination(const char *path, ry_err *err)
+{
+    return ry_out_check_destination(path, "an image", starts_as_image, err);
 }
 
 /* An unnamed file (O_TMPFILE) in the directory of final, and the /proc

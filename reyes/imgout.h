@@ -86,11 +86,16 @@ int ry_img_needs_library(const char *path, const char *format);
 int ry_img_check_compression(const char *path, const char *format, const char *compression,
                              ry_err *err);
 
-/* Whether an image can be written at `path` at all: its directory exists
- * and takes new files (the temporary file goes there), and the name is not
- * a directory.  0, or an error naming path and the reason.  Asked before a
- * frame renders, so a mistyped directory does not cost a render; the
- * write itself still reports what only writing finds (a full disk). */
+/* Whether a file of `kind` ("an image") can be written at `path` at all:
+ * its directory exists and takes new files (the temporary file goes
+ * there), the name is not a directory, and a file already there is of
+ * that kind (fits says so from its first bytes; NULL: any file).  0, or
+ * an error naming path and the reason.  Asked before a frame renders, so
+ * a mistyped directory does not cost a render; the write itself still
+ * reports what only writing finds (a full disk). */
+int ry_out_check_destination(const char *path, const char *kind,
+                             int (*fits)(const unsigned char *head, size_t n), ry_err *err);
+/* ry_out_check_destination for an image: OpenEXR, TIFF, PNG or JPEG. */
 int ry_img_check_destination(const char *path, ry_err *err);
 
 /* Where a file named `path` (an image, a statistics file) is really

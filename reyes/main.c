@@ -311,6 +311,16 @@ static int on_frame(void *ud, ry_scene *scene)
     }
     ry_stats st;
     ry_err err;
+    if (c->stats_json) { /* a mistyped directory must not cost the render */
+        frame_name(c->stats_json, scene->opt.frame, statsname, sizeof statsname);
+        if (ry_stats_check_destination(statsname, &err) != 0) {
+            ry_log_error(r->env.log, r->file, 0, 0, "frame %d: --stats-json %s", scene->opt.frame,
+                         err.msg);
+            r->failed = 1;
+            ry_scene_free(scene);
+            return 1;
+        }
+    }
     int rc = ry_render_frame(scene, &ro, &r->env, &st, &err);
     st.t[RY_T_PARSE] = parse_time;
     if (rc) {

@@ -81,6 +81,13 @@ void ry_stats_print(const ry_stats *s, FILE *out)
             s->peak_grid_bytes / 1048576.0, peak_rss() / 1048576.0);
 }
 
+static int starts_as_json(const unsigned char *head, size_t n) { return n > 0 && head[0] == '{'; }
+
+int ry_stats_check_destination(const char *path, ry_err *err)
+{
+    return ry_out_check_destination(path, "a statistics file", starts_as_json, err);
+}
+
 int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path,
                         ry_err *err)
 {

@@ -40,6 +40,10 @@ void ry_stats_print(const ry_stats *s, FILE *out);
  * path. */
 int ry_stats_write_json(const ry_stats *s, const char *texture_json, const char *path,
                         ry_err *err);
+/* Whether the statistics can be written at path (ry_out_check_destination:
+ * a file already there must be one, a JSON object), asked before the
+ * frame renders. */
+int ry_stats_check_destination(const char *path, ry_err *err);
 const char *ry_stage_name(ry_stage st);
 
 #endif

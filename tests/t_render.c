@@ -1578,6 +1578,29 @@ Test(failure, an_output_over_a_file_of_another_kind_is_refused)
     free(dir);
 }
 
+/* A --stats-json name that cannot be written (no such directory, or a file
+ * there of another kind) stops the frame before it renders: no image. */
+Test(failure, an_unwritable_stats_json_is_refused_before_rendering)
+{
+    char *dir = tu_tmpdir("statsdest");
+    char *scene = put(dir, "s.rib", small_scene);
+    char *out = cat(dir, "o.exr");
+    const char *names[2] = {"nodir/st.json", "s.rib"};
+    for (int k = 0; k < 2; k++) {
+        char *json = cat(dir, names[k]), *err = NULL;
+        int rc = reyes(&err, "-o %s --stats-json %s %s", out, json, scene);
+        cr_expect_eq(rc, 1, "%s", err);
+        cr_expect(strstr(err, json) && strstr(err, k ? "not replaced" : "No such file"), "%s", err);
+        cr_expect(!tu_exists(out), "the frame rendered before the statistics name was checked");
+        free(err);
+        free(json);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(out);
+    free(scene);
+    free(dir);
+}
+
 /* The name's image extension decides the format: -o out.png on a scene
  * whose Display type is "openexr" writes PNG, not OpenEXR bytes in a .png,
  * and says the two disagree.  A name without an image extension keeps the
