@@ -39,7 +39,7 @@ CXX ?= c++
 FPFLAGS  := -ffp-contract=off
 WARN     := -Wall -Wextra -Wshadow -Wpointer-arith -Wmissing-prototypes -Wstrict-prototypes -Wno-unused-parameter
 CPPFLAGS := -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 -Itexture -Ireyes -Ishaders -MMD -MP \
-            -DRY_PLUGIN_DIR='"$(CURDIR)/$(B)/lib"'
+            -DRY_PLUGIN_DIR='"$(CURDIR)/$(B)/lib"' -DRY_SHADER_DIR='"$(CURDIR)/$(B)/shaders"'
 CFLAGS   := -std=c11 $(OPT) -g $(FPFLAGS) $(WARN) $(SANFLAGS) -pthread
 CXXFLAGS := -std=c++17 $(OPT) -g $(FPFLAGS) -Wall -Wextra $(SANFLAGS) -pthread
 LDFLAGS  := $(SANFLAGS) -pthread -rdynamic

@@ -916,6 +916,10 @@ static float max_stretch(const ry_mat4 *m)
     return (float)sqrt(s);
 }
 
+#ifndef RY_SHADER_DIR
+#define RY_SHADER_DIR "shaders"
+#endif
+
 static char *join_path(const char *a, const char *b)
 {
     size_t la = a ? strlen(a) : 0, lb = b ? strlen(b) : 0;
@@ -1218,7 +1222,11 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     ry_mat_invert(&f->opt.world_to_camera, &f->sframe.camera_to_world);
     f->sframe.textures = env->textures;
     char *tpath = join_path(ro->texture_path, f->opt.texture_path);
-    char *spath = join_path(ro->shader_path, f->opt.shader_path);
+    /* after the command line's and the scene's, the shaders this build
+     * makes (shaders/examples: the legacy Ptex scenes' ptextest, stripes) */
+    char *upath = join_path(ro->shader_path, f->opt.shader_path);
+    char *spath = upath ? join_path(upath, RY_SHADER_DIR) : NULL;
+    free(upath);
     f->sframe.texture_path = tpath;
     f->sframe.log = env->log;
     f->sframe.shaders = env->shaders;

@@ -89,6 +89,25 @@ static char *resolve(const char *name, const char *path, int *by_base)
     return strdup(name);
 }
 
+/* The texture search path, then the directory of the scene file that
+ * bound the shader (as archives are found beside the file that reads
+ * them): a scene rendered from another directory still finds the
+ * textures that ship beside it.  malloc'd, or NULL for no path at all. */
+static char *with_scene_dir(const char *path, const char *scene_file)
+{
+    const char *slash = scene_file ? strrchr(scene_file, '/') : NULL;
+    size_t lp = path ? strlen(path) : 0, ld = !slash ? 0 : slash == scene_file ? 1
+                                                           : (size_t)(slash - scene_file);
+    if (!lp && !ld)
+        return NULL;
+    char *r = malloc(lp + ld + 2);
+    if (!r)
+        return NULL;
+    snprintf(r, lp + ld + 2, "%s%s%.*s", lp ? path : "", lp && ld ? ":" : "", (int)ld,
+             ld ? scene_file : "");
+    return r;
+}
+
 /* Where the running shader was bound (its Surface or Displacement
  * request), so a texture's warning points into the scene; {NULL, 0} for
  * others (lights) or when there is no object. */
@@ -137,7 +156,9 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
         return s;
     }
     int by_base;
-    char *path = resolve(file, f->texture_path, &by_base);
+    char *search = with_scene_dir(f->texture_path, at.file);
+    char *path = resolve(file, search, &by_base);
+    free(search);
     ptx_err err;
     char bkey[1200];
     snprintf(bkey, sizeof bkey, "texbase:%s", file);

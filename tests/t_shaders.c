@@ -206,6 +206,45 @@ Test(shaders, constant_ptex_through_ptexcolor_is_exactly_that_colour)
     free(d);
 }
 
+/* A scene rendered from another directory finds the texture beside it,
+ * with no texture search path (as its archives are found), and this
+ * build's example shaders without --shader-path: with --strict, either
+ * missing would stop the frame. */
+Test(shaders, textures_beside_the_scene_and_the_builds_shaders_are_found_from_anywhere)
+{
+    char *d = tu_tmpdir("sh_beside");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Format 16 16 1\nProjection \"orthographic\"\nScreenWindow -1 1 -1 1\n"
+             "PixelSamples 1 1\nPixelFilter \"box\" 1 1\nClipping 0.1 100\nWorldBegin\n"
+             "LightSource \"ambientlight\" 1 \"intensity\" [1]\n"
+             "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-1 -1 5  1 -1 5  1 1 5  -1 1 5]\nWorldEnd\n");
+    write_text(d, "p.rib", rib);
+    bake(d, "p.rib", "c.ptx", "--pattern constant --color 0.25,0.5,0.75 --type float --res 8");
+    char *scene = path_in(d, "p.rib"), *out = path_in(d, "c.exr");
+    /* the test runs in the project root, not in d */
+    free(reyes(0, "render -q --strict -o %s %s", out, scene));
+    img m = read_img(out);
+    for (int i = 0; i < m.w * m.h; i++)
+        cr_assert(m.p[i * m.nch] == 0.25f && m.p[i * m.nch + 1] == 0.5f &&
+                      m.p[i * m.nch + 2] == 0.75f,
+                  "pixel %d is not the texture's colour", i);
+    free(m.p);
+    snprintf(rib, sizeof rib,
+             "Format 8 8 1\nWorldBegin\nSurface \"uv\"\nTranslate 0 0 5\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-1 -1 0  1 -1 0  1 1 0  -1 1 0]\nWorldEnd\n");
+    write_text(d, "u.rib", rib);
+    char *uscene = path_in(d, "u.rib"), *err = reyes(0, "render --strict -o %s %s", out, uscene);
+    cr_assert(!strstr(err, "unknown"), "%s", err);
+    free(err);
+    free(uscene);
+    free(scene);
+    free(out);
+    tu_run(NULL, NULL, "rm -rf '%s'", d);
+    free(d);
+}
+
 Test(shaders, constant_ptex_survives_the_gaussian_pixel_filter)
 {
     /* The same through 3x3 jittered samples and a gaussian 2x2 filter:
