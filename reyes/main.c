@@ -189,6 +189,8 @@ typedef struct run {
     int frames;
     const char *file;
     double t_mark;   /* when reading of the current frame started */
+    char **prev;     /* the files the previous frame's Displays wrote */
+    int nprev;
 } run;
 
 static int parse_int(const char *s, int lo, int hi, int *out)
@@ -214,17 +216,21 @@ static int parse_float(const char *s, float *out)
 }
 
 /* "out.####.exr" with frame 7 -> "out.0007.exr"; no '#': unchanged. */
+/* pattern with each run of '#' replaced by the frame number, zero-padded
+ * to the run's length (out.####.exr -> out.0001.exr). */
 static void frame_name(const char *pattern, int frame, char *out, size_t n)
 {
-    const char *h = strchr(pattern, '#');
-    if (!h) {
-        snprintf(out, n, "%s", pattern);
-        return;
+    size_t len = 0;
+    out[0] = 0;
+    for (const char *p = pattern; *p && len < n;) {
+        int w = 0;
+        while (p[w] == '#')
+            w++;
+        int k = w ? snprintf(out + len, n - len, "%0*d", w, frame)
+                  : snprintf(out + len, n - len, "%c", *p);
+        len += k > 0 ? (size_t)k : 0;
+        p += w ? w : 1;
     }
-    int w = 0;
-    while (h[w] == '#')
-        w++;
-    snprintf(out, n, "%.*s%0*d%s", (int)(h - pattern), pattern, w, frame, h + w);
 }
 
 static void texture_warning(void *ud, const char *msg)
@@ -286,6 +292,41 @@ static void verbose_textures(run *r)
                    (unsigned long long)s.evictions, s.peak_bytes / 1048576.0);
 }
 
+/* A Display file the previous frame wrote too (a RIB that names one file
+ * in every frame, or a "+" display beside -o out.####.exr): that image is
+ * lost.  Said once a name; -o's own file is said by on_frame.  Only the
+ * previous frame is compared, which is the way such names repeat. */
+static void warn_rewritten(run *r, const ry_scene *scene, const char *output)
+{
+    const ry_options *o = &scene->opt;
+    char **now = calloc((size_t)o->ndisplays + 1, sizeof *now);
+    int n = 0;
+    for (int d = 0; now && d < o->ndisplays; d++) {
+        const ry_display *disp = &o->displays[d];
+        const char *name = d == 0 && output ? output : disp->name;
+        if (!name || !*name)
+            continue;
+        int again = 0;
+        for (int k = 0; k < r->nprev && !again; k++)
+            again = !strcmp(r->prev[k], name);
+        if (again && !(d == 0 && output)) {
+            char key[4200];
+            snprintf(key, sizeof key, "rewrite:%s", name);
+            ry_log_warn_once(r->env.log, key, disp->loc.file, disp->loc.line, 0,
+                             "Display \"%s\": the frame before wrote this file too; each frame "
+                             "replaces the last one's image (give each frame its own name)",
+                             name);
+        }
+        if ((now[n] = strdup(name)))
+            n++;
+    }
+    for (int k = 0; k < r->nprev; k++)
+        free(r->prev[k]);
+    free(r->prev);
+    r->prev = now;
+    r->nprev = n;
+}
+
 static int on_frame(void *ud, ry_scene *scene)
 {
     run *r = ud;
@@ -324,6 +365,7 @@ static int on_frame(void *ud, ry_scene *scene)
             scene->opt.ndisplays = 1;
         }
     }
+    warn_rewritten(r, scene, ro.output);
     ry_stats st;
     ry_err err;
     if (c->stats_json) { /* a mistyped directory must not cost the render */
@@ -621,6 +663,9 @@ static int cmd_render(int argc, char **argv)
     }
     int failed = r.failed || ry_log_errors(r.env.log) > 0;
     ptx_cache_free(r.env.textures);
+    for (int k = 0; k < r.nprev; k++)
+        free(r.prev[k]);
+    free(r.prev);
     ry_shader_lib_free(r.env.shaders);
     ry_log_free(r.env.log);
     free(files);

@@ -2227,6 +2227,26 @@ Test(cli, frames_sharing_one_output_name_are_one_warning)
     cr_assert_eq(reyes(&err, "-o %s %s", each, path), 0, "%s", err);
     cr_assert_eq(count_substr(err, "warning"), 0, "%s", err);
     free(err);
+    /* every '#' run takes the frame number */
+    char *runs = cat(dir, "r.#.x##.exr"), *second = cat(dir, "r.2.x02.exr");
+    cr_assert_eq(reyes(&err, "-q -o %s %s", runs, path), 0, "%s", err);
+    cr_assert(tu_exists(second), "no %s", second);
+    free(err);
+    free(runs);
+    free(second);
+    /* a RIB whose frames name the same Display files: one warning a file */
+    char rib[1024] = "Format 16 12 1\n";
+    for (int k = 1; k <= 3; k++)
+        snprintf(rib + strlen(rib), sizeof rib - strlen(rib),
+                 "FrameBegin %d\nDisplay \"%s/b.exr\" \"file\" \"rgba\"\n"
+                 "Display \"+%s/n.exr\" \"file\" \"N\"\nWorldBegin\nWorldEnd\nFrameEnd\n",
+                 k, dir, dir);
+    char *same = put(dir, "fr.rib", rib);
+    cr_assert_eq(reyes(&err, "%s", same), 0, "%s", err);
+    cr_assert_eq(count_substr(err, "the frame before wrote this file too"), 2, "%s", err);
+    cr_assert(strstr(err, "fr.rib:9:") && strstr(err, "fr.rib:10:"), "%s", err);
+    free(err);
+    free(same);
     char *d = put(dir, "d.rib", "Format 16 12 1\nDisplay \"d.exr\" \"openexr\" \"rgba\" "
                                 "\"string exrpixeltype\" [\"double\"]\nWorldBegin\nWorldEnd\n");
     char *dout = cat(dir, "d.exr");
