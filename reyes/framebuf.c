@@ -361,10 +361,15 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
                     "\"%s\" is not an image extension this renderer knows; writing TIFF (as "
                     "Display type \"file\" does)", ext);
     int is_float_fmt = !strcmp(fmt, "openexr");
-    int depth_only = 1;
-    for (int c = 0; c < nch; c++)
+    int depth_only = 1, has_depth = 0;
+    for (int c = 0; c < nch; c++) {
         depth_only &= ch[c].kind >= 2;
+        has_depth |= ch[c].kind == 2;
+    }
     ry_quantize q = depth_only ? opt->quant_depth : opt->quant_color;
+    if (has_depth && !depth_only && !is_float_fmt && q.one != 0)
+        ry_log_warn(log, name, 0, 0, "its z is quantized as colour is, which clamps depth to "
+                    "[0, 1]; give z a Display of its own (OpenEXR, or TIFF, which keeps it float)");
     ry_pixtype type;
     if (is_float_fmt) {
         const char *pt = ry_param_string(&d->params, "exrpixeltype", NULL);
@@ -378,7 +383,9 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         if (!strcmp(fmt, "tiff")) {
             type = RY_PIX_FLOAT;
         } else {
-            ry_log_warn(log, name, 0, 0, "%s files cannot hold floats; writing 16-bit integers", fmt);
+            ry_log_warn(log, name, 0, 0, "%s files cannot hold floats; writing 16-bit integers%s",
+                        fmt, has_depth ? ", which clamps depth to [0, 1] (OpenEXR or TIFF keep "
+                                         "it float)" : "");
             q = (ry_quantize){65535, 0, 65535, 0};
             type = RY_PIX_UINT16;
         }

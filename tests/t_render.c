@@ -1601,6 +1601,29 @@ Test(failure, an_unwritable_stats_json_is_refused_before_rendering)
     free(dir);
 }
 
+/* Depth in an integer file is clamped to [0, 1] by its quantization, so
+ * rgbz to an 8-bit TIFF and z to a PNG each say so; z to a TIFF of its own
+ * (float) and rgbz to OpenEXR do not. */
+Test(failure, depth_in_an_integer_image_is_a_warning)
+{
+    char *dir = tu_tmpdir("zint");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Format 8 8 1\nDisplay \"%s/d.tif\" \"file\" \"rgbz\"\n"
+             "Display \"+%s/z.png\" \"file\" \"z\"\nDisplay \"+%s/z.tif\" \"file\" \"z\"\n"
+             "Display \"+%s/d.exr\" \"file\" \"rgbz\"\nWorldBegin\nTranslate 0 0 5\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-1 -1 0  1 -1 0  1 1 0  -1 1 0]\nWorldEnd\n",
+             dir, dir, dir, dir);
+    char *path = put(dir, "z.rib", rib), *err = NULL;
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect_eq(count_substr(err, "clamps depth to [0, 1]"), 2, "%s", err);
+    cr_expect(strstr(err, "d.tif: warning") && strstr(err, "z.png: warning"), "%s", err);
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
+
 /* The name's image extension decides the format: -o out.png on a scene
  * whose Display type is "openexr" writes PNG, not OpenEXR bytes in a .png,
  * and says the two disagree.  A name without an image extension keeps the
