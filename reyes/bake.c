@@ -84,7 +84,8 @@ static const char bake_help[] =
     "    --channels N        channels (default 3)\n"
     "    --mipmaps 0|1       write reduction levels (default 1)\n"
     "    --object NAME       the RIB object to bake\n"
-    "    --checks N          checker: N squares per face side (0: one per texel)\n"
+    "    --checks N          checker: N squares per face side (default 0: one\n"
+    "                        per texel)\n"
     "    --scale S           checker3d cell size, noise feature size (default\n"
     "                        1/8 of the mesh's bounding box diagonal)\n"
     "    --color A           first colour, or the constant: one value or one\n"
@@ -119,6 +120,7 @@ typedef struct bake_opts {
     float color[2][MAXCH];
     int ncolor[2];          /* values given for each (0: the default) */
     int quiet;
+    int given_checks, given_scale, given_maxres; /* options the pattern may not use */
 } bake_opts;
 
 /* --- patterns ------------------------------------------------------------------ */
@@ -719,8 +721,11 @@ int ry_bake_main(int argc, char **argv)
         } else if (!strcmp(a, "--res")) {
             NEED();
             i++;
-            if (parse_int_arg(argv[i], 1, 32768, &o.res) || (o.res & (o.res - 1)))
-                BAD();
+            if (parse_int_arg(argv[i], 1, 32768, &o.res) || (o.res & (o.res - 1))) {
+                fprintf(stderr, "reyes bake: bad value \"%s\" for --res (want a power of two, "
+                        "1 to 32768)\n%s", argv[i], bake_usage);
+                return 2;
+            }
         } else if (!strcmp(a, "--density")) {
             NEED();
             i++;
@@ -731,8 +736,12 @@ int ry_bake_main(int argc, char **argv)
         } else if (!strcmp(a, "--max-res")) {
             NEED();
             i++;
-            if (parse_int_arg(argv[i], 1, 32768, &o.maxres) || (o.maxres & (o.maxres - 1)))
-                BAD();
+            if (parse_int_arg(argv[i], 1, 32768, &o.maxres) || (o.maxres & (o.maxres - 1))) {
+                fprintf(stderr, "reyes bake: bad value \"%s\" for --max-res (want a power of two, "
+                        "1 to 32768)\n%s", argv[i], bake_usage);
+                return 2;
+            }
+            o.given_maxres = 1;
         } else if (!strcmp(a, "--type")) {
             NEED();
             i++;
@@ -759,6 +768,7 @@ int ry_bake_main(int argc, char **argv)
             i++;
             if (parse_int_arg(argv[i], 0, 1 << 20, &o.checks))
                 BAD();
+            o.given_checks = 1;
         } else if (!strcmp(a, "--scale")) {
             NEED();
             i++;
@@ -766,6 +776,7 @@ int ry_bake_main(int argc, char **argv)
             o.scale = strtof(argv[i], &end);
             if (end == argv[i] || *end || !(o.scale > 0) || !isfinite(o.scale))
                 BAD();
+            o.given_scale = 1;
         } else if (!strcmp(a, "--color") || !strcmp(a, "--color2")) {
             NEED();
             i++;
@@ -797,10 +808,13 @@ int ry_bake_main(int argc, char **argv)
     }
     if (!o.res && !(o.density > 0))
         o.res = 16;
+    /* one value is every channel's; more must be one per channel (RGB for
+     * an RGBA bake would leave alpha to a guess) */
     for (int k = 0; k < 2; k++)
-        if (o.ncolor[k] > o.nchan) {
-            fprintf(stderr, "reyes bake: --color%s has %d values for %d channel%s\n%s",
-                    k ? "2" : "", o.ncolor[k], o.nchan, o.nchan > 1 ? "s" : "", bake_usage);
+        if (o.ncolor[k] > 1 && o.ncolor[k] != o.nchan) {
+            fprintf(stderr, "reyes bake: --color%s has %d values for %d channel%s (give one "
+                    "value, or one per channel)\n%s", k ? "2" : "", o.ncolor[k], o.nchan,
+                    o.nchan > 1 ? "s" : "", bake_usage);
             return 2;
         }
     ry_log *log = ry_log_new(stderr, o.quiet ? RY_QUIET : RY_NORMAL);
@@ -808,6 +822,21 @@ int ry_bake_main(int argc, char **argv)
         fprintf(stderr, "reyes bake: out of memory\n");
         return 1;
     }
+    /* options this pattern does not read: said, not silently dropped */
+    const char *pn = pattern_names[o.pat];
+    if (o.given_checks && o.pat != PAT_CHECKER)
+        ry_log_warn(log, NULL, 0, 0, "--checks is for --pattern checker; --pattern %s ignores it",
+                    pn);
+    if (o.given_scale && o.pat != PAT_CHECKER3D && o.pat != PAT_NOISE)
+        ry_log_warn(log, NULL, 0, 0, "--scale is for --pattern checker3d and noise; --pattern %s "
+                    "ignores it", pn);
+    if (o.given_maxres && !(o.density > 0))
+        ry_log_warn(log, NULL, 0, 0, "--max-res bounds --density; without --density it is ignored");
+    if (o.ncolor[0] && (o.pat == PAT_UV || o.pat == PAT_FACES))
+        ry_log_warn(log, NULL, 0, 0, "--pattern %s has its own colours; --color is ignored", pn);
+    if (o.ncolor[1] && (o.pat == PAT_UV || o.pat == PAT_FACES || o.pat == PAT_CONSTANT))
+        ry_log_warn(log, NULL, 0, 0, "--pattern %s uses no second colour; --color2 is ignored",
+                    pn);
     int rc = bake(&o, log);
     ry_log_free(log);
     return rc;

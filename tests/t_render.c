@@ -1969,8 +1969,11 @@ Test(cli, usage_errors_exit_2)
         {"render -o '' %s", "for -o (want a file name)"},
         /* bake's resolutions are powers of two, its cap too */
         {"bake %s -o x.ptx --res 100", "\"100\" for --res"},
-        {"bake %s -o x.ptx --density 10 --max-res 100", "\"100\" for --max-res"},
+        {"bake %s -o x.ptx --density 10 --max-res 100", "\"100\" for --max-res (want a power of two"},
         {"bake %s -o x.ptx --color 1,0,0,1", "--color has 4 values for 3 channels"},
+        /* one value, or one per channel: RGB for RGBA would leave alpha to a guess */
+        {"bake %s -o x.ptx --color 1,0.5", "--color has 2 values for 3 channels"},
+        {"bake %s -o x.ptx --channels 4 --color2 1,0,0", "--color2 has 3 values for 4 channels"},
     };
     for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
         char args[1200];
@@ -1985,6 +1988,39 @@ Test(cli, usage_errors_exit_2)
     }
     cr_assert_eq(count_names(dir, ".exr"), 0);
     free(path);
+    free(dir);
+}
+
+/* A bake option the chosen pattern does not read is a warning, not a
+ * silent no-op; the options it does read are not. */
+Test(cli, bake_options_the_pattern_ignores_are_said)
+{
+    char *dir = tu_tmpdir("bakeopts");
+    char *mesh = put(dir, "m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
+    char *out = cat(dir, "x.ptx");
+    static const struct { const char *opts, *says; } cases[] = {
+        {"--pattern noise --checks 4", "--checks is for --pattern checker"},
+        {"--pattern checker --scale 0.5", "--scale is for --pattern checker3d and noise"},
+        {"--res 8 --max-res 64", "--max-res bounds --density"},
+        {"--pattern uv --color 1", "--color is ignored"},
+        {"--pattern constant --color2 1", "--color2 is ignored"},
+        {"--pattern checker --checks 4 --color 1 --color2 0", NULL},
+        {"--pattern noise --scale 0.5 --density 4 --max-res 64", NULL},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        char *err = NULL;
+        int rc = tu_run(NULL, &err, "%s bake %s -o %s %s", tu_bin("reyes"), mesh, out,
+                        cases[k].opts);
+        cr_assert_eq(rc, 0, "%s: %s", cases[k].opts, err);
+        if (cases[k].says)
+            cr_expect(strstr(err, cases[k].says), "%s: %s", cases[k].opts, err);
+        else
+            cr_expect(!strstr(err, "warning"), "%s: %s", cases[k].opts, err);
+        free(err);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(out);
+    free(mesh);
     free(dir);
 }
 
