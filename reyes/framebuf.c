@@ -377,8 +377,9 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
             pt = ry_param_string(&d->params, "pixeltype", NULL);
         type = pt && !strcmp(pt, "half") ? RY_PIX_HALF : RY_PIX_FLOAT;
         if (pt && strcmp(pt, "half") && strcmp(pt, "float"))
-            ry_log_warn(log, name, 0, 0, "exrpixeltype \"%s\" is not half or float; writing "
-                        "float", pt);
+            ry_log_warn(log, d->loc.file ? d->loc.file : name, d->loc.line, 0,
+                        "Display \"%s\": exrpixeltype \"%s\" is not half or float; writing "
+                        "float", name, pt);
     } else if (q.one == 0) {
         if (!strcmp(fmt, "tiff")) {
             type = RY_PIX_FLOAT;
@@ -479,6 +480,13 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
                                           ry_param_string(&disp->params, "compression", NULL), err);
         if (!rc)
             rc = ry_img_check_destination(name, err);
+        if (rc && err && disp->loc.file) { /* the Display request's place first */
+            char m[sizeof err->msg + 1100];
+            snprintf(m, sizeof m, "%.1000s:%d: %s", disp->loc.file, disp->loc.line, err->msg);
+            size_t n = strlen(m) < sizeof err->msg ? strlen(m) : sizeof err->msg - 1;
+            memcpy(err->msg, m, n);
+            err->msg[n] = 0;
+        }
         if (rc)
             return rc;
     }

@@ -1298,11 +1298,17 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
         /* a Display of a variable nothing wrote is black: a misspelt mode,
          * or a shader that does not output it */
         for (int k = 0; !rc && k < f->fb.nslots; k++)
-            if (f->fb.slot[k].source == RY_AOV_SHADER && !atomic_load(&f->aov_written[k]))
-                ry_log_warn(env->log, NULL, 0, 0, "Display mode \"%s\": no shader wrote it in "
-                            "frame %d, so its channels are 0 (not a variable this renderer "
-                            "knows, or an output the shaders do not have)", f->fb.slot[k].name,
-                            f->opt.frame);
+            if (f->fb.slot[k].source == RY_AOV_SHADER && !atomic_load(&f->aov_written[k])) {
+                const ry_srcloc *at = NULL; /* the Display that asked for it */
+                for (int d = 0; !at && d < f->opt.ndisplays; d++)
+                    if (f->opt.displays[d].mode && !strcmp(f->opt.displays[d].mode,
+                                                           f->fb.slot[k].name))
+                        at = &f->opt.displays[d].loc;
+                ry_log_warn(env->log, at ? at->file : NULL, at ? at->line : 0, 0,
+                            "Display mode \"%s\": no shader wrote it in frame %d, so its "
+                            "channels are 0 (not a variable this renderer knows, or an output "
+                            "the shaders do not have)", f->fb.slot[k].name, f->opt.frame);
+            }
     }
     stats->peak_grid_bytes = atomic_load(&f->peak_bytes);
     if (!rc) {

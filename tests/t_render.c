@@ -1742,7 +1742,8 @@ Test(failure, an_unknown_display_compression_is_refused_before_rendering)
     char *err = NULL;
     int rc = reyes(&err, "--progress %s", path);
     cr_assert_eq(rc, 1, "exit status %d", rc);
-    cr_assert(strstr(err, "c.exr") && strstr(err, "\"zipp\""), "%s", err);
+    cr_assert(strstr(err, "c.rib:1: ") && strstr(err, "c.exr") && strstr(err, "\"zipp\""), "%s",
+              err);
     cr_assert_null(strstr(err, "R90000"), "buckets were rendered first: %s", err);
     cr_assert(!tu_exists(out), "an image was written");
     free(err);
@@ -2338,7 +2339,8 @@ Test(cli, display_mistakes_are_said_a_variable_nothing_wrote_two_of_one_file_no_
     char *err = NULL;
     cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
     cr_assert_eq(count_substr(err, "warning"), 1, "%s", err);
-    cr_assert_not_null(strstr(err, "Display mode \"nosuchvar\": no shader wrote it"), "%s", err);
+    cr_assert_not_null(strstr(err, "s.rib:4: warning: Display mode \"nosuchvar\": no shader wrote it"),
+                       "%s", err);
     free(err);
     /* two displays of one file: the later replaces the earlier, said */
     snprintf(rib, sizeof rib, "Format 16 12 1\nDisplay \"%s/a.exr\" \"file\" \"rgba\"\n"
