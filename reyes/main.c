@@ -73,7 +73,10 @@ static const char help_text[] =
     "    --strict              a texture that cannot be opened or is damaged, or\n"
     "                          a shader that cannot be found or initialised, is\n"
     "                          an error that stops the frame (no image, exit 1)\n"
-    "                          instead of a warning (see TEXTURES)\n"
+    "                          instead of a warning (see TEXTURES); so is a\n"
+    "                          request no RIB has (a misspelt name), which stops\n"
+    "                          the file there.  Requests this renderer knows but\n"
+    "                          does not implement stay warnings.\n"
     "    --no-jitter           sample at stratum centres (debugging)\n"
     "    --no-occlusion        hide every grid, even those wholly behind nearer\n"
     "                          opaque surfaces (same image, slower; debugging)\n"
@@ -600,6 +603,7 @@ static int cmd_render(int argc, char **argv)
             c.ro.no_jitter = 1;
         } else if (!strcmp(a, "--strict")) {
             c.ro.strict = 1;
+            c.rib.unknown_fails = 1;
         } else if (!strcmp(a, "--no-occlusion")) {
             c.ro.no_occlusion = 1;
         } else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) {

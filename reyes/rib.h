@@ -55,6 +55,8 @@ typedef struct ry_rib_opts {
     int frame_first, frame_last; /* only frames in [first, last] are handed over; 0 0 = all */
     int frames_set;           /* [first, last] as given, even 0 0 (reyes --frames 0) */
     int forbid_archives;      /* ReadArchive is an error: untrusted input never opens files */
+    int unknown_fails;        /* a request no renderer has (a misspelt name) is an error, not
+                               * a warning (reyes --strict) */
 } ry_rib_opts;
 
 /* Receives each finished frame and takes ownership of it (free it with

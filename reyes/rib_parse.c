@@ -66,6 +66,7 @@ struct ryi_parser {
     long archive_reads, max_archive_reads;
     size_t max_numbers;     /* in one request (MAX_REQUEST_NUMBERS) */
     int forbid_archives;
+    int unknown_fails;
     openfile *files;
     int nfiles;
     double *nums;
@@ -418,6 +419,9 @@ static int parse_lexer(ryi_parser *p, ryi_lex *lx, const char *file, ry_err *err
         if (handled)
             continue;
         ryi_req_fn fn = ryi_req_find(name);
+        if (!fn && p->unknown_fails)
+            return ry_errf(err, RY_EPARSE, "%s:%d:%d: unknown request \"%s\" (an error with "
+                           "--strict)", file, q.loc.line, q.loc.col, name);
         if (!fn) {
             char key[96];
             snprintf(key, sizeof key, "rib:unknown:%s", name);
@@ -634,6 +638,7 @@ int ry_rib_read_buffer(const char *name, const char *data, size_t len, const ry_
     p.max_numbers = opts && opts->max_request_numbers > 0 ? opts->max_request_numbers
                                                            : MAX_REQUEST_NUMBERS;
     p.forbid_archives = opts && opts->forbid_archives;
+    p.unknown_fails = opts && opts->unknown_fails;
     p.ri = ryi_ri_new(opts, fn, ud, log);
     if (!p.ri || (opts && opts->archive_path && !(p.cli_archive_path = strdup(opts->archive_path)))) {
         parser_free(&p);

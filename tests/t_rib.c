@@ -749,6 +749,24 @@ Test(rib_req, unknown_request_warns_once)
     run_free(&r);
 }
 
+/* With unknown_fails (reyes --strict) a misspelt request stops the read
+ * at its place, before the frame it is in is handed over; a request this
+ * reader knows but does not implement stays a warning. */
+Test(rib_req, unknown_request_is_an_error_when_asked)
+{
+    ry_rib_opts o;
+    memset(&o, 0, sizeof o);
+    o.unknown_fails = 1;
+    run r = {0};
+    static const char text[] = "WorldBegin\nErrorHandler \"print\"\nSphre 1 -1 1 360\nWorldEnd\n";
+    read_any(&r, "t.rib", text, sizeof text - 1, &o);
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:3:1: unknown request \"Sphre\""), "%s", r.err.msg);
+    cr_expect_eq(r.n, 0);
+    cr_expect(strstr(r.log, "ErrorHandler"), "the known request was not a warning: %s", r.log);
+    run_free(&r);
+}
+
 Test(rib_req, string_expected)
 {
     run r = {0};
