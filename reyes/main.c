@@ -42,7 +42,7 @@ static const char help_text[] =
     "    compressed.  An OBJ file is rendered as a Catmull-Clark subdivision\n"
     "    surface with a camera that frames it, a distant and an ambient light,\n"
     "    and the plastic shader (a quick look at a mesh); its image goes to -o\n"
-    "    or to FILE.png.\n"
+    "    or to NAME.png in the working directory (dir/NAME.obj: NAME.png).\n"
     "\n"
     "    Surfaces are split and diced into grids of micropolygons whose\n"
     "    parameter lines are each Ptex face's own (u, v), shaded by C shaders,\n"
@@ -477,8 +477,11 @@ static int render_obj(run *r, const char *path)
             obj.attrs.nlights = 2;
         }
     }
+    /* in the working directory, as a RIB's relative Display names are:
+     * the mesh's own directory may be a shared library of models */
     char out[4096];
-    snprintf(out, sizeof out, "%s", path);
+    const char *base = strrchr(path, '/');
+    snprintf(out, sizeof out, "%s", base ? base + 1 : path);
     char *dot = strrchr(out, '.');
     if (dot)
         strcpy(dot, ".png");

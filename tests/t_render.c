@@ -1624,6 +1624,32 @@ Test(failure, depth_in_an_integer_image_is_a_warning)
     free(dir);
 }
 
+/* An OBJ's quick look goes to NAME.png in the working directory, as a
+ * RIB's relative Display name does, not beside the mesh (which may sit in
+ * a shared, read-only library of models). */
+Test(failure, an_obj_quick_look_is_written_in_the_working_directory)
+{
+    char *dir = tu_tmpdir("objcwd");
+    char *lib = cat(dir, "lib"), *work = cat(dir, "work");
+    cr_assert_eq(tu_run(NULL, NULL, "mkdir -p '%s' '%s'", lib, work), 0);
+    char *mesh = put(lib, "m.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
+    char bin[4096], abs[4096], *err = NULL;
+    cr_assert(realpath(tu_bin("reyes"), bin) && realpath(mesh, abs));
+    int rc = tu_run(NULL, &err, "cd '%s' && '%s' render -q --res 16x16 '%s'", work, bin, abs);
+    cr_assert_eq(rc, 0, "%s", err);
+    char *here = cat(work, "m.png"), *beside = cat(lib, "m.png");
+    cr_expect(tu_exists(here), "no %s", here);
+    cr_expect(!tu_exists(beside), "%s was written beside the mesh", beside);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(err);
+    free(here);
+    free(beside);
+    free(mesh);
+    free(lib);
+    free(work);
+    free(dir);
+}
+
 /* The name's image extension decides the format: -o out.png on a scene
  * whose Display type is "openexr" writes PNG, not OpenEXR bytes in a .png,
  * and says the two disagree.  A name without an image extension keeps the
