@@ -671,8 +671,8 @@ static int bake(const bake_opts *o, ry_log *log)
         rc = ptx_writer_close(w, &pe);
     }
     remove_on_signal(NULL); /* renamed into place, or removed */
-    if (rc)
-        ry_log_error(log, o->output, 0, 0, "%s", pe.msg);
+    if (rc) /* the writer's messages lead with the file's name */
+        ry_log_error(log, NULL, 0, 0, "%s", pe.msg);
     else
         ry_log_info(log, "wrote %s: %d %s faces, %s, %s x %d, pattern %s", o->output, nfaces,
                     j.tri ? "triangle" : "quad", o->res ? "fixed resolution" : "by density",

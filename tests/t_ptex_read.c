@@ -515,6 +515,11 @@ Test(ptex_read, ptex_dump_prints_the_reference_texels, .timeout = 120)
     int st = tu_run(NULL, &errs, "%s dump '%s' --face 0 --res 1,2,3", tu_bin("ptex"), files.v[0]);
     cr_assert_eq(st, 2, "--res 1,2,3: exit %d: %s", st, errs);
     free(errs);
+    /* finer than the face: said so, not "out of memory" for a 2^18-square buffer */
+    st = tu_run(NULL, &errs, "%s dump '%s' --face 0 --res 18,18", tu_bin("ptex"), files.v[0]);
+    cr_assert_eq(st, 1, "--res 18,18: exit %d: %s", st, errs);
+    cr_assert(strstr(errs, "has no resolution 18,18"), "%s", errs);
+    free(errs);
     tu_list_free(&files);
 }
 

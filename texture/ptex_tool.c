@@ -446,6 +446,10 @@ static int cmd_dump(int argc, char **argv)
         ru = fi->ulog2;
         rv = fi->vlog2;
     }
+    /* before the buffer: 2^18 x 2^18 texels would be "out of memory" */
+    if (ru > fi->ulog2 || rv > fi->vlog2)
+        ptool_fail("%s: face %d has no resolution %d,%d (full is %d,%d)", file, face, ru, rv,
+                   fi->ulog2, fi->vlog2);
     int w = 1 << ru, h = 1 << rv, ps = ptx_dtype_size(in->datatype) * in->nchannels;
     uint8_t *buf = malloc((size_t)w * h * ps);
     ptx_err e;

@@ -606,7 +606,9 @@ int ptool_bench(int argc, char **argv)
             bench_query(t, &s, grid, &qs[i]);
     }
     printf("# %s: %ld %s%s, filter %s, impl %s, %d thread%s, median of %d pass%s\n", file, nq,
-           grid ? "random 16x16 grids" : tsv ? "lookups from " : "lookups of the benchmark mix",
+           grid ? (nq == 1 ? "random 16x16 grid (289 points each; --queries counts points)"
+                           : "random 16x16 grids (289 points each; --queries counts points)")
+           : tsv ? "lookups from " : "lookups of the benchmark mix",
            tsv ? tsv : "", filter, impl_name, threads, threads > 1 ? "s" : "", passes,
            passes > 1 ? "es" : "");
     double *rates = malloc((size_t)passes * sizeof *rates);
