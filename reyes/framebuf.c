@@ -465,7 +465,9 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
             }
         }
         const char *byext = format_of_ext(ext_of(name)), *bytype = format_of_type(disp->type);
-        if (byext && bytype && strcmp(byext, bytype)) {
+        /* said for a RIB's own name only: -o out.png is how one asks for PNG */
+        int from_cli = d == 0 && primary_override;
+        if (byext && bytype && strcmp(byext, bytype) && !from_cli) {
             char key[1100];
             snprintf(key, sizeof key, "typeext:%s", name);
             ry_log_warn_once(log, key, disp->loc.file, disp->loc.line, 0,

@@ -1661,13 +1661,14 @@ Test(failure, an_image_extension_decides_the_format_over_the_display_type)
     snprintf(rib, sizeof rib, "Display \"%s/o.pic\" \"openexr\" \"rgba\"\n%s", dir, small_scene);
     char *path = put(dir, "s.rib", rib);
     static const struct { const char *name, *magic; size_t n; int warns; } cases[] = {
-        {"o.png", "\x89PNG", 4, 1},
-        {"o.tif", "II*", 3, 1},
+        {"o.png", "\x89PNG", 4, 0}, /* -o is how one asks for another format: no warning */
+        {"o.tif", "II*", 3, 0},
         {"o.exr", "\x76\x2f\x31\x01", 4, 0},
         {NULL, "\x76\x2f\x31\x01", 4, 0}, /* the RIB's o.pic, as the type says */
     };
     for (int k = 0; k < 4; k++) {
         char *out = cat(dir, cases[k].name ? cases[k].name : "o.pic");
+        /* (the RIB's own disagreeing name is the warning's case, below) */
         char *err = NULL;
         int rc = cases[k].name ? reyes(&err, "-o %s %s", out, path) : reyes(&err, "%s", path);
         cr_assert_eq(rc, 0, "%s", err);
@@ -1681,6 +1682,18 @@ Test(failure, an_image_extension_decides_the_format_over_the_display_type)
         free(err);
         free(out);
     }
+    /* a RIB naming x.png with type "openexr" writes PNG and says so */
+    snprintf(rib, sizeof rib, "Display \"%s/x.png\" \"openexr\" \"rgba\"\n%s", dir, small_scene);
+    char *path2 = put(dir, "x.rib", rib), *err = NULL, *png = cat(dir, "x.png");
+    cr_assert_eq(reyes(&err, "%s", path2), 0, "%s", err);
+    cr_expect(strstr(err, "x.rib:1:") && strstr(err, "disagree; writing PNG"), "%s", err);
+    size_t len = 0;
+    char *b = tu_read_file(png, &len);
+    cr_expect(b && len > 8 && !memcmp(b, "\x89PNG", 4), "x.png is not a PNG");
+    free(b);
+    free(err);
+    free(png);
+    free(path2);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(path);
     free(dir);
