@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "bake.h"
 #include "imgout.h"
@@ -330,6 +331,27 @@ static void warn_rewritten(run *r, const ry_scene *scene, const char *output)
     r->nprev = n;
 }
 
+/* A search-path directory that is not there is most likely a typo that
+ * would otherwise show only as a texture or shader not found. */
+static void warn_missing_dirs(ry_log *log, const char *option, const char *path)
+{
+    for (const char *d = path; d && *d;) {
+        const char *e = strchr(d, ':');
+        size_t n = e ? (size_t)(e - d) : strlen(d);
+        char dir[4096];
+        struct stat st;
+        if (n > 0 && n < sizeof dir) {
+            memcpy(dir, d, n);
+            dir[n] = 0;
+            if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode))
+                ry_log_warn(log, NULL, 0, 0, "%s: %s is not a directory", option, dir);
+        }
+        if (!e)
+            break;
+        d = e + 1;
+    }
+}
+
 static int on_frame(void *ud, ry_scene *scene)
 {
     run *r = ud;
@@ -641,6 +663,8 @@ static int cmd_render(int argc, char **argv)
         fprintf(stderr, "reyes: out of memory\n");
         return 1;
     }
+    warn_missing_dirs(r.env.log, "--shader-path", c.ro.shader_path);
+    warn_missing_dirs(r.env.log, "--texture-path", c.ro.texture_path);
     for (int k = 0; k < nfiles; k++) {
         r.file = files[k];
         if (ends_with(files[k], ".obj")) {

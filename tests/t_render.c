@@ -2031,6 +2031,24 @@ Test(cli, usage_errors_exit_2)
     free(dir);
 }
 
+/* A search path naming a directory that is not there is a warning (a typo
+ * would show only as a texture or shader not found); one that is, is not. */
+Test(cli, search_path_directories_that_are_not_there_are_said)
+{
+    char *dir = tu_tmpdir("paths");
+    char *scene = put(dir, "s.rib", small_scene), *out = cat(dir, "o.exr"), *err = NULL;
+    cr_assert_eq(reyes(&err, "--texture-path %s:/no/such/tex --shader-path /no/such/sh -o %s %s",
+                       dir, out, scene), 0, "%s", err);
+    cr_expect(strstr(err, "--texture-path: /no/such/tex is not a directory"), "%s", err);
+    cr_expect(strstr(err, "--shader-path: /no/such/sh is not a directory"), "%s", err);
+    cr_expect_eq(count_substr(err, "is not a directory"), 2, "%s", err);
+    free(err);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(out);
+    free(scene);
+    free(dir);
+}
+
 /* A bake option the chosen pattern does not read is a warning, not a
  * silent no-op; the options it does read are not. */
 Test(cli, bake_options_the_pattern_ignores_are_said)
