@@ -467,6 +467,22 @@ static int r_display(ryi_req *q)
                           "image is written as a file, its format chosen by the name's extension",
                           type);
     }
+    /* the parameters the writers read; others (a typo) would do nothing
+     * in silence.  A viewer's own ("it": dspyParams, merge) are covered by
+     * the warning about its type. */
+    static const char *const used[] = {"compression", "exrpixeltype", "pixeltype"};
+    for (int k = 0; known && k < pl.n; k++) {
+        int is_used = 0;
+        for (size_t u = 0; u < sizeof used / sizeof *used; u++)
+            is_used |= strcmp(pl.p[k].name, used[u]) == 0;
+        if (!is_used) {
+            char detail[160];
+            snprintf(detail, sizeof detail, "param:%.100s", pl.p[k].name);
+            ryi_req_warn_once(q, detail, "Display parameter \"%s\" is not one this renderer "
+                              "reads (it reads \"compression\" and \"exrpixeltype\"); ignored",
+                              pl.p[k].name);
+        }
+    }
     int extra = name[0] == '+';
     if (!name[extra] || !*mode) {
         ry_paramlist_free(&pl);

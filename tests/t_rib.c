@@ -501,6 +501,22 @@ Test(rib, absurd_shading_rates_and_sphere_sweeps_are_clamped_with_a_warning)
     run_free(&r);
 }
 
+/* A Display parameter no writer reads (a misspelt "compression") is a
+ * warning at its Display; the ones read are not, nor a viewer's own
+ * parameters, which the warning about its type covers. */
+Test(rib, display_parameters_nothing_reads_are_a_warning)
+{
+    run r = {0};
+    read_text(&r, "Display \"a.exr\" \"file\" \"rgba\" \"string compresion\" [\"zip\"] "
+                  "\"string exrpixeltype\" [\"half\"]\n"
+                  "Display \"+b.exr\" \"file\" \"z\" \"string compression\" [\"piz\"]\n"
+                  "Display \"+c\" \"it\" \"rgba\" \"int merge\" [0]\nWorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect(strstr(r.log, "t.rib:1: warning: Display parameter \"compresion\""), "%s", r.log);
+    cr_expect_eq(count_substr(r.log, "Display parameter"), 1, "%s", r.log);
+    run_free(&r);
+}
+
 Test(rib, display_types_other_than_files_are_one_warning_each)
 {
     /* "it" twice (a '+' display too) and "framebuffer": one warning per
