@@ -156,14 +156,21 @@ int ry_img_check_compression(const char *path, const char *format, const char *c
  * directory (/tmp) is followed only if it is the caller's own or that
  * directory owner's.  Else another user's /tmp/r.exr -> /etc/shadow would
  * have a root render replace /etc/shadow. */
+/* The directory part of path into dir ("." for none, "/" for the root);
+ * 0, or -1 when it does not fit. */
+static int dir_of(const char *path, char *dir, size_t n)
+{
+    const char *slash = strrchr(path, '/');
+    int len = !slash ? snprintf(dir, n, ".")
+                     : snprintf(dir, n, "%.*s", slash == path ? 1 : (int)(slash - path), path);
+    return len < 0 || (size_t)len >= n ? -1 : 0;
+}
+
 static int link_is_safe(const char *link, const struct stat *lst)
 {
     char dir[PATH_MAX];
-    const char *slash = strrchr(link, '/');
-    if (!slash)
-        snprintf(dir, sizeof dir, ".");
-    else
-        snprintf(dir, sizeof dir, "%.*s", slash == link ? 1 : (int)(slash - link), link);
+    if (dir_of(link, dir, sizeof dir))
+        return 0;
     struct stat ds;
     if (stat(dir, &ds) != 0)
         return 0;
@@ -257,11 +264,7 @@ int ry_out_check_destination(const char *path, const char *kind,
     }
     /* the final file's directory (a link's target's) takes the temporary */
     char dir[PATH_MAX];
-    const char *slash = strrchr(final, '/');
-    if (!slash)
-        snprintf(dir, sizeof dir, ".");
-    else if (snprintf(dir, sizeof dir, "%.*s", slash == final ? 1 : (int)(slash - final), final) >=
-             (int)sizeof dir)
+    if (dir_of(final, dir, sizeof dir))
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     struct stat st;
     if (stat(dir, &st) != 0)
@@ -286,11 +289,8 @@ static int open_anon(const char *final, char *name, size_t n)
 {
 #ifdef O_TMPFILE
     char dir[PATH_MAX];
-    const char *slash = strrchr(final, '/');
-    if (!slash)
-        snprintf(dir, sizeof dir, ".");
-    else
-        snprintf(dir, sizeof dir, "%.*s", slash == final ? 1 : (int)(slash - final), final);
+    if (dir_of(final, dir, sizeof dir))
+        return -1;
     int fd = open(dir, O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
     if (fd < 0)
         return -1;
