@@ -16,6 +16,7 @@
 
 typedef struct ry_texslot {
     char *name;            /* as the shader gave it */
+    char *scene_dir;       /* the directory it was looked for beside (NULL: none) */
     ptx_filter_opts opts;
     ptx_texture *tex;      /* NULL: the file could not be used */
     ptx_filter *filter;
@@ -27,6 +28,7 @@ void ry_shade_tex_release(ry_shade_ctx *ctx)
         ptx_filter_free(ctx->tex[k].filter);
         ptx_texture_release(ctx->tex[k].tex);
         free(ctx->tex[k].name);
+        free(ctx->tex[k].scene_dir);
     }
     free(ctx->tex);
     ctx->tex = NULL;
@@ -56,21 +58,25 @@ static char *try_dir(const char *d, size_t n, const char *name, int *oom)
     return NULL;
 }
 
-/* The first of: the name itself, then each search-path directory, then
- * (for a relative name with directories in it) its last component in each
- * search-path directory.  The last rule is for scenes exported with
- * another folder layout (the legacy Ptex RIBs name "test5/x.ptx" for a file
- * that ships as "test/x.ptx"); *by_base says it was used, so the caller
- * can say which file it took.  NULL only on OOM. */
-static char *resolve(const char *name, const char *path, int *by_base)
+/* A relative name is looked for in each search-path directory, then
+ * beside the scene file that bound the shader (scene_dir, as archives are
+ * found beside the file that reads them: a scene rendered from elsewhere
+ * still finds the textures that ship with it), then in the working
+ * directory; then, for a name with directories in it, its last component
+ * in each of those directories but the last.  That rule is for scenes
+ * exported with another folder layout (the legacy Ptex RIBs name
+ * "test5/x.ptx" for a file that ships as "test/x.ptx"); *by_base says it
+ * was used, so the caller can say which file it took.  The name as it is
+ * when nothing has it (the open then says so).  NULL only on OOM. */
+static char *resolve(const char *name, const char *path, const char *scene_dir, int *by_base)
 {
     *by_base = 0;
-    if (name[0] == '/' || is_file(name) || !path)
+    if (name[0] == '/')
         return strdup(name);
     const char *slash = strrchr(name, '/');
     for (int pass = 0; pass < (slash ? 2 : 1); pass++) {
         const char *want = pass ? slash + 1 : name;
-        for (const char *d = path; *d;) {
+        for (const char *d = path ? path : ""; *d;) {
             const char *e = strchr(d, ':');
             size_t n = e ? (size_t)(e - d) : strlen(d);
             int oom = 0;
@@ -85,27 +91,37 @@ static char *resolve(const char *name, const char *path, int *by_base)
                 break;
             d = e + 1;
         }
+        int oom = 0;
+        char *p = scene_dir ? try_dir(scene_dir, strlen(scene_dir), want, &oom) : NULL;
+        if (oom || p) {
+            *by_base = pass;
+            return p;
+        }
+        if (pass == 0 && is_file(name))
+            return strdup(name);
     }
     return strdup(name);
 }
 
-/* The texture search path, then the directory of the scene file that
- * bound the shader (as archives are found beside the file that reads
- * them): a scene rendered from another directory still finds the
- * textures that ship beside it.  malloc'd, or NULL for no path at all. */
-static char *with_scene_dir(const char *path, const char *scene_file)
+/* The directory of a scene file, malloc'd; NULL for none (or no memory:
+ * the texture is then looked for without it). */
+static char *dir_of_scene(const char *scene_file)
 {
     const char *slash = scene_file ? strrchr(scene_file, '/') : NULL;
-    size_t lp = path ? strlen(path) : 0, ld = !slash ? 0 : slash == scene_file ? 1
-                                                           : (size_t)(slash - scene_file);
-    if (!lp && !ld)
-        return NULL;
-    char *r = malloc(lp + ld + 2);
-    if (!r)
-        return NULL;
-    snprintf(r, lp + ld + 2, "%s%s%.*s", lp ? path : "", lp && ld ? ":" : "", (int)ld,
-             ld ? scene_file : "");
-    return r;
+    if (!slash)
+        return NULL; /* no file, or one in the working directory */
+    size_t n = slash == scene_file ? 1 : (size_t)(slash - scene_file);
+    char *d = malloc(n + 1);
+    if (d) {
+        memcpy(d, scene_file, n);
+        d[n] = 0;
+    }
+    return d;
+}
+
+static int same_dir(const char *a, const char *b)
+{
+    return a == b || (a && b && !strcmp(a, b));
 }
 
 /* Where the running shader was bound (its Surface or Displacement
@@ -125,27 +141,37 @@ static ry_srcloc binding_place(const ry_shade_ctx *ctx)
 
 static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filter_opts *o)
 {
+    /* one name may be two files, beside two scene files */
+    ry_srcloc at = binding_place(ctx);
+    char *scene_dir = dir_of_scene(at.file);
     for (int k = 0; k < ctx->ntex; k++) {
         ry_texslot *s = &ctx->tex[k];
-        if (!strcmp(s->name, file) && s->opts.type == o->type && s->opts.lerp == o->lerp &&
-            s->opts.sharpness == o->sharpness && s->opts.noedgeblend == o->noedgeblend)
+        if (!strcmp(s->name, file) && same_dir(s->scene_dir, scene_dir) &&
+            s->opts.type == o->type && s->opts.lerp == o->lerp &&
+            s->opts.sharpness == o->sharpness && s->opts.noedgeblend == o->noedgeblend) {
+            free(scene_dir);
             return s;
+        }
     }
     ry_texslot *nt = realloc(ctx->tex, (size_t)(ctx->ntex + 1) * sizeof *nt);
-    if (!nt)
+    if (!nt) {
+        free(scene_dir);
         return NULL;
+    }
     ctx->tex = nt;
     ry_texslot *s = &nt[ctx->ntex];
     memset(s, 0, sizeof *s);
     s->name = strdup(file);
-    if (!s->name)
+    s->scene_dir = scene_dir;
+    if (!s->name) {
+        free(scene_dir);
         return NULL;
+    }
     s->opts = *o;
     ctx->ntex++;
     const ry_shade_frame *f = ctx->frame;
-    char key[1200];
-    snprintf(key, sizeof key, "texture:%s", file);
-    ry_srcloc at = binding_place(ctx);
+    char key[2400];
+    snprintf(key, sizeof key, "texture:%.1000s:%.1000s", scene_dir ? scene_dir : ".", file);
     if (!f->textures) {
         if (f->strict)
             ry_shade_fail(ctx, RY_EIO, at.file, at.line, "texture \"%s\": no texture cache (an "
@@ -156,9 +182,7 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
         return s;
     }
     int by_base;
-    char *search = with_scene_dir(f->texture_path, at.file);
-    char *path = resolve(file, search, &by_base);
-    free(search);
+    char *path = resolve(file, f->texture_path, scene_dir, &by_base);
     ptx_err err;
     char bkey[1200];
     snprintf(bkey, sizeof bkey, "texbase:%s", file);

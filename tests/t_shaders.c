@@ -231,6 +231,52 @@ Test(shaders, textures_beside_the_scene_and_the_builds_shaders_are_found_from_an
                       m.p[i * m.nch + 2] == 0.75f,
                   "pixel %d is not the texture's colour", i);
     free(m.p);
+    /* two archives in two directories, each naming its own c.ptx: each
+     * object gets the one beside its archive, also with a c.ptx in the
+     * working directory of the render */
+    static const char *const sub[2] = {"a", "b"};
+    static const char *const colour[2] = {"1,0,0", "0,0,1"};
+    for (int k = 0; k < 2; k++) {
+        char *sd = path_in(d, sub[k]);
+        cr_assert_eq(tu_run(NULL, NULL, "mkdir -p '%s'", sd), 0);
+        snprintf(rib, sizeof rib,
+                 "AttributeBegin\nSurface \"ptexcolor\" \"string mapname\" [\"c.ptx\"]\n"
+                 "Translate %s 0 0\n"
+                 "PointsPolygons [4] [0 1 2 3] \"P\" [-1 -1 0  1 -1 0  1 1 0  -1 1 0]\n"
+                 "AttributeEnd\n", k ? "1" : "-1");
+        write_text(sd, "obj.rib", rib);
+        write_text(sd, "bake.rib", "WorldBegin\nReadArchive \"obj.rib\"\nWorldEnd\n");
+        char opts[128];
+        snprintf(opts, sizeof opts, "--pattern constant --type float --res 8 --color %s",
+                 colour[k]);
+        bake(sd, "bake.rib", "c.ptx", opts);
+        free(sd);
+    }
+    bake(d, "a/bake.rib", "c.ptx", "--pattern constant --type float --res 8 --color 0,1,0");
+    snprintf(rib, sizeof rib,
+             "Format 16 8 1\nProjection \"orthographic\"\nScreenWindow -2 2 -1 1\n"
+             "PixelSamples 1 1\nPixelFilter \"box\" 1 1\nTranslate 0 0 5\nWorldBegin\n"
+             "LightSource \"ambientlight\" 1 \"intensity\" [1]\n"
+             "ReadArchive \"a/obj.rib\"\nReadArchive \"b/obj.rib\"\nWorldEnd\n");
+    write_text(d, "two.rib", rib);
+    char *two = path_in(d, "two.rib");
+    char bin[4096];
+    cr_assert(realpath(tu_bin("reyes"), bin));
+    char *err2 = NULL;
+    cr_assert_eq(tu_run(NULL, &err2, "cd '%s' && '%s' render -q --strict -o c.exr two.rib", d, bin),
+                 0, "%s", err2);
+    free(err2);
+    m = read_img(out);
+    for (int y = 0; y < m.h; y++)
+        for (int x = 0; x < m.w; x++) {
+            const float *c = px(&m, x, y);
+            int right = x >= m.w / 2;
+            cr_assert(c[0] == (right ? 0.0f : 1.0f) && c[1] == 0 && c[2] == (right ? 1.0f : 0.0f),
+                      "pixel %d %d: %g %g %g: not the c.ptx beside its archive", x, y, c[0], c[1],
+                      c[2]);
+        }
+    free(m.p);
+    free(two);
     snprintf(rib, sizeof rib,
              "Format 8 8 1\nWorldBegin\nSurface \"uv\"\nTranslate 0 0 5\n"
              "PointsPolygons [4] [0 1 2 3] \"P\" [-1 -1 0  1 -1 0  1 1 0  -1 1 0]\nWorldEnd\n");
