@@ -601,9 +601,12 @@ static int check_output(const bake_opts *o, ry_log *log)
     if (!dot || strchr(dot, '/') || strcasecmp(dot, ".ptx"))
         ry_log_warn(log, o->output, 0, 0, "the output name does not end in .ptx; a Ptex file "
                     "is written all the same");
+    struct stat st;
+    if (stat(o->output, &st) != 0 || !S_ISREG(st.st_mode))
+        return 0; /* nothing there yet, or what the writer refuses (a FIFO would block here) */
     FILE *f = fopen(o->output, "rb");
     if (!f)
-        return 0; /* nothing there yet, or what is there the writer will report */
+        return 0;
     char head[4];
     size_t got = fread(head, 1, sizeof head, f);
     fclose(f);

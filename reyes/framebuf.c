@@ -482,7 +482,8 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
                                           ry_param_string(&disp->params, "compression", NULL), err);
         if (!rc)
             rc = ry_img_check_destination(name, err);
-        if (rc && err && disp->loc.file) { /* the Display request's place first */
+        if (rc && err && disp->loc.file && !(d == 0 && primary_override)) {
+            /* the Display request's place first (not for a name -o gave) */
             char m[sizeof err->msg + 1100];
             snprintf(m, sizeof m, "%.1000s:%d: %s", disp->loc.file, disp->loc.line, err->msg);
             size_t n = strlen(m) < sizeof err->msg ? strlen(m) : sizeof err->msg - 1;

@@ -151,11 +151,6 @@ int ry_img_check_compression(const char *path, const char *format, const char *c
                    compression);
 }
 
-/* The kernel's rule for following links (fs.protected_symlinks), which
- * following them by hand would bypass: a link in a sticky world-writable
- * directory (/tmp) is followed only if it is the caller's own or that
- * directory owner's.  Else another user's /tmp/r.exr -> /etc/shadow would
- * have a root render replace /etc/shadow. */
 /* The directory part of path into dir ("." for none, "/" for the root);
  * 0, or -1 when it does not fit. */
 static int dir_of(const char *path, char *dir, size_t n)
@@ -166,6 +161,11 @@ static int dir_of(const char *path, char *dir, size_t n)
     return len < 0 || (size_t)len >= n ? -1 : 0;
 }
 
+/* The kernel's rule for following links (fs.protected_symlinks), which
+ * following them by hand would bypass: a link in a sticky world-writable
+ * directory (/tmp) is followed only if it is the caller's own or that
+ * directory owner's.  Else another user's /tmp/r.exr -> /etc/shadow would
+ * have a root render replace /etc/shadow. */
 static int link_is_safe(const char *link, const struct stat *lst)
 {
     char dir[PATH_MAX];
@@ -234,10 +234,11 @@ static int starts_as_image(const unsigned char *b, size_t n)
     static const unsigned char sig[][4] = {
         {0x76, 0x2f, 0x31, 0x01}, /* OpenEXR */
         {'I', 'I', '*', 0}, {'M', 'M', 0, '*'}, /* TIFF */
+        {'I', 'I', '+', 0}, {'M', 'M', 0, '+'}, /* BigTIFF */
         {0x89, 'P', 'N', 'G'}, {0xff, 0xd8, 0xff, 0}, /* PNG, JPEG (3 bytes) */
     };
     for (size_t k = 0; k < sizeof sig / sizeof *sig; k++) {
-        size_t len = k == 4 ? 3 : 4;
+        size_t len = sig[k][0] == 0xff ? 3 : 4;
         if (n >= len && !memcmp(b, sig[k], len))
             return 1;
     }
@@ -314,9 +315,9 @@ int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_f
         return rc;
     /* OpenImageIO picks a format from the extension, so the real one stays
      * at the end of the temporary name. */
-    char tmp[PATH_MAX];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld%s", final, (long)getpid(), extension(final)) >=
-        (int)sizeof tmp)
+    char tmp[PATH_MAX]; /* the thread too: two frames of one process may write one name */
+    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld-%ld%s", final, (long)getpid(), (long)gettid(),
+                 extension(final)) >= (int)sizeof tmp)
         return ry_errf(err, RY_EINVAL, "%s: the file name is too long", path);
     /* Where the file system has them (O_TMPFILE), the image goes to an
      * unnamed file in the final file's directory, which the kernel frees
@@ -336,18 +337,26 @@ int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_f
         else
             rc = shim.write(path, into, spec, fill, ud, err);
     }
+    int placed = 0;
     if (!rc && anon >= 0) {
-        unlink(tmp); /* a leftover of a process with our pid: it would have been overwritten */
-        if (linkat(AT_FDCWD, anon_path, AT_FDCWD, tmp, AT_SYMLINK_FOLLOW) != 0)
-            rc = ry_errf(err, RY_EIO, "%s: cannot name the finished image %s: %s", path, tmp,
-                         strerror(errno));
+        /* a new file is linked in at its name at once, so there is no
+         * moment when a kill could leave a temporary; one that replaces
+         * another is linked to the temporary name, then renamed over it */
+        if (linkat(AT_FDCWD, anon_path, AT_FDCWD, final, AT_SYMLINK_FOLLOW) == 0) {
+            placed = 1;
+        } else {
+            unlink(tmp); /* a dead process's, with our pid and thread: it would be overwritten */
+            if (linkat(AT_FDCWD, anon_path, AT_FDCWD, tmp, AT_SYMLINK_FOLLOW) != 0)
+                rc = ry_errf(err, RY_EIO, "%s: cannot name the finished image %s: %s", path, tmp,
+                             strerror(errno));
+        }
     }
-    if (!rc && rename(tmp, final) != 0)
+    if (anon >= 0)
+        close(anon);
+    if (!rc && !placed && rename(tmp, final) != 0)
         rc = ry_errf(err, RY_EIO, "%s: cannot rename the finished image into place", path);
     if (rc)
         unlink(tmp);
-    if (anon >= 0)
-        close(anon);
     return rc;
 }
 

@@ -131,7 +131,7 @@ static const char help_text[] =
     "IMAGES\n"
     "    Each Display is written when its frame is done, to a file in NAME's\n"
     "    directory that has no name until it is complete (O_TMPFILE; where\n"
-    "    the file system has none, NAME.tmp-PID.EXT), then renamed into\n"
+    "    the file system has none, NAME.tmp-PID-THREAD.EXT), then put in\n"
     "    place: no image is ever half-written, and a render killed while it\n"
     "    writes, even by SIGKILL, leaves nothing of that image.  A\n"
     "    NAME that is a symbolic link is written where it points; one that\n"

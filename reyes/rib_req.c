@@ -479,7 +479,8 @@ static int r_display(ryi_req *q)
             char detail[160];
             snprintf(detail, sizeof detail, "param:%.100s", pl.p[k].name);
             ryi_req_warn_once(q, detail, "Display parameter \"%s\" is not one this renderer "
-                              "reads (it reads \"compression\" and \"exrpixeltype\"); ignored",
+                              "reads (it reads \"compression\" and \"exrpixeltype\" or \"pixeltype\"); "
+                              "ignored",
                               pl.p[k].name);
         }
     }

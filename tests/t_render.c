@@ -1561,6 +1561,19 @@ Test(failure, an_output_over_a_file_of_another_kind_is_refused)
     free(before);
     free(after);
     free(err);
+    /* a bake onto a FIFO is refused, not left blocked reading it */
+    char *fifo = cat(dir, "f.ptx");
+    cr_assert_eq(mkfifo(fifo, 0644), 0);
+    rc = tu_run(NULL, &err, "timeout 20 %s bake -q %s -o %s", tu_bin("reyes"), obj, fifo);
+    cr_expect_eq(rc, 1, "bake onto a FIFO: exit %d: %s", rc, err);
+    free(err);
+    free(fifo);
+    /* an image another program wrote (a BigTIFF) is replaced */
+    char *big = cat(dir, "b.tif");
+    cr_assert_eq(tu_write_file(big, "II+\0\x08\0\0\0", 8), 0);
+    cr_expect_eq(reyes(&err, "-q -o %s %s", big, scene), 0, "%s", err);
+    free(err);
+    free(big);
     /* an empty file, then the image now there, are replaced */
     char *image = put(dir, "i.exr", "");
     for (int k = 0; k < 2; k++) {

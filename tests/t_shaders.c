@@ -1336,13 +1336,20 @@ Test(shaders, a_bake_killed_mid_write_leaves_nothing, .timeout = 90)
         int rc = tu_run(&out, NULL,
                         "cd '%s' && { '%s' bake -q '%s' --res 4096 -o big.ptx & pid=$!; "
                         "for i in $(seq 200); do "
-                        "  { ls big.ptx.tmp* || ls -l /proc/$pid/fd | grep -F \"$(pwd -P)/#\"; } "
-                        "    >/dev/null 2>&1 && echo tmp-seen && break; sleep 0.05; "
+                        "  if ls big.ptx.tmp* >/dev/null 2>&1; then echo tmp-seen named-tmp; break; fi; "
+                        "  ls -l /proc/$pid/fd 2>/dev/null | grep -qF \"$(pwd -P)/#\" "
+                        "    && echo tmp-seen && break; sleep 0.05; "
                         "done; kill -%s $pid; wait $pid; echo status=$?; ls -A; }",
                         d, bin, mesh, kills[k].sig);
         cr_assert_eq(rc, 0, "%s", out);
         cr_assert_not_null(strstr(out, "tmp-seen"), "the bake never opened its temporary: %s",
                            out);
+        if (k == 1 && strstr(out, "named-tmp")) {
+            /* no O_TMPFILE here: a named temporary, which no handler can
+             * remove after SIGKILL; nothing to judge */
+            free(out);
+            continue;
+        }
         const char *listing = strstr(out, kills[k].status);
         cr_assert_not_null(listing, "not ended by SIG%s: %s", kills[k].sig, out);
         cr_assert(!strstr(listing, "big.ptx"), "SIG%s left behind: %s", kills[k].sig, listing);

@@ -892,14 +892,24 @@ int ptxw_commit(ptx_writer *w, ptx_err *err)
     if (fsync(w->fd) != 0)
         rc = ptxi_err(err, PTX_EIO, "%s: cannot sync %s: %s", w->path, ptxw_tmp_name(w),
                       strerror(errno));
-    /* an unnamed temporary gets a name, then is renamed over the output
-     * like a named one: the rename is what replaces an old file whole */
-    if (!rc && w->anon)
-        rc = name_tmp(w, w->fd, err);
+    /* An unnamed temporary is linked in at the output's name when nothing
+     * is there, so no moment exists when a kill could leave a temporary;
+     * else it gets a temporary name and is renamed over the old file, as
+     * a named one is: the rename is what replaces an old file whole. */
+    int placed = 0;
+    if (!rc && w->anon) {
+        char proc[64];
+        snprintf(proc, sizeof proc, "/proc/self/fd/%d", w->fd);
+        placed = linkat(AT_FDCWD, proc, AT_FDCWD, w->path, AT_SYMLINK_FOLLOW) == 0;
+        if (!placed)
+            rc = name_tmp(w, w->fd, err);
+    }
     if (close(w->fd) != 0 && !rc)
         rc = ptxi_err(err, PTX_EIO, "%s: cannot close %s: %s", w->path, ptxw_tmp_name(w),
                       strerror(errno));
     w->fd = -1;
+    if (placed)
+        return rc;
     if (!rc && rename(w->tmppath, w->path) != 0)
         rc = ptxi_err(err, PTX_EIO, "%s: cannot rename %s into place: %s", w->path, w->tmppath,
                       strerror(errno));
