@@ -79,7 +79,10 @@ SHADER_SO := $(patsubst shaders/examples/%.c,$(B)/shaders/%.so,$(EXAMPLE_SH))
 IMG_SO    := $(B)/lib/reyes_oiio.so
 BENCH_EXE := $(patsubst tests/bench/%.c,$(B)/bench/%,$(BENCH_SRC))
 
-ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_MAIN) $(TEST_SRC) $(BENCH_SRC) $(TSAN_SRC))
+# (the replay objects too: without their .d files a changed header left
+# them stale, and a struct that grew overflowed the stack of an old one)
+ALL_OBJ := $(call obj,$(PTEX_SRC) $(PTEX_MAIN) $(REYES_C) $(REYES_CXX) $(REYES_MAIN) $(TEST_SRC) \
+                      $(BENCH_SRC) $(TSAN_SRC) $(FUZZ_SRC) tests/fuzz/replay_main.c)
 -include $(ALL_OBJ:.o=.d)
 
 # ---------------------------------------------------------------------------
