@@ -190,7 +190,6 @@ static int ieq(const char *a, const char *b)
     return *a == *b;
 }
 
-/* The OIIO format for a display, from its type and then its extension. */
 /* The format an image extension names, or NULL. */
 static const char *format_of_ext(const char *e)
 {
@@ -482,7 +481,7 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
                                           ry_param_string(&disp->params, "compression", NULL), err);
         if (!rc)
             rc = ry_img_check_destination(name, err);
-        if (rc && err && disp->loc.file && !(d == 0 && primary_override)) {
+        if (rc && err && disp->loc.file && !from_cli) {
             /* the Display request's place first (not for a name -o gave) */
             char m[sizeof err->msg + 1100];
             snprintf(m, sizeof m, "%.1000s:%d: %s", disp->loc.file, disp->loc.line, err->msg);

@@ -228,7 +228,7 @@ int ry_out_final_path(const char *path, char *out, size_t n, ry_err *err)
     return 0;
 }
 
-/* Whether b starts as a file of a format this renderer writes does. */
+/* Whether the n bytes b begin as a file of a format this renderer writes. */
 static int starts_as_image(const unsigned char *b, size_t n)
 {
     static const unsigned char sig[][4] = {
@@ -323,7 +323,7 @@ int ry_img_write_strips(const char *path, const ry_img_spec *spec, ry_img_fill_f
      * unnamed file in the final file's directory, which the kernel frees
      * however the process ends: a render killed mid-write (SIGKILL, the
      * OOM killer) leaves nothing.  The writers open it by its /proc name;
-     * complete, it gets the temporary name and is renamed over the final. */
+     * complete, it is given its name (below). */
     char anon_path[64] = "";
     int anon = open_anon(final, anon_path, sizeof anon_path);
     const char *into = anon >= 0 ? anon_path : tmp;

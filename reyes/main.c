@@ -220,7 +220,6 @@ static int parse_float(const char *s, float *out)
     return 0;
 }
 
-/* "out.####.exr" with frame 7 -> "out.0007.exr"; no '#': unchanged. */
 /* pattern with each run of '#' replaced by the frame number, zero-padded
  * to the run's length (out.####.exr -> out.0001.exr). */
 static void frame_name(const char *pattern, int frame, char *out, size_t n)
