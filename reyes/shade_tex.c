@@ -223,9 +223,15 @@ static void strict_damage_check(ry_shade_ctx *ctx, const ry_texslot *s)
                   "above; an error with --strict)", s->name);
 }
 
+/* The channels a lookup reads: nchan, or n for -n (up to n). */
+static int lookup_nchan(const ry_ptex_lookup *lk)
+{
+    return lk->nchan > 0 ? lk->nchan : lk->nchan < 0 ? -lk->nchan : 1;
+}
+
 static void fill_missing(const ry_grid *g, const ry_ptex_lookup *lk, int from, float *out)
 {
-    int n = lk->nchan > 0 ? lk->nchan : 1;
+    int n = lookup_nchan(lk);
     for (int i = 0; i < g->npts; i++)
         for (int c = from; c < n; c++)
             out[(size_t)i * n + c] = lk->missing ? lk->missing[c] : 0.0f;
@@ -275,7 +281,7 @@ int ry_shade_ptex_level(ry_shade_ctx *ctx, const ry_grid *g, const char *file,
 int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const ry_ptex_lookup *lk,
                   float *out)
 {
-    int nchan = lk->nchan > 0 ? lk->nchan : 1;
+    int nchan = lookup_nchan(lk);
     ptx_filter_opts o = opts_of(ctx, lk);
     ry_texslot *s = file && *file ? slot_for(ctx, file, &o) : NULL;
     if (!s || !s->filter) {
@@ -322,7 +328,7 @@ int ry_shade_ptex(ry_shade_ctx *ctx, const ry_grid *g, const char *file, const r
     }
     ctx->texture_lookups += g->npts;
     strict_damage_check(ctx, s);
-    if (got < nchan && ctx->frame->strict && !ctx->err.code) {
+    if (got < nchan && lk->nchan > 0 && ctx->frame->strict && !ctx->err.code) {
         ry_srcloc at = binding_place(ctx);
         ry_shade_fail(ctx, RY_EINVAL, at.file, at.line, "texture \"%s\" has %d channels; the "
                       "shader reads %d from channel %d (an error with --strict)", file,

@@ -150,7 +150,9 @@ typedef struct ry_ptex_lookup {
     float sharpness;     /* bicubic only */
     int lerp;
     int firstchan;
-    int nchan;
+    int nchan;           /* channels read; -n reads up to n, for a shader that takes a
+                          * texture with fewer as it is (one channel as grey): those past
+                          * the file's are `missing`, and --strict does not object */
     int faceoffset;      /* added to the grid's face id */
     const float *missing;
 } ry_ptex_lookup;

@@ -996,6 +996,20 @@ Test(shaders, strict_makes_damaged_or_mismatched_texture_data_an_error_and_passe
     plane_scene(d, "p.rib", 32, 1, "", "Surface \"ptexcolor\" \"string mapname\" [\"c.ptx\"]");
     free(reyes(0, "render -q -o %s %s", out, rib));
     expect_strict_failure(d, rib, place, "texture \"c.ptx\" has 2 channels; the shader reads 3");
+    /* ptextest reads up to three (nchan -3): a one-channel texture is its
+     * grey, also with --strict */
+    bake(d, "p.rib", "c.ptx", "--pattern constant --color 0.5 --type float --res 8 --channels 1");
+    /* (its facing ratio is not faceforwarded: the plane turned to face the eye) */
+    plane_scene(d, "p.rib", 8, 1, "",
+                "ReverseOrientation\nSurface \"ptextest\" \"string mapname\" [\"c.ptx\"]");
+    free(reyes(0, "render -q --strict -o %s %s", out, rib));
+    img g1 = read_img(out);
+    for (int i = 0; i < g1.w * g1.h; i++)
+        cr_assert(g1.p[i * g1.nch] > 0 && g1.p[i * g1.nch] == g1.p[i * g1.nch + 1] &&
+                      g1.p[i * g1.nch] == g1.p[i * g1.nch + 2],
+                  "pixel %d: %g %g %g is not a grey", i, g1.p[i * g1.nch], g1.p[i * g1.nch + 1],
+                  g1.p[i * g1.nch + 2]);
+    free(g1.p);
     bake(d, "p.rib", "c.ptx", "--pattern checker --res 16");
     /* an offset past an int is clamped to 2^30, not converted into garbage */
     plane_scene(d, "p.rib", 32, 1, "",

@@ -50,7 +50,7 @@ static inline void legacy_ptexture_shade(const ry_shader_inst *inst, ry_shade_ct
     lk.sharpness = inst->val[LG_SHARPNESS].f[0];
     lk.lerp = inst->val[LG_LERP].f[0] != 0;
     lk.firstchan = (int)lroundf(inst->val[LG_CHANNEL].f[0]);
-    lk.nchan = 3;
+    lk.nchan = -3; /* up to three: a one-channel texture is grey, not an error */
     lk.faceoffset = 0;
     lk.missing = missing;
     float *T = ry_shade_scratch(ctx, (size_t)g->npts * 3 * sizeof *T);
