@@ -396,11 +396,14 @@ static int on_frame(void *ud, ry_scene *scene)
     if (c->stats_json) { /* a mistyped directory must not cost the render */
         frame_name(c->stats_json, scene->opt.frame, statsname, sizeof statsname);
         if (ry_stats_check_destination(statsname, &err) != 0) {
+            /* this frame fails, as a frame whose image cannot be written
+             * does; the next, with '#', may name another place */
             ry_log_error(r->env.log, r->file, 0, 0, "frame %d: --stats-json %s", scene->opt.frame,
                          err.msg);
             r->failed = 1;
             ry_scene_free(scene);
-            return 1;
+            r->t_mark = ry_now();
+            return 0;
         }
     }
     int rc = ry_render_frame(scene, &ro, &r->env, &st, &err);
