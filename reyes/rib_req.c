@@ -1066,6 +1066,14 @@ static int r_ignored(ryi_req *q)
     return RY_OK;
 }
 
+/* ArchiveRecord: comments and structure hints ("##RenderMan RIB"); they
+ * change nothing, so they are not worth a warning. */
+static int r_silent(ryi_req *q)
+{
+    (void)q;
+    return RY_OK;
+}
+
 /* ----------------------------------------------------------------- table */
 
 static const struct {
@@ -1079,6 +1087,8 @@ static const struct {
     {"AttributeEnd", r_attr_end},
     {"Basis", r_ignored},
     {"Bound", r_ignored},
+    {"ArchiveRecord", r_silent},
+    {"Blobby", r_ignored},
     {"Camera", r_ignored},
     {"Clipping", r_clipping},
     {"ClippingPlane", r_ignored},
@@ -1100,6 +1110,12 @@ static const struct {
     {"Displacement", r_displacement},
     {"Display", r_display},
     {"DisplayChannel", r_ignored},
+    {"EditAttributeBegin", r_ignored},
+    {"EditAttributeEnd", r_ignored},
+    {"EditBegin", r_ignored},
+    {"EditEnd", r_ignored},
+    {"EditWorldBegin", r_ignored},
+    {"EditWorldEnd", r_ignored},
     {"ErrorHandler", r_ignored},
     {"Exposure", r_exposure},
     {"Exterior", r_ignored_shader},
@@ -1111,6 +1127,7 @@ static const struct {
     {"GeometricApproximation", r_ignored},
     {"Geometry", r_ignored},
     {"Hider", r_hider},
+    {"HierarchicalSubdivisionMesh", r_ignored},
     {"Hyperboloid", r_ignored},
     {"Identity", r_identity},
     {"Illuminate", r_illuminate},
@@ -1137,6 +1154,7 @@ static const struct {
     {"PixelSamples", r_pixel_samples},
     {"PixelVariance", r_ignored},
     {"Points", r_ignored},
+    {"PixelSampleImager", r_ignored},
     {"PointsGeneralPolygons", ryi_geom_points_general_polygons},
     {"PointsPolygons", ryi_geom_points_polygons},
     {"Polygon", ryi_geom_polygon},
@@ -1156,6 +1174,7 @@ static const struct {
     {"ShadingInterpolation", r_shading_interp},
     {"ShadingRate", r_shading_rate},
     {"Shutter", r_shutter},
+    {"Shader", r_ignored},
     {"Sides", r_sides},
     {"Skew", r_ignored},
     {"SolidBegin", r_ignored},
@@ -1163,6 +1182,7 @@ static const struct {
     {"Sphere", ryi_geom_sphere},
     {"SubdivisionMesh", ryi_geom_subdivision_mesh},
     {"Surface", r_surface},
+    {"System", r_ignored},
     {"TextureCoordinates", r_ignored},
     {"Torus", r_ignored},
     {"Transform", r_transform},

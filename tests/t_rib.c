@@ -774,10 +774,14 @@ Test(rib_req, unknown_request_is_an_error_when_asked)
     memset(&o, 0, sizeof o);
     o.unknown_fails = 1;
     run r = {0};
-    static const char text[] = "WorldBegin\nErrorHandler \"print\"\nSphre 1 -1 1 360\nWorldEnd\n";
+    /* ArchiveRecord and Shader are RenderMan's, known here though one is
+     * a comment and the other not implemented */
+    static const char text[] = "ArchiveRecord \"structure\" \"Scene x\"\nShader \"a\" \"b\"\n"
+                               "WorldBegin\nErrorHandler \"print\"\nSphre 1 -1 1 360\nWorldEnd\n";
     read_any(&r, "t.rib", text, sizeof text - 1, &o);
     cr_expect_eq(r.rc, RY_EPARSE);
-    cr_expect(strstr(r.err.msg, "t.rib:3:1: unknown request \"Sphre\""), "%s", r.err.msg);
+    cr_expect(strstr(r.err.msg, "t.rib:5:1: unknown request \"Sphre\""), "%s", r.err.msg);
+    cr_expect(!strstr(r.log, "ArchiveRecord"), "a comment was a warning: %s", r.log);
     cr_expect_eq(r.n, 0);
     cr_expect(strstr(r.log, "ErrorHandler"), "the known request was not a warning: %s", r.log);
     run_free(&r);
