@@ -171,6 +171,20 @@ static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
                                 class_name(p->decl.klass), ry_ptype_name(p->decl.type),
                                 p->decl.arraylen > 1 ? "[]" : "", per, elem, per * elem, p->count);
     }
+    /* Shaders see the attribute state (Color, Opacity) and the surface's
+     * own normals, not a mesh's primitive variables: say so, once a name,
+     * rather than drop a Maya export's vertex colours or normals unseen.
+     * The face numbering ones are read (map_faceindex). */
+    for (int k = 0; k < pl->n; k++) {
+        const char *name = pl->p[k].name;
+        if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid"))
+            continue;
+        char detail[96];
+        snprintf(detail, sizeof detail, "primvar:%.64s", name);
+        ryi_req_warn_once(q, detail, "primitive variable \"%s\" is not used by this renderer and "
+                          "is ignored (shaders see Color, Opacity and the surface's own normals)",
+                          name);
+    }
     m->prims = *pl;
     *pl = (ry_paramlist){0};
     map_faceindex(q, m);

@@ -180,10 +180,14 @@ Test(rib_legacy, bordermodes)
         read_file(&r, tu_shared(rel));
         assert_ok(&r);
         /* Nothing in these files is outside what the reader implements
-         * but line 4's Display type "it", PRMan's viewer: a file here. */
-        cr_expect_eq(r.warnings, 1, "%s", r.log);
+         * but line 4's Display type "it", PRMan's viewer (a file here), and
+         * the plane's "N" and "st" (line 24), which no shader here reads. */
+        cr_expect_eq(r.warnings, 3, "%s", r.log);
         cr_expect(strstr(r.log, ".rib:4: warning: Display type \"it\" is not one this renderer "
                                 "has"), "%s", r.log);
+        cr_expect(strstr(r.log, ".rib:24: warning: primitive variable \"N\" is not used") &&
+                      strstr(r.log, ".rib:24: warning: primitive variable \"st\" is not used"),
+                  "%s", r.log);
         cr_assert_eq(r.n, 1);
         const ry_options *o = &r.s[0]->opt;
         cr_expect_eq(o->frame, 1);                        /* FrameBegin 1 */
