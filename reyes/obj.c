@@ -6,8 +6,12 @@
  * against the final point count only at the end, since nothing in the
  * format forbids a face naming a point defined below it; the line of every
  * face is kept for that message.  `vt` and `vn` lines are only counted, so
- * that the faces' references to them are checked the same way.  Everything
- * else (g, o, s, usemtl, mtllib, OpenSubdiv's `t` tags, curves) is skipped.
+ * that the faces' references to them are checked the same way.
+ * OpenSubdiv's `t` tags (t NAME A/B/C, then A ints, B floats, C strings)
+ * give creases (vertex pairs, 0-based), corners, holes (faces, 0-based) and
+ * interpolateboundary, checked against the final counts like faces;
+ * creasemethod and smoothtriangles have no counterpart in ry_mesh and are
+ * skipped, as is everything else (g, o, s, usemtl, mtllib, curves).
  * The input may be arbitrary bytes: every number is range-checked, every
  * count bounded, and nothing is read past len. */
 #include "obj.h"
@@ -130,6 +134,104 @@ static int parse_ref(const char *t, size_t n, long ref[3])
     return *e ? -1 : 0;
 }
 
+/* A whole decimal int token. */
+static int parse_int_tok(const char *t, size_t n, long *out)
+{
+    char buf[32];
+    if (n == 0 || n >= sizeof buf)
+        return -1;
+    memcpy(buf, t, n);
+    buf[n] = 0;
+    char *e;
+    errno = 0;
+    long v = strtol(buf, &e, 10);
+    if (*e || errno)
+        return -1;
+    *out = v;
+    return 0;
+}
+
+/* The tags kept; each entry's line, for the checks at the end. */
+typedef struct obj_tags {
+    ibuf crease_v, crease_line; /* vertex pairs, a line per pair */
+    fbuf crease_s;              /* a sharpness per pair */
+    ibuf corner_v, corner_line;
+    fbuf corner_s;
+    ibuf holes, hole_line;
+    int boundary;               /* -1: no tag */
+} obj_tags;
+
+static void tags_free(obj_tags *g)
+{
+    free(g->crease_v.a); free(g->crease_line.a); free(g->crease_s.a);
+    free(g->corner_v.a); free(g->corner_line.a); free(g->corner_s.a);
+    free(g->holes.a); free(g->hole_line.a);
+}
+
+/* One `t` line, past its "t": crease, corner, hole and interpolateboundary
+ * are kept; other tags are read and dropped. */
+static int parse_tag(const char *name, int line, const char *s, const char *eol, obj_tags *g,
+                     ry_err *err)
+{
+    const char *t, *tn;
+    size_t nn = token(&s, eol, &tn), n = token(&s, eol, &t);
+    long cnt[3];
+    char buf[48];
+    if (nn == 0 || n == 0 || n >= sizeof buf)
+        return ry_errf(err, RY_EPARSE, "%s:%d: a t tag needs a name and INTS/FLOATS/STRINGS",
+                       name, line);
+    memcpy(buf, t, n);
+    buf[n] = 0;
+    char tail;
+    if (sscanf(buf, "%ld/%ld/%ld%c", &cnt[0], &cnt[1], &cnt[2], &tail) != 3 || cnt[0] < 0 ||
+        cnt[1] < 0 || cnt[2] < 0 || cnt[0] > OBJ_MAX_FACE_VERTS * 16L ||
+        cnt[1] > OBJ_MAX_FACE_VERTS * 16L)
+        return ry_errf(err, RY_EPARSE, "%s:%d: bad t tag counts '%s' (want INTS/FLOATS/STRINGS)",
+                       name, line, buf);
+    int crease = tok_is(tn, nn, "crease"), corner = tok_is(tn, nn, "corner");
+    int hole = tok_is(tn, nn, "hole"), bound = tok_is(tn, nn, "interpolateboundary");
+    if ((crease && (cnt[0] % 2 || (cnt[1] != 1 && cnt[1] != cnt[0] / 2))) ||
+        (corner && cnt[1] != 1 && cnt[1] != cnt[0]) || (bound && cnt[0] < 1))
+        return ry_errf(err, RY_EPARSE, "%s:%d: t %.*s %s: the counts do not fit the tag", name,
+                       line, (int)nn, tn, buf);
+    long first_int = 0;
+    for (long k = 0; k < cnt[0]; k++) {
+        long v;
+        if (!(n = token(&s, eol, &t)) || parse_int_tok(t, n, &v) || v < 0 || v > OBJ_MAX_ITEMS)
+            return ry_errf(err, RY_EPARSE, "%s:%d: t %.*s: %ld indices expected, each 0 or more",
+                           name, line, (int)nn, tn, cnt[0]);
+        if (k == 0)
+            first_int = v;
+        ibuf *into = crease ? &g->crease_v : corner ? &g->corner_v : hole ? &g->holes : NULL;
+        ibuf *lines = crease ? &g->crease_line : corner ? &g->corner_line : &g->hole_line;
+        if (into && (ibuf_push(into, (int)v) || ((!crease || k % 2 == 0) && ibuf_push(lines, line))))
+            return ry_errf(err, RY_ENOMEM, "%s:%d: too many tags", name, line);
+    }
+    float sharp = 0;
+    for (long k = 0; k < cnt[1]; k++) {
+        if (!(n = token(&s, eol, &t)) || parse_float(t, n, &sharp))
+            return ry_errf(err, RY_EPARSE, "%s:%d: t %.*s: %ld finite numbers expected", name,
+                           line, (int)nn, tn, cnt[1]);
+        if ((crease || corner) && cnt[1] > 1 &&
+            fbuf_push(crease ? &g->crease_s : &g->corner_s, sharp))
+            return ry_errf(err, RY_ENOMEM, "%s:%d: too many tags", name, line);
+    }
+    /* one sharpness for all the pairs or corners of the tag */
+    long each = crease ? cnt[0] / 2 : cnt[0];
+    for (long k = 0; (crease || corner) && cnt[1] == 1 && k < each; k++)
+        if (fbuf_push(crease ? &g->crease_s : &g->corner_s, sharp))
+            return ry_errf(err, RY_ENOMEM, "%s:%d: too many tags", name, line);
+    if (bound) {
+        if (first_int > 2)
+            return ry_errf(err, RY_EPARSE, "%s:%d: interpolateboundary %ld (want 0, 1 or 2)", name,
+                           line, first_int);
+        g->boundary = first_int == 0   ? RY_BOUNDARY_NONE
+                      : first_int == 1 ? RY_BOUNDARY_EDGE_AND_CORNER
+                                       : RY_BOUNDARY_EDGE_ONLY;
+    }
+    return 0; /* strings (creasemethod, smoothtriangles) need no reading */
+}
+
 int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, ry_err *err)
 {
     memset(out, 0, sizeof *out);
@@ -139,6 +241,9 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
     /* fmax: per face, the largest vt and vn it names, checked at the end */
     ibuf nverts = {0}, verts = {0}, flines = {0}, fmax = {0};
     int rc = 0, line = 0, nvt = 0, nvn = 0;
+    obj_tags tags;
+    memset(&tags, 0, sizeof tags);
+    tags.boundary = -1;
     const char *p = data, *end = data + (data ? len : 0);
     while (p < end && rc == 0) {
         line++;
@@ -205,6 +310,9 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
                             ibuf_push(&fmax, (int)most[1]) || ibuf_push(&fmax, (int)most[2])))
                 rc = ry_errf(err, RY_ENOMEM, "%s:%d: too many faces", name, line);
         }
+        else if (tok_is(t, n, "t")) {
+            rc = parse_tag(name, line, s, eol, &tags, err);
+        }
         /* Anything else is a statement we do not use. */
     }
     int npts = P.n / 3;
@@ -225,16 +333,59 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
             rc = ry_errf(err, RY_EINVAL, "%s:%d: normal %d does not exist (there are %d)", name,
                          flines.a[f], fmax.a[2 * f + 1], nvn);
     }
+    for (int k = 0; rc == 0 && k < tags.crease_v.n; k++)
+        if (tags.crease_v.a[k] >= npts)
+            rc = ry_errf(err, RY_EINVAL, "%s:%d: crease vertex %d does not exist (there are %d)",
+                         name, tags.crease_line.a[k / 2], tags.crease_v.a[k], npts);
+    for (int k = 0; rc == 0 && k < tags.corner_v.n; k++)
+        if (tags.corner_v.a[k] >= npts)
+            rc = ry_errf(err, RY_EINVAL, "%s:%d: corner vertex %d does not exist (there are %d)",
+                         name, tags.corner_line.a[k], tags.corner_v.a[k], npts);
+    for (int k = 0; rc == 0 && k < tags.holes.n; k++)
+        if (tags.holes.a[k] >= nverts.n)
+            rc = ry_errf(err, RY_EINVAL, "%s:%d: hole face %d does not exist (there are %d)", name,
+                         tags.hole_line.a[k], tags.holes.a[k], nverts.n);
+    int npairs = tags.crease_v.n / 2;
+    int *chain = rc == 0 && npairs ? malloc((size_t)npairs * sizeof *chain) : NULL;
+    if (rc == 0 && npairs && !chain)
+        rc = ry_errf(err, RY_ENOMEM, "%s: out of memory for creases", name);
     free(flines.a);
     free(fmax.a);
     if (rc) {
         free(P.a);
         free(nverts.a);
         free(verts.a);
+        tags_free(&tags);
         return rc;
     }
+    for (int k = 0; k < npairs; k++)
+        chain[k] = 2; /* each crease of a tag is one edge */
+    out->ncreases = npairs;
+    out->crease_nverts = chain;
+    out->crease_verts = npairs ? tags.crease_v.a : NULL;
+    out->crease_sharp = npairs ? tags.crease_s.a : NULL;
+    out->ncorners = tags.corner_v.n;
+    out->corner_verts = tags.corner_v.n ? tags.corner_v.a : NULL;
+    out->corner_sharp = tags.corner_v.n ? tags.corner_s.a : NULL;
+    out->nholes = tags.holes.n;
+    out->holes = tags.holes.n ? tags.holes.a : NULL;
+    if (!npairs) {
+        free(tags.crease_v.a);
+        free(tags.crease_s.a);
+    }
+    if (!tags.corner_v.n) {
+        free(tags.corner_v.a);
+        free(tags.corner_s.a);
+    }
+    if (!tags.holes.n)
+        free(tags.holes.a);
+    free(tags.crease_line.a);
+    free(tags.corner_line.a);
+    free(tags.hole_line.a);
     out->scheme = RY_SCHEME_CATMARK;
-    out->boundary = RY_BOUNDARY_EDGE_AND_CORNER;
+    /* no tag: edge and corner, so a lone quad's quick look is that quad
+     * (OpenSubdiv's regression harness takes edge-only) */
+    out->boundary = tags.boundary >= 0 ? (ry_boundary)tags.boundary : RY_BOUNDARY_EDGE_AND_CORNER;
     out->faceindex_base = 0;
     out->nfaces = nverts.n;
     out->nverts = nverts.a;

@@ -41,7 +41,45 @@ Test(obj, forms_and_ignored_statements)
     for (int i = 0; i < 10; i++)
         cr_assert_eq(m.verts[i], vv[i], "index %d", i);
     cr_assert_float_eq(m.P[11], 0.5f, 0);
-    cr_assert_eq(m.ncreases, 0, "t tags are not OBJ and are ignored");
+    /* OpenSubdiv's crease tag: one edge, vertices 0 and 1 (0-based), sharpness 2 */
+    cr_assert_eq(m.ncreases, 1);
+    cr_assert(m.crease_nverts[0] == 2 && m.crease_verts[0] == 0 && m.crease_verts[1] == 1);
+    cr_assert_float_eq(m.crease_sharp[0], 2.0f, 0);
+    ry_mesh_free(&m);
+}
+
+/* A t tag that does not fit its counts, or names a vertex or face that is
+ * not there, is an error at its line; hole, corner and interpolateboundary
+ * are kept. */
+Test(obj, subdivision_tags_are_read_and_checked)
+{
+    const char *quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+    static const struct { const char *tag, *says; } bad[] = {
+        {"t crease 3/1/0 0 1 2 5\n", ":6: t crease 3/1/0: the counts"},
+        {"t crease 2/1/0 0 9 5\n", ":6: crease vertex 9 does not exist"},
+        {"t corner 1/1/0 7 10\n", ":6: corner vertex 7 does not exist"},
+        {"t hole 1/0/0 1\n", ":6: hole face 1 does not exist"},
+        {"t interpolateboundary 1/0/0 3\n", ":6: interpolateboundary 3"},
+        {"t crease 2/1/0 0 x 5\n", ":6: t crease: 2 indices expected"},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof *bad; k++) {
+        char text[256];
+        snprintf(text, sizeof text, "%s%s", quad, bad[k].tag);
+        ry_mesh m;
+        ry_err e = {0};
+        cr_expect_neq(parse(text, &m, &e), 0, "%s", bad[k].tag);
+        cr_expect(strstr(e.msg, bad[k].says), "%s -> %s", bad[k].tag, e.msg);
+    }
+    char text[256];
+    snprintf(text, sizeof text, "%st hole 1/0/0 0\nt corner 2/1/0 1 2 4.5\n"
+             "t interpolateboundary 1/0/0 0\n", quad);
+    ry_mesh m;
+    ry_err e = {0};
+    cr_assert_eq(parse(text, &m, &e), 0, "%s", e.msg);
+    cr_expect(m.nholes == 1 && m.holes[0] == 0);
+    cr_expect(m.ncorners == 2 && m.corner_verts[0] == 1 && m.corner_verts[1] == 2 &&
+              m.corner_sharp[0] == 4.5f && m.corner_sharp[1] == 4.5f);
+    cr_expect_eq(m.boundary, RY_BOUNDARY_NONE);
     ry_mesh_free(&m);
 }
 
@@ -203,6 +241,24 @@ Test(obj, every_shared_mesh_loads_with_indexed_counts)
         cr_assert_eq(ry_obj_load(tu_shared(rel), &m, &e), 0, "%s: %s", name, e.msg);
         cr_expect_eq(m.nfaces, faces, "%s faces", name);
         cr_expect_eq(m.npoints, verts, "%s vertices", name);
+        /* the tags: crease_tags (pairs), corner_tags, hole_faces and, where
+         * the file has the tag, boundary_interp: columns 15, 19, 20, 21 */
+        char *col[24] = {0}, *copy = strdup(line), *cs = NULL;
+        int ncol = 0;
+        for (char *c = strtok_r(copy, "\t", &cs); c && ncol < 24; c = strtok_r(NULL, "\t", &cs))
+            col[ncol++] = c;
+        cr_assert_geq(ncol, 21, "%s: %d columns", name, ncol);
+        cr_expect_eq(m.ncreases, atoi(col[14]), "%s creases", name);
+        cr_expect_eq(m.ncorners, atoi(col[18]), "%s corners", name);
+        cr_expect_eq(m.nholes, atoi(col[19]), "%s holes", name);
+        ry_boundary want = !strcmp(col[20], "none")              ? RY_BOUNDARY_NONE
+                           : !strcmp(col[20], "edge-and-corner") ? RY_BOUNDARY_EDGE_AND_CORNER
+                                                                 : RY_BOUNDARY_EDGE_ONLY;
+        char *body = tu_read_file(tu_shared(rel), NULL);
+        if (body && strstr(body, "\nt interpolateboundary"))
+            cr_expect_eq(m.boundary, want, "%s boundary %s", name, col[20]);
+        free(body);
+        free(copy);
         ry_mesh_free(&m);
         checked++;
     }
