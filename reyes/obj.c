@@ -87,14 +87,23 @@ static size_t token(const char **p, const char *end, const char **tok)
 
 static int tok_is(const char *t, size_t n, const char *kw) { return n == strlen(kw) && memcmp(t, kw, n) == 0; }
 
+/* A token as a C string in buf (strtod and strtol need one): 0, or -1
+ * when it is empty or does not fit. */
+static int tok_copy(const char *t, size_t n, char *buf, size_t size)
+{
+    if (n == 0 || n >= size)
+        return -1;
+    memcpy(buf, t, n);
+    buf[n] = 0;
+    return 0;
+}
+
 /* A float token, wholly numeric and finite. */
 static int parse_float(const char *t, size_t n, float *out)
 {
     char buf[64];
-    if (n == 0 || n >= sizeof buf)
+    if (tok_copy(t, n, buf, sizeof buf))
         return -1;
-    memcpy(buf, t, n);
-    buf[n] = 0;
     char *e;
     errno = 0;
     double d = strtod(buf, &e);
@@ -111,10 +120,8 @@ static int parse_float(const char *t, size_t n, float *out)
 static int parse_ref(const char *t, size_t n, long ref[3])
 {
     char buf[96];
-    if (n == 0 || n >= sizeof buf)
+    if (tok_copy(t, n, buf, sizeof buf))
         return -1;
-    memcpy(buf, t, n);
-    buf[n] = 0;
     char *e;
     errno = 0;
     ref[0] = strtol(buf, &e, 10);
@@ -138,10 +145,8 @@ static int parse_ref(const char *t, size_t n, long ref[3])
 static int parse_int_tok(const char *t, size_t n, long *out)
 {
     char buf[32];
-    if (n == 0 || n >= sizeof buf)
+    if (tok_copy(t, n, buf, sizeof buf))
         return -1;
-    memcpy(buf, t, n);
-    buf[n] = 0;
     char *e;
     errno = 0;
     long v = strtol(buf, &e, 10);
@@ -177,11 +182,9 @@ static int parse_tag(const char *name, int line, const char *s, const char *eol,
     size_t nn = token(&s, eol, &tn), n = token(&s, eol, &t);
     long cnt[3];
     char buf[48];
-    if (nn == 0 || n == 0 || n >= sizeof buf)
+    if (nn == 0 || tok_copy(t, n, buf, sizeof buf))
         return ry_errf(err, RY_EPARSE, "%s:%d: a t tag needs a name and INTS/FLOATS/STRINGS",
                        name, line);
-    memcpy(buf, t, n);
-    buf[n] = 0;
     char tail;
     if (sscanf(buf, "%ld/%ld/%ld%c", &cnt[0], &cnt[1], &cnt[2], &tail) != 3 || cnt[0] < 0 ||
         cnt[1] < 0 || cnt[2] < 0 || cnt[0] > OBJ_MAX_FACE_VERTS * 16L ||
