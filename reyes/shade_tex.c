@@ -105,13 +105,20 @@ static char *resolve(const char *name, const char *path, const char *scene_dir, 
 
 /* The directory of a scene file, malloc'd; NULL for none (or no memory:
  * the texture is then looked for without it). */
-static char *dir_of_scene(const char *scene_file)
+/* The length of a scene file's directory part; 0 for none (no file, or
+ * one in the working directory). */
+static size_t scene_dir_len(const char *scene_file)
 {
     const char *slash = scene_file ? strrchr(scene_file, '/') : NULL;
-    if (!slash)
-        return NULL; /* no file, or one in the working directory */
-    size_t n = slash == scene_file ? 1 : (size_t)(slash - scene_file);
-    char *d = malloc(n + 1);
+    return !slash ? 0 : slash == scene_file ? 1 : (size_t)(slash - scene_file);
+}
+
+/* That directory, malloc'd; NULL for none (or no memory: the texture is
+ * then looked for without it). */
+static char *dir_of_scene(const char *scene_file)
+{
+    size_t n = scene_dir_len(scene_file);
+    char *d = n ? malloc(n + 1) : NULL;
     if (d) {
         memcpy(d, scene_file, n);
         d[n] = 0;
@@ -119,9 +126,11 @@ static char *dir_of_scene(const char *scene_file)
     return d;
 }
 
-static int same_dir(const char *a, const char *b)
+/* Whether a slot's directory is the first n bytes of scene_file: compared
+ * in place, since a lookup runs once a grid. */
+static int same_dir(const char *dir, const char *scene_file, size_t n)
 {
-    return a == b || (a && b && !strcmp(a, b));
+    return dir ? strlen(dir) == n && !memcmp(dir, scene_file, n) : n == 0;
 }
 
 /* Where the running shader was bound (its Surface or Displacement
@@ -143,21 +152,18 @@ static ry_texslot *slot_for(ry_shade_ctx *ctx, const char *file, const ptx_filte
 {
     /* one name may be two files, beside two scene files */
     ry_srcloc at = binding_place(ctx);
-    char *scene_dir = dir_of_scene(at.file);
+    size_t dlen = scene_dir_len(at.file);
     for (int k = 0; k < ctx->ntex; k++) {
         ry_texslot *s = &ctx->tex[k];
-        if (!strcmp(s->name, file) && same_dir(s->scene_dir, scene_dir) &&
+        if (!strcmp(s->name, file) && same_dir(s->scene_dir, at.file, dlen) &&
             s->opts.type == o->type && s->opts.lerp == o->lerp &&
-            s->opts.sharpness == o->sharpness && s->opts.noedgeblend == o->noedgeblend) {
-            free(scene_dir);
+            s->opts.sharpness == o->sharpness && s->opts.noedgeblend == o->noedgeblend)
             return s;
-        }
     }
     ry_texslot *nt = realloc(ctx->tex, (size_t)(ctx->ntex + 1) * sizeof *nt);
-    if (!nt) {
-        free(scene_dir);
+    if (!nt)
         return NULL;
-    }
+    char *scene_dir = dir_of_scene(at.file);
     ctx->tex = nt;
     ry_texslot *s = &nt[ctx->ntex];
     memset(s, 0, sizeof *s);
