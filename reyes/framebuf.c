@@ -272,6 +272,7 @@ typedef struct display_rows {
     int nch;
     ry_pixtype type;
     ry_quantize q;
+    int unassociated; /* divide colour by alpha before exposure and quantizing */
 } display_rows;
 
 static int fill_rows(void *ud, int y0, int nrows, void *buf)
@@ -318,6 +319,8 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
                      * alpha itself stays as rendered */
                     if (opt->has_background)
                         v += (1 - rgba[3]) * opt->background[ch[c].index];
+                    else if (d->unassociated && rgba[3] > 0)
+                        v /= rgba[3];
                     if (gain != 1 || gamma != 1)
                         v = powf(fmaxf(0, gain * v), 1 / (gamma > 0 ? gamma : 1));
                     break;
@@ -394,7 +397,6 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         if (!strcmp(fmt, "jpeg"))
             type = RY_PIX_UINT8;
     }
-    display_rows dr = {fb, opt, ch, nch, type, q};
     const char *names[64];
     int alpha = -1, zc = -1;
     for (int c = 0; c < nch; c++) {
@@ -402,6 +404,11 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         if (ch[c].kind == 1) alpha = c;
         if (ch[c].kind == 2) zc = c;
     }
+    /* PNG holds colour not multiplied by alpha.  Dividing here, in float,
+     * keeps Quantize's meaning and every bit; over an Imager background
+     * the colour is composited already and is stored as it is. */
+    int unassociated = !strcmp(fmt, "png") && alpha >= 0;
+    display_rows dr = {fb, opt, ch, nch, type, q, unassociated};
     ry_img_spec spec;
     memset(&spec, 0, sizeof spec);
     spec.width = fb->w;
@@ -422,6 +429,7 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     spec.format = fmt;
     spec.threads = threads;
     spec.compression = ry_param_string(&d->params, "compression", NULL);
+    spec.unassociated = unassociated;
     return ry_img_write_strips(name, &spec, fill_rows, &dr, err);
 }
 

@@ -45,6 +45,9 @@ typedef struct ry_img_spec {
     const char *format;               /* OIIO format name, NULL = from the file extension */
     int threads;                      /* threads that may compress (0 = 1) */
     const char *compression;          /* NULL = the format's default (EXR: zip) */
+    /* The colour channels are already divided by alpha (PNG's own meaning),
+     * so the writer must not divide them again. */
+    int unassociated;
 } ry_img_spec;
 
 /* Writes pixels (interleaved, rows top to bottom, nchannels each).  The

@@ -67,6 +67,11 @@ static int write_image(const char *path, const char *tmp, const ry_img_spec *spe
         s.attribute(spec->meta[k].key, spec->meta[k].value);
     if (spec->compression)
         s.attribute("compression", spec->compression);
+    // Without this, OpenImageIO divides a PNG's colour by alpha itself, on
+    // the quantized integers: a Quantize "one" other than 255 scaled the
+    // colour by 255/one, and low-alpha edges lost most of their bits.
+    if (spec->unassociated)
+        s.attribute("oiio:UnassociatedAlpha", 1);
     if (!out->open(tmp, s))
         return ry_errf(err, RY_EIO, "%s: cannot open for writing: %s", path,
                        out->geterror().c_str());

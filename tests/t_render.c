@@ -1039,6 +1039,47 @@ static void free_three(three *t)
     free(t->id.px);
 }
 
+/* PNG holds colour not multiplied by alpha (the PNG specification, 12.8).
+ * A half-transparent plane of colour c with Quantize "rgba" 128 0 255 0:
+ * the file must hold round(128 c) = 32, 70, 102 for colour, whatever alpha
+ * is, and round(128 * 0.5) = 64 for alpha.  OpenImageIO multiplies the
+ * colour back by alpha when it reads the file, so the values read are
+ * 32 * 64 / 255^2 and so on.  Before, OpenImageIO divided the quantized
+ * integers by alpha / 255 on writing, which doubled them here. */
+Test(render, png_stores_colour_divided_by_alpha)
+{
+    char *dir = tu_tmpdir("unassoc");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/u.png\" \"file\" \"rgba\"\nQuantize \"rgba\" 128 0 255 0\n"
+             "Format 40 30 1\nScreenWindow -1.5 1.5 -1 1\nPixelSamples 2 2\nWorldBegin\n"
+             "Surface \"constant\"\nShadingInterpolation \"constant\"\nColor [0.25 0.55 0.8]\n"
+             "Opacity [0.5 0.5 0.5]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "u.rib", rib), *png = cat(dir, "u.png");
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, png);
+    cr_assert_eq(im.nch, 4);
+    static const float stored[3] = {32, 70, 102};
+    for (long i = 0; i < (long)im.w * im.h; i++) {
+        cr_assert_float_eq(im.px[4 * i + 3], 64 / 255.0f, 1e-6, "alpha %g", im.px[4 * i + 3]);
+        for (int ch = 0; ch < 3; ch++) {
+            float want = stored[ch] * 64 / (255.0f * 255.0f);
+            /* a step of 8 bits: the reader forms its product in 8 bits and
+             * truncates it (70 * 64 / 255 = 17.6 reads as 17) */
+            cr_assert_float_eq(im.px[4 * i + ch], want, 1.0f / 255, "pixel %ld channel %d: %g, expected %g",
+                               i, ch, im.px[4 * i + ch], want);
+        }
+    }
+    free(im.px);
+    free(png);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 Test(render, identical_for_any_threads_buckets_and_runs)
 {
     static const char *runs[] = {
