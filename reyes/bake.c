@@ -632,6 +632,7 @@ static int bake(const bake_opts *o, ry_log *log)
     if (ry_robj_geometry(&ro, in.obj, &err) != 0) {
         ry_log_error(log, in.obj->loc.file ? in.obj->loc.file : o->input, in.obj->loc.line, 0,
                      "%s", err.msg);
+        ry_robj_release(&ro);
         free_input(&in);
         return 1;
     }

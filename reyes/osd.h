@@ -121,6 +121,21 @@ int ry_osd_grid_is_separable(const ry_osd *osd, int ptex, int nu, int nv, const 
 int ry_osd_hull(const ry_osd *osd, int ptex, float u0, float u1, float v0, float v1, float *pts,
                 int maxpts);
 
+/* Vertex-class primitive variables ("vertex" in RenderMan's sense: values
+ * per control point, interpolated by the subdivision rules, as P is).
+ * width floats per point, at most RY_OSD_PRIMVAR_MAX.  Built once per
+ * variable and immutable, like the surface it belongs to. */
+#define RY_OSD_PRIMVAR_MAX 4
+typedef struct ry_osd_primvar ry_osd_primvar;
+int ry_osd_primvar_new(const ry_osd *osd, int width, const float *data, ry_osd_primvar **out,
+                       ry_err *err);
+void ry_osd_primvar_free(ry_osd_primvar *pv);
+/* The variable's limit values at n points (u[i], v[i]) of one Ptex face,
+ * clamped as ry_osd_eval clamps: width floats a point into out.  Returns
+ * 0, or RY_EINVAL for a bad ptex id or a hole. */
+int ry_osd_primvar_eval(const ry_osd *osd, const ry_osd_primvar *pv, int ptex, int n,
+                        const float *u, const float *v, float *out);
+
 #ifdef __cplusplus
 }
 #endif

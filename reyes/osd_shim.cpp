@@ -56,7 +56,28 @@ struct Vtx { /* a control point, in the shape PrimvarRefiner wants */
         p[0] += w * s.p[0], p[1] += w * s.p[1], p[2] += w * s.p[2];
     }
 };
-}
+
+/* A primitive variable's control values, in the shape PrimvarRefiner
+ * wants: up to four components, unused ones left at zero. */
+struct Val {
+    double x[RY_OSD_PRIMVAR_MAX];
+    void Clear(void * = 0)
+    {
+        for (double &c : x)
+            c = 0;
+    }
+    void AddWithWeight(Val const &s, double w)
+    {
+        for (int c = 0; c < RY_OSD_PRIMVAR_MAX; c++)
+            x[c] += w * s.x[c];
+    }
+};
+} // namespace
+
+struct ry_osd_primvar {
+    int width;
+    std::vector<Val> cv; /* indexed as ry_osd::cv: every refined level, then local points */
+};
 
 struct ry_osd {
     std::unique_ptr<Far::TopologyRefiner> refiner;
@@ -761,6 +782,83 @@ void ry_osd_ptex_adjacency(const ry_osd *osd, int ptex, int adjfaces[4], int adj
         bool ok = osd && ptex >= 0 && ptex < (int)osd->face.size();
         adjfaces[e] = ok ? osd->adjf[4 * ptex + e] : -1;
         adjedges[e] = ok ? osd->adje[4 * ptex + e] : 0;
+    }
+}
+
+int ry_osd_primvar_new(const ry_osd *osd, int width, const float *data, ry_osd_primvar **out,
+                       ry_err *err)
+{
+    *out = NULL;
+    if (!osd || width < 1 || width > RY_OSD_PRIMVAR_MAX || !data)
+        return ry_errf(err, RY_EINVAL, "osd: a primitive variable of %d values a point", width);
+    ry_osd_primvar *pv = NULL;
+    try {
+        pv = new ry_osd_primvar();
+        pv->width = width;
+        const Far::TopologyRefiner &r = *osd->refiner;
+        int nbase = r.GetLevel(0).GetNumVertices();
+        pv->cv.resize(osd->cv.size());
+        for (int i = 0; i < nbase; i++) {
+            pv->cv[i].Clear();
+            for (int c = 0; c < width; c++)
+                pv->cv[i].x[c] = data[(size_t)width * i + c];
+        }
+        /* the very refinement P went through (build), so the values follow
+         * the surface's creases, corners and boundary rules */
+        Far::PrimvarRefinerReal<double> pr(r);
+        Val *src = pv->cv.data();
+        for (int l = 1; l <= r.GetMaxLevel(); l++) {
+            Val *dst = src + r.GetLevel(l - 1).GetNumVertices();
+            pr.Interpolate(l, src, dst);
+            src = dst;
+        }
+        int nref = r.GetNumVerticesTotal();
+        if (osd->table->GetNumLocalPoints())
+            osd->table->GetLocalPointStencilTable<double>()->UpdateValues(pv->cv.data(),
+                                                                          pv->cv.data() + nref);
+    } catch (std::bad_alloc &) {
+        delete pv;
+        return ry_errf(err, RY_ENOMEM, "osd: out of memory refining a primitive variable");
+    } catch (...) {
+        delete pv;
+        return ry_errf(err, RY_EINTERNAL, "osd: OpenSubdiv failed refining a primitive variable");
+    }
+    *out = pv;
+    return 0;
+}
+
+void ry_osd_primvar_free(ry_osd_primvar *pv)
+{
+    try {
+        delete pv;
+    } catch (...) {
+    }
+}
+
+int ry_osd_primvar_eval(const ry_osd *osd, const ry_osd_primvar *pv, int ptex, int n,
+                        const float *u, const float *v, float *out)
+{
+    if (!ptex_ok(osd, ptex) || !pv || n < 0)
+        return RY_EINVAL;
+    try {
+        for (int i = 0; i < n; i++) {
+            double uu = u[i], vv = v[i], w[20];
+            clamp_uv(osd, uu, vv);
+            const Handle *h = osd->map->FindPatch(ptex, uu, vv);
+            if (!h)
+                return RY_EINTERNAL;
+            osd->table->EvaluateBasis(*h, uu, vv, w);
+            Far::ConstIndexArray idx = osd->table->GetPatchVertices(*h);
+            double s[RY_OSD_PRIMVAR_MAX] = {0, 0, 0, 0};
+            for (int k = 0; k < idx.size(); k++)
+                for (int c = 0; c < pv->width; c++)
+                    s[c] += w[k] * pv->cv[idx[k]].x[c];
+            for (int c = 0; c < pv->width; c++)
+                out[(size_t)pv->width * i + c] = (float)s[c];
+        }
+        return 0;
+    } catch (...) {
+        return RY_EINTERNAL;
     }
 }
 

@@ -170,6 +170,7 @@ const ry_geom_ops ry_geom_sphere = {"sphere", sphere_hull, sphere_eval, NULL};
 int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
 {
     o->obj = obj;
+    memset(&o->pv, 0, sizeof o->pv);
     if (obj->kind == RY_GEOM_SPHERE) {
         o->ops = &ry_geom_sphere;
         o->nfaces = 1;
@@ -208,11 +209,12 @@ int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
     o->ops = o->triangles ? &ry_geom_tri : &ry_geom_mesh;
     o->nfaces = ry_osd_num_ptex(o->osd) * (o->triangles ? 3 : 1);
     o->faceid_offset = m->faceindex_base;
-    return 0;
+    return ry_pvars_init(&o->pv, m, o->osd, err);
 }
 
 void ry_robj_release(ry_robj *o)
 {
+    ry_pvars_release(&o->pv);
     if (o->osd)
         ry_osd_free(o->osd);
     o->osd = NULL;

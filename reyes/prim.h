@@ -16,6 +16,7 @@
 
 #include "mathx.h"
 #include "osd.h"
+#include "primvar.h"
 #include "scene.h"
 #include "shade.h"
 
@@ -60,6 +61,7 @@ struct ry_robj {
     ry_shader_inst *displacement; /* may be NULL */
     ry_shade_object shade;   /* what shaders see of the object */
     uint32_t vars;           /* grid variables the bound shaders need */
+    ry_pvars pv;             /* meshes: primitive variables that set Cs, Os, s, t */
 };
 
 typedef struct ry_prim {
@@ -76,7 +78,8 @@ extern const ry_geom_ops ry_geom_mesh, ry_geom_tri, ry_geom_sphere;
 static inline int ry_robj_ptex(const ry_robj *o, int face) { return o->triangles ? face / 3 : face; }
 
 /* Prepares the geometry of an object: builds the subdivision surface of a
- * mesh (bilinear for polygons).  Fills ops, osd, nfaces, triangles. */
+ * mesh (bilinear for polygons) and its primitive variables.  Fills ops,
+ * osd, nfaces, triangles, pv. */
 int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err);
 void ry_robj_release(ry_robj *o);
 

@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "obj.h"
+#include "primvar.h"
 #include "rib_int.h"
 
 static int oom(ryi_req *q) { return ryi_req_fail(q, NULL, RY_ENOMEM, "out of memory"); }
@@ -171,19 +172,29 @@ static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
                                 class_name(p->decl.klass), ry_ptype_name(p->decl.type),
                                 p->decl.arraylen > 1 ? "[]" : "", per, elem, per * elem, p->count);
     }
-    /* Shaders see the attribute state (Color, Opacity) and the surface's
-     * own normals, not a mesh's primitive variables: say so, once a name,
-     * rather than drop a Maya export's vertex colours or normals unseen.
-     * The face numbering ones are read (map_faceindex). */
+    /* Shaders see "Cs", "Os", "s", "t" and "st" (primvar.c), the surface's
+     * own normals and nothing else of a mesh's primitive variables: say so,
+     * once a name, rather than drop a Maya export's normals unseen.  The
+     * face numbering ones are read (map_faceindex). */
     for (int k = 0; k < pl->n; k++) {
-        const char *name = pl->p[k].name;
-        if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid"))
+        const ry_param *p = &pl->p[k];
+        const char *name = p->name;
+        if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid") || ry_pvar_which(p) >= 0)
             continue;
         char detail[96];
         snprintf(detail, sizeof detail, "primvar:%.64s", name);
-        ryi_req_warn_once(q, detail, "primitive variable \"%s\" is not used by this renderer and "
-                          "is ignored (shaders see Color, Opacity and the surface's own normals)",
-                          name);
+        int standard = !strcmp(name, "Cs") || !strcmp(name, "Os") || !strcmp(name, "s") ||
+                       !strcmp(name, "t") || !strcmp(name, "st");
+        if (standard)
+            ryi_req_warn_once(q, detail, "primitive variable \"%s\" is declared %s%s, not %s, "
+                              "and is ignored", name, ry_ptype_name(p->decl.type),
+                              p->decl.arraylen > 1 ? "[]" : "",
+                              !strcmp(name, "st") ? "float[2]" : name[0] == 's' || name[0] == 't'
+                                  ? "float" : "color");
+        else
+            ryi_req_warn_once(q, detail, "primitive variable \"%s\" is not used by this renderer "
+                              "and is ignored (shaders see Cs, Os, s, t and st, and the surface's "
+                              "own normals)", name);
     }
     m->prims = *pl;
     *pl = (ry_paramlist){0};

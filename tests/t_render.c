@@ -2500,3 +2500,195 @@ Test(cli, progress_lines_when_not_a_terminal)
     free(path);
     free(dir);
 }
+
+/* --- primitive variables ------------------------------------------------------ */
+
+/* Renders rib (which must write DIR/c.exr with mode "Cs", DIR/p.exr with
+ * "P" and DIR/a.exr with "rgba") and checks, at every pixel the surface
+ * covers entirely, that Cs = 0.25 (P - (0, 0, 5)) + 0.5.  The meshes give
+ * each vertex (or face corner) that colour of its own position, and every
+ * interpolation rule a class follows is affine-exact where it is the
+ * surface's own rule: a vertex variable follows P through the same
+ * subdivision, a varying one on polygons the same bilinear map.  Pixel
+ * filtering is linear with weights summing to one, so the filtered colour
+ * is the same affine map of the filtered position.  Returns the number of
+ * pixels checked. */
+static long cs_follows_p(const char *dir, const char *name, const char *rib)
+{
+    char *path = put(dir, name, rib);
+    RENDER("-q %s", path);
+    char *cp = cat(dir, "c.exr"), *pp = cat(dir, "p.exr"), *ap = cat(dir, "a.exr");
+    img c, p, a;
+    img_load(&c, cp);
+    img_load(&p, pp);
+    img_load(&a, ap);
+    cr_assert(c.nch == 3 && p.nch == 3 && a.nch == 4, "%s: channels %d %d %d", name, c.nch, p.nch,
+              a.nch);
+    long n = 0;
+    double worst = 0;
+    for (int y = 0; y < a.h; y++)
+        for (int x = 0; x < a.w; x++) {
+            if (at(&a, x, y, 3) < 0.9999f)
+                continue;
+            n++;
+            for (int k = 0; k < 3; k++) {
+                double want = 0.25 * (at(&p, x, y, k) - (k == 2 ? 5 : 0)) + 0.5;
+                worst = fmax(worst, fabs(at(&c, x, y, k) - want));
+            }
+        }
+    /* float rounding of positions about 5 in size: a few 1e-7, and the
+     * renderer's shading interpolation of both */
+    cr_expect_leq(worst, 2e-4, "%s: Cs is off 0.25 (P - (0,0,5)) + 0.5 by %g", name, worst);
+    free(c.px);
+    free(p.px);
+    free(a.px);
+    free(cp);
+    free(pp);
+    free(ap);
+    free(path);
+    return n;
+}
+
+/* Appends "x y z" of each point, and then (into cs) 0.25 (P - (0,0,5)) + 0.5. */
+static void points_and_colours(const double (*pt)[3], int n, char *P, char *cs, size_t cap)
+{
+    P[0] = cs[0] = 0;
+    for (int i = 0; i < n; i++) {
+        size_t lp = strlen(P), lc = strlen(cs);
+        snprintf(P + lp, cap - lp, "%.9g %.9g %.9g ", pt[i][0], pt[i][1], pt[i][2]);
+        snprintf(cs + lc, cap - lc, "%.9g %.9g %.9g ", 0.25 * pt[i][0] + 0.5, 0.25 * pt[i][1] + 0.5,
+                 0.25 * (pt[i][2] - 5) + 0.5);
+    }
+}
+
+Test(render, primvar_cs_follows_the_surface_in_every_class_and_scheme)
+{
+    char *dir = tu_tmpdir("pvaffine");
+    char head[1024];
+    snprintf(head, sizeof head,
+             "Display \"%s/a.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/c.exr\" \"openexr\" \"Cs\"\n"
+             "Display \"+%s/p.exr\" \"openexr\" \"P\"\nFormat 80 80 1\nProjection \"perspective\" "
+             "\"fov\" 40\nPixelSamples 3 3\nWorldBegin\nSurface \"constant\"\n",
+             dir, dir, dir);
+    /* a cube turned to show three faces, centred on (0, 0, 5): every
+     * vertex extraordinary, so the Catmull-Clark limit takes OpenSubdiv's
+     * end caps and their local points */
+    double cube[8][3];
+    const double ca = cos(0.6), sa = sin(0.6), cb = cos(0.5), sb = sin(0.5);
+    for (int i = 0; i < 8; i++) {
+        double x = i & 1 ? 1 : -1, y = i & 2 ? 1 : -1, z = i & 4 ? 1 : -1;
+        double x1 = ca * x + sa * z, z1 = -sa * x + ca * z; /* about y */
+        double y2 = cb * y - sb * z1, z2 = sb * y + cb * z1; /* about x */
+        cube[i][0] = x1, cube[i][1] = y2, cube[i][2] = z2 + 5;
+    }
+    static const char cube_faces[] = "[4 4 4 4 4 4] [0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  0 4 6 2  1 3 7 5]";
+    /* an octahedron for Loop (valence 4 everywhere: regular), and a flat
+     * hexagon facing the camera, one n-gon of six subfaces */
+    static const double octa[6][3] = {{1.8, 0, 5}, {-1.8, 0, 5}, {0, 1.8, 5}, {0, -1.8, 5},
+                                      {0, 0, 3.2}, {0, 0, 6.8}};
+    static const char octa_faces[] = "[3 3 3 3 3 3 3 3] [4 0 2  4 2 1  4 1 3  4 3 0  5 2 0  5 1 2  5 3 1  5 0 3]";
+    double hex[6][3];
+    for (int i = 0; i < 6; i++)
+        hex[i][0] = 1.4 * cos(i * M_PI / 3 + 0.2), hex[i][1] = 1.4 * sin(i * M_PI / 3 + 0.2),
+        hex[i][2] = 5 + 0.3 * hex[i][0]; /* tilted, so z varies */
+    char P[1024], cs[1024], fv[2048], rib[8192];
+    static const struct {
+        const char *name, *what;
+    } cases[] = {
+        {"cube.rib", "catmull-clark vertex"}, {"octa.rib", "loop vertex"},
+        {"hexv.rib", "polygon vertex"},       {"hexy.rib", "polygon varying"},
+        {"hexf.rib", "polygon facevarying"},
+    };
+    for (int k = 0; k < 5; k++) {
+        if (k == 0) {
+            points_and_colours(cube, 8, P, cs, sizeof P);
+            snprintf(rib, sizeof rib, "%sSubdivisionMesh \"catmull-clark\" %s [] [] [] [] \"P\" [%s] "
+                     "\"vertex color Cs\" [%s]\nWorldEnd\n", head, cube_faces, P, cs);
+        } else if (k == 1) {
+            points_and_colours(octa, 6, P, cs, sizeof P);
+            snprintf(rib, sizeof rib, "%sSubdivisionMesh \"loop\" %s [] [] [] [] \"P\" [%s] "
+                     "\"vertex color Cs\" [%s]\nWorldEnd\n", head, octa_faces, P, cs);
+        } else {
+            points_and_colours(hex, 6, P, cs, sizeof P);
+            if (k == 4) {
+                /* one value per face corner, starting at the second vertex */
+                static const int order[6] = {1, 2, 3, 4, 5, 0};
+                double ph[6][3];
+                for (int i = 0; i < 6; i++)
+                    memcpy(ph[i], hex[order[i]], sizeof ph[i]);
+                points_and_colours(ph, 6, fv, cs, sizeof fv);
+                snprintf(rib, sizeof rib, "%sPointsPolygons [6] [1 2 3 4 5 0] \"P\" [%s] "
+                         "\"facevarying color Cs\" [%s]\nWorldEnd\n", head, P, cs);
+            } else {
+                snprintf(rib, sizeof rib, "%sPointsPolygons [6] [0 1 2 3 4 5] \"P\" [%s] "
+                         "\"%s color Cs\" [%s]\nWorldEnd\n", head, P, k == 2 ? "vertex" : "varying", cs);
+            }
+        }
+        long n = cs_follows_p(dir, cases[k].name, rib);
+        /* each covers a good part of the 80 x 80 frame */
+        cr_expect_geq(n, 500, "%s: only %ld pixels fully covered", cases[k].what, n);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
+/* What only the per-face classes can say: two squares side by side share
+ * an edge, and their colours jump across it.  Uniform: one colour a face.
+ * Facevarying: the left square ramps red from 0 at its left edge to 1 at
+ * the shared one, where the right square is blue.  "st" varying runs s
+ * and t from 0 to 1 across the frame, so at a pixel centre s = (x + 0.5)
+ * / 64 and t = 1 - (y + 0.5) / 32 (a linear function: filtering keeps
+ * it, and samples at the strata's centres, not jittered, average to the
+ * pixel's centre).  Constant "Os" 0.5 makes the front pair half opaque.  Checked away from the frame's
+ * edges and the shared edge (the pixel filter reaches 1 pixel). */
+Test(render, primvar_uniform_facevarying_st_and_constant_os)
+{
+    char *dir = tu_tmpdir("pvface");
+    char rib[4096];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/a.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/s.exr\" \"openexr\" \"s\"\n"
+             "Display \"+%s/t.exr\" \"openexr\" \"t\"\nDisplay \"+%s/o.exr\" \"openexr\" \"Os\"\n"
+             "Format 64 32 1\nScreenWindow -2 2 -1 1\nProjection \"orthographic\"\nPixelSamples 3 3\n"
+             "PixelFilter \"box\" 1 1\nHider \"hidden\" \"jitter\" [0]\nWorldBegin\nSurface \"constant\"\n"
+             "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-2 -1 1  0 -1 1  2 -1 1  -2 1 1  0 1 1  2 1 1]\n"
+             "  \"uniform color Cs\" [1 0 0  0 0 1] \"st\" [0 0  0.5 0  1 0  0 1  0.5 1  1 1]\n"
+             "  \"constant color Os\" [0.5 0.5 0.5]\n"
+             "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-2 -1 2  0 -1 2  2 -1 2  -2 1 2  0 1 2  2 1 2]\n"
+             "  \"facevarying color Cs\" [0 0 0  1 0 0  1 0 0  0 0 0   0 0 1  0 0 1  0 0 1  0 0 1]\n"
+             "WorldEnd\n",
+             dir, dir, dir, dir);
+    char *path = put(dir, "f.rib", rib);
+    RENDER("-q %s", path);
+    static const char *files[4] = {"a.exr", "s.exr", "t.exr", "o.exr"};
+    img im[4];
+    for (int k = 0; k < 4; k++) {
+        char *p = cat(dir, files[k]);
+        img_load(&im[k], p);
+        free(p);
+    }
+    /* the front pair, half opaque, over the back pair (ramp, then blue) */
+    for (int y = 1; y < 31; y++)
+        for (int x = 1; x < 63; x++) {
+            if (x == 31 || x == 32)
+                continue;
+            double xc = -2 + (x + 0.5) / 16, left = x < 32;
+            double front[3] = {left, 0, !left};
+            double back[3] = {left ? (xc + 2) / 2 : 0, 0, !left};
+            for (int c = 0; c < 3; c++) {
+                /* premultiplied: 0.5 front + (1 - 0.5) back */
+                double want = 0.5 * front[c] + 0.5 * back[c];
+                cr_assert_float_eq(at(&im[0], x, y, c), want, 2e-3, "pixel %d %d channel %d: %g, expected %g",
+                                   x, y, c, at(&im[0], x, y, c), want);
+            }
+            cr_assert_float_eq(at(&im[0], x, y, 3), 1, 1e-5, "alpha at %d %d", x, y);
+            cr_assert_float_eq(at(&im[1], x, y, 0), (x + 0.5) / 64, 1e-4, "s at %d %d: %g", x, y,
+                               at(&im[1], x, y, 0));
+            cr_assert_float_eq(at(&im[2], x, y, 0), 1 - (y + 0.5) / 32, 1e-4, "t at %d %d: %g", x, y,
+                               at(&im[2], x, y, 0));
+        }
+    for (int k = 0; k < 4; k++)
+        free(im[k].px);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

@@ -181,12 +181,13 @@ Test(rib_legacy, bordermodes)
         assert_ok(&r);
         /* Nothing in these files is outside what the reader implements
          * but line 4's Display type "it", PRMan's viewer (a file here), and
-         * the plane's "N" and "st" (line 24), which no shader here reads. */
-        cr_expect_eq(r.warnings, 3, "%s", r.log);
+         * the plane's "N" (line 24), which no shader here reads; its
+         * facevarying "st" is read (s and t of the grid). */
+        cr_expect_eq(r.warnings, 2, "%s", r.log);
         cr_expect(strstr(r.log, ".rib:4: warning: Display type \"it\" is not one this renderer "
                                 "has"), "%s", r.log);
         cr_expect(strstr(r.log, ".rib:24: warning: primitive variable \"N\" is not used") &&
-                      strstr(r.log, ".rib:24: warning: primitive variable \"st\" is not used"),
+                      !strstr(r.log, "\"st\""),
                   "%s", r.log);
         cr_assert_eq(r.n, 1);
         const ry_options *o = &r.s[0]->opt;
@@ -1284,6 +1285,27 @@ Test(rib_mesh, polygons)
     const ry_mesh *pg = mesh(&r, 2);
     cr_expect_eq(pg->nfaces, 1);
     cr_expect_eq(pg->nverts[0], 5);
+    run_free(&r);
+}
+
+/* "Cs", "Os", "s", "t" and "st" of their own types reach the grids
+ * (primvar.c; rendered in t_render.c); one of those names with another
+ * type, and any other name, is a warning, once. */
+Test(rib_mesh, standard_primvars_are_read_and_others_warned)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nPointsPolygons [4] [0 1 2 3] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0]\n"
+                  "  \"varying color Cs\" [1 0 0 0 1 0 0 0 1 1 1 1] \"st\" [0 0 1 0 1 1 0 1]\n"
+                  "  \"uniform float Os\" [0.5] \"vertex float bump\" [0 1 2 3]\n"
+                  "PointsPolygons [4] [0 1 2 3] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0] \"uniform float Os\" [1]\n"
+                  "WorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.warnings, 2, "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:2: warning: primitive variable \"Os\" is declared float, not "
+                            "color, and is ignored"), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:2: warning: primitive variable \"bump\" is not used"), "%s",
+              r.log);
+    cr_expect(!strstr(r.log, "\"Cs\"") && !strstr(r.log, "\"st\""), "%s", r.log);
     run_free(&r);
 }
 
