@@ -1654,6 +1654,26 @@ Test(rib_frames, block_errors)
     free(text);
 }
 
+/* Eye splits cost about 2^(n/2) pieces near the eye plane: more than
+ * RY_MAX_EYESPLITS would make a frame that never ends, so the option is
+ * capped, with a warning at its line; values up to the cap are kept. */
+Test(rib_req, eyesplits_are_capped)
+{
+    run r = {0};
+    read_text(&r, "\nOption \"limits\" \"eyesplits\" [100]\nWorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.n, 1);
+    cr_expect_eq(r.s[0]->opt.eyesplits, RY_MAX_EYESPLITS);
+    cr_expect(strstr(r.log, "t.rib:2: warning: eyesplits 100 is more than 32; using 32"), "%s",
+              r.log);
+    run_free(&r);
+    read_text(&r, "Option \"limits\" \"eyesplits\" [32]\nWorldBegin\nWorldEnd\n");
+    assert_ok(&r);
+    cr_expect_eq(r.s[0]->opt.eyesplits, 32);
+    cr_expect_eq(r.warnings, 0, "%s", r.log);
+    run_free(&r);
+}
+
 /* Camera values a renderer cannot honour: a resolution beyond --res's
  * limits is an error at its place; samples outside 1-64, a non-positive
  * pixel aspect and an unknown pixel filter are replaced, each with one
