@@ -1053,7 +1053,8 @@ static int setup_roots(frame *f, ry_err *err)
     int r = 0;
     for (int k = 0; k < f->nobjs; k++) {
         const ry_robj *o = &f->objs[k];
-        for (int face = 0; face < o->nfaces; face++) {
+        /* no rays here: an object the camera does not see is seen by nothing */
+        for (int face = 0; face < o->nfaces && !o->obj->attrs.camera_hidden; face++) {
             if (o->osd && ry_osd_ptex_is_hole(o->osd, ry_robj_ptex(o, face)))
                 continue;
             ry_prim p = {k, face, 0, 1, 0, 1, 0, 0};

@@ -737,6 +737,9 @@ static int r_attribute(ryi_req *q)
             if (strcmp(p->s[0], "object") != 0 &&
                 !(a->displacement_bound_space = strdup(p->s[0])))
                 rc = oom(q);
+        } else if (strcmp(cat, "visibility") == 0 && strcmp(p->name, "camera") == 0 &&
+                   (p->i || p->f) && p->count == 1) {
+            a->camera_hidden = p->i ? p->i[0] == 0 : p->f[0] == 0;
         } else if (strcmp(cat, "identifier") == 0 && strcmp(p->name, "name") == 0 && p->s) {
             free(a->name);
             if (!(a->name = strdup(p->s[0])))

@@ -86,6 +86,7 @@ typedef struct ry_attrs {
     float shading_rate;  /* ShadingRate, default 1 */
     int sides;           /* Sides, 1 or 2, default 2 */
     int matte;           /* Matte */
+    int camera_hidden;   /* Attribute "visibility" "camera" 0: not rendered */
     int reverse_orientation; /* Orientation "inside"/ReverseOrientation parity */
     ry_shading_interp interp;
     float displacement_bound;     /* Attribute "displacementbound" "sphere" */

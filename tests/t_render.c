@@ -2692,3 +2692,35 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* Attribute "visibility" "camera" 0 hides an object from the camera, and
+ * so here from everything (there are no rays): a red square in front of a
+ * green one, hidden, leaves the green one seen whole; the attribute ends
+ * with its block. */
+Test(render, visibility_camera_0_hides_the_object)
+{
+    char *dir = tu_tmpdir("vis");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/v.exr\" \"openexr\" \"rgba\"\nFormat 16 16 1\nProjection \"orthographic\"\n"
+             "WorldBegin\nSurface \"constant\"\n"
+             "AttributeBegin\nAttribute \"visibility\" \"int camera\" [0]\nColor [1 0 0]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-2 -2 1  2 -2 1  2 2 1  -2 2 1]\nAttributeEnd\n"
+             "Color [0 1 0]\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-2 -2 2  2 -2 2  2 2 2  -2 2 2]\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "v.rib", rib), *out = cat(dir, "v.exr");
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    for (int y = 0; y < 16; y++)
+        for (int x = 0; x < 16; x++) {
+            cr_assert_float_eq(at(&im, x, y, 0), 0, 1e-6, "red at %d %d", x, y);
+            cr_assert_float_eq(at(&im, x, y, 1), 1, 1e-5, "green at %d %d: %g", x, y, at(&im, x, y, 1));
+        }
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

@@ -1121,6 +1121,8 @@ Test(rib_req, attributes_user_and_others)
                   "Attribute \"user\" \"uniform float passID\" [4]\n"
                   "Attribute \"visibility\" \"int camera\" [0]\n"
                   "Attribute \"visibility\" \"int camera\" [1]\n"
+                  "Attribute \"visibility\" \"int transmission\" [0]\n"
+                  "Attribute \"visibility\" \"int transmission\" [1]\n"
                   "Sphere 1 -1 1 360\nWorldEnd\n");
     assert_ok(&r);
     const ry_attrs *a = &obj(&r, 0, 0)->attrs;
@@ -1131,8 +1133,13 @@ Test(rib_req, attributes_user_and_others)
     for (int k = 0; k < a->user.n; k++)
         n += strcmp(a->user.p[k].name, "passID") == 0;
     cr_expect_eq(n, 1);
-    cr_expect_eq(ry_param_int(&a->user, "visibility:camera", -1), 1);
-    cr_expect_eq(count_substr(r.log, "Attribute \"visibility\" \"camera\""), 1, "%s", r.log);
+    /* camera visibility is interpreted, the last value winning; other
+     * visibility (for rays, which this renderer has none of) is kept as a
+     * user attribute, with one warning */
+    cr_expect_eq(a->camera_hidden, 0);
+    cr_expect_eq(count_substr(r.log, "\"camera\""), 0, "%s", r.log);
+    cr_expect_eq(ry_param_int(&a->user, "visibility:transmission", -1), 1);
+    cr_expect_eq(count_substr(r.log, "Attribute \"visibility\" \"transmission\""), 1, "%s", r.log);
     run_free(&r);
 }
 
