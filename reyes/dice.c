@@ -416,7 +416,7 @@ int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, in
     if (g->Os)
         for (int k = 0; k < g->npts; k++)
             g->Os[k] = ry_v3(a->opacity[0], a->opacity[1], a->opacity[2]);
-    if (o->pv.n && (rc = ry_pvars_apply(&o->pv, o->osd, ry_robj_ptex(o, p->face), g)) != 0) {
+    if (o->pv.n && (rc = ry_pvars_apply(&o->pv, o->osd, ry_robj_ptex(o, p->face), &o->from_camera, g)) != 0) {
         ry_grid_free(g);
         return rc;
     }

@@ -55,6 +55,7 @@ struct ry_robj {
     int triangles;           /* Ptex faces are triangles (Loop), diced as sub-quads */
     int faceid_offset;       /* added to Ptex ids for texture lookups */
     ry_mat4 to_camera;       /* object to camera */
+    ry_mat4 from_camera;     /* its inverse (normals go to camera space by it) */
     int flip_normals;        /* orientation says the normal points the other way */
     float dbound;            /* displacement bound, camera-space units */
     ry_shader_inst *surface;      /* never NULL: the default surface if none bound */

@@ -12,7 +12,7 @@ int ry_pvars_init(ry_pvars *pv, const ry_mesh *m, const ry_osd *osd, ry_err *err
     for (int k = 0; k < RY_PV_COUNT; k++)
         for (int i = 0; i < m->prims.n; i++) {
             const ry_param *p = &m->prims.p[i];
-            if (ry_pvar_which(p) != k)
+            if (ry_pvar_which(p) != k || (k == RY_PV_N && m->scheme != RY_SCHEME_BILINEAR))
                 continue;
             ry_pvar *v = &pv->v[pv->n++];
             v->which = (ry_pv_which)k;
@@ -125,7 +125,8 @@ static int values(const ry_pvars *pv, const ry_pvar *v, const ry_osd *osd, int p
     }
 }
 
-int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, ry_grid *g)
+int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, const ry_mat4 *from_camera,
+                   ry_grid *g)
 {
     float stack[3 * 289], *buf = NULL;
     for (int k = 0; k < pv->n; k++) {
@@ -133,7 +134,8 @@ int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, ry_grid *g)
         float *s = v->which == RY_PV_ST || v->which == RY_PV_S ? g->s : NULL;
         float *t = v->which == RY_PV_ST || v->which == RY_PV_T ? g->t : NULL;
         ry_vec3 *c = v->which == RY_PV_CS ? g->Cs : v->which == RY_PV_OS ? g->Os : NULL;
-        if (!s && !t && !c)
+        ry_vec3 *N = v->which == RY_PV_N ? g->N : NULL;
+        if (!s && !t && !c && !N)
             continue; /* the shaders do not read it */
         float *out = stack;
         if ((size_t)g->npts * v->width > sizeof stack / sizeof *stack) {
@@ -150,6 +152,8 @@ int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, ry_grid *g)
             const float *x = out + (size_t)i * v->width;
             if (c)
                 c[i] = ry_v3(x[0], x[1], x[2]);
+            if (N)
+                N[i] = ry_xform_normal(from_camera, ry_v3(x[0], x[1], x[2]));
             if (s)
                 s[i] = x[0];
             if (t)

@@ -1,7 +1,9 @@
 /* primvar.h: a mesh's primitive variables, interpolated to grid points.
  *
  * The variables shaders read as standard grid variables: "Cs" and "Os"
- * (color), "s" and "t" (float) and "st" (float[2]).  Each class is
+ * (color), "s" and "t" (float), "st" (float[2]) and, on polygons only,
+ * "N" (normal: the shading normal of an undisplaced surface; on a
+ * subdivision surface the limit surface's own normal is the right one).  Each class is
  * interpolated as RenderMan defines it, over one Ptex face:
  *   - constant: one value for the mesh; uniform: one per face;
  *   - varying, facevarying, facevertex: bilinear over the face from the
@@ -21,7 +23,7 @@
 #include "param.h"
 #include "scene.h"
 
-typedef enum { RY_PV_ST, RY_PV_S, RY_PV_T, RY_PV_CS, RY_PV_OS, RY_PV_COUNT } ry_pv_which;
+typedef enum { RY_PV_ST, RY_PV_S, RY_PV_T, RY_PV_CS, RY_PV_OS, RY_PV_N, RY_PV_COUNT } ry_pv_which;
 
 typedef struct ry_pvar {
     ry_pv_which which;
@@ -50,7 +52,7 @@ static inline int ry_pvar_which(const ry_param *p)
     } known[RY_PV_COUNT] = {
         [RY_PV_ST] = {"st", RY_PT_FLOAT, 2}, [RY_PV_S] = {"s", RY_PT_FLOAT, 1},
         [RY_PV_T] = {"t", RY_PT_FLOAT, 1},   [RY_PV_CS] = {"Cs", RY_PT_COLOR, 1},
-        [RY_PV_OS] = {"Os", RY_PT_COLOR, 1},
+        [RY_PV_OS] = {"Os", RY_PT_COLOR, 1}, [RY_PV_N] = {"N", RY_PT_NORMAL, 1},
     };
     for (int k = 0; k < RY_PV_COUNT; k++)
         if (!strcmp(p->name, known[k].name))
@@ -60,16 +62,18 @@ static inline int ry_pvar_which(const ry_param *p)
     return -1;
 }
 
-/* Collects the variables of m that ry_pvar_which knows (the reader has
- * checked their counts).  osd is m's surface.  Returns 0, RY_ENOMEM or an
+/* Collects the variables of m that ry_pvar_which knows ("N" only on a
+ * bilinear mesh; the reader has checked their counts).  osd is m's surface.  Returns 0, RY_ENOMEM or an
  * error from OpenSubdiv. */
 int ry_pvars_init(ry_pvars *pv, const ry_mesh *m, const ry_osd *osd, ry_err *err);
 void ry_pvars_release(ry_pvars *pv);
 
-/* Overwrites the grid's Cs, Os, s and t (those it has) with the variables'
- * values at its points.  g->u and g->v must hold the Ptex face's own
- * (u, v).  Returns 0, RY_ENOMEM, or RY_EINVAL for a face OpenSubdiv cannot
- * evaluate. */
-int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, ry_grid *g);
+/* Overwrites the grid's Cs, Os, s, t and N (those it has) with the
+ * variables' values at its points; normals go to camera space through
+ * from_camera, the inverse of the object-to-camera matrix.  g->u and g->v
+ * must hold the Ptex face's own (u, v).  Returns 0, RY_ENOMEM, or
+ * RY_EINVAL for a face OpenSubdiv cannot evaluate. */
+int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, const ry_mat4 *from_camera,
+                   ry_grid *g);
 
 #endif

@@ -172,29 +172,39 @@ static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
                                 class_name(p->decl.klass), ry_ptype_name(p->decl.type),
                                 p->decl.arraylen > 1 ? "[]" : "", per, elem, per * elem, p->count);
     }
-    /* Shaders see "Cs", "Os", "s", "t" and "st" (primvar.c), the surface's
-     * own normals and nothing else of a mesh's primitive variables: say so,
-     * once a name, rather than drop a Maya export's normals unseen.  The
+    /* Shaders see "Cs", "Os", "s", "t", "st" and, on polygons, "N"
+     * (primvar.c), and nothing else of a mesh's primitive variables: say
+     * so, once a name, rather than drop a Maya export's data unseen.  The
      * face numbering ones are read (map_faceindex). */
     for (int k = 0; k < pl->n; k++) {
         const ry_param *p = &pl->p[k];
         const char *name = p->name;
-        if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid") || ry_pvar_which(p) >= 0)
+        int which = ry_pvar_which(p);
+        if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid") ||
+            (which >= 0 && (which != RY_PV_N || m->scheme == RY_SCHEME_BILINEAR)))
             continue;
         char detail[96];
         snprintf(detail, sizeof detail, "primvar:%.64s", name);
-        int standard = !strcmp(name, "Cs") || !strcmp(name, "Os") || !strcmp(name, "s") ||
-                       !strcmp(name, "t") || !strcmp(name, "st");
-        if (standard)
+        if (which == RY_PV_N) {
+            ryi_req_warn_once(q, detail, "primitive variable \"N\" is ignored on a subdivision "
+                              "surface: shading uses the limit surface's own normal");
+            continue;
+        }
+        static const char *const standard[][2] = {{"Cs", "color"}, {"Os", "color"},
+                                                   {"s", "float"}, {"t", "float"},
+                                                   {"st", "float[2]"}, {"N", "normal"}};
+        const char *want = NULL;
+        for (int s = 0; s < 6; s++)
+            if (!strcmp(name, standard[s][0]))
+                want = standard[s][1];
+        if (want)
             ryi_req_warn_once(q, detail, "primitive variable \"%s\" is declared %s%s, not %s, "
                               "and is ignored", name, ry_ptype_name(p->decl.type),
-                              p->decl.arraylen > 1 ? "[]" : "",
-                              !strcmp(name, "st") ? "float[2]" : name[0] == 's' || name[0] == 't'
-                                  ? "float" : "color");
+                              p->decl.arraylen > 1 ? "[]" : "", want);
         else
             ryi_req_warn_once(q, detail, "primitive variable \"%s\" is not used by this renderer "
-                              "and is ignored (shaders see Cs, Os, s, t and st, and the surface's "
-                              "own normals)", name);
+                              "and is ignored (shaders see Cs, Os, s, t and st, and on polygons "
+                              "N)", name);
     }
     m->prims = *pl;
     *pl = (ry_paramlist){0};

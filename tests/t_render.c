@@ -2724,3 +2724,43 @@ Test(render, visibility_camera_0_hides_the_object)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* "N" on polygons is the shading normal, taken to camera space by the
+ * inverse transpose.  A square scaled by (2, 1, 1) with N = (x, y, -1) at
+ * each vertex (x, y) of the object: interpolated bilinearly over a
+ * rectangle that is affine in position, and in camera space, where x =
+ * Px / 2 and normals scale by (1/2, 1, 1), N = (Px / 4, Py, -1).  The N
+ * display holds it normalised at the grid's points and interpolated
+ * between them: within (h^2 / 8) |n''| of normalising at the pixel centre,
+ * for micropolygons h about a pixel (1/16) wide here, a few 1e-4. */
+Test(render, primvar_n_on_polygons_is_the_shading_normal)
+{
+    char *dir = tu_tmpdir("pvn");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/n.exr\" \"openexr\" \"N\"\nFormat 32 32 1\nProjection \"orthographic\"\n"
+             "PixelSamples 2 2\nPixelFilter \"box\" 1 1\nHider \"hidden\" \"jitter\" [0]\n"
+             "WorldBegin\nSurface \"constant\"\nTranslate 0 0 5\nScale 2 1 1\n"
+             "PointsPolygons [4] [0 1 2 3] \"P\" [-0.5 -1 0  0.5 -1 0  0.5 1 0  -0.5 1 0]\n"
+             "  \"N\" [-0.5 -1 -1  0.5 -1 -1  0.5 1 -1  -0.5 1 -1]\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "n.rib", rib), *out = cat(dir, "n.exr");
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    cr_assert_eq(im.nch, 3);
+    for (int y = 0; y < 32; y++)
+        for (int x = 0; x < 32; x++) {
+            double px = -1 + (x + 0.5) / 16, py = 1 - (y + 0.5) / 16;
+            double len = sqrt(px * px / 16 + py * py + 1);
+            double want[3] = {px / 4 / len, py / len, -1 / len};
+            for (int c = 0; c < 3; c++)
+                cr_assert_float_eq(at(&im, x, y, c), want[c], 2e-3, "N at %d %d [%d]: %g, expected %g",
+                                   x, y, c, at(&im, x, y, c), want[c]);
+        }
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

@@ -181,12 +181,13 @@ Test(rib_legacy, bordermodes)
         assert_ok(&r);
         /* Nothing in these files is outside what the reader implements
          * but line 4's Display type "it", PRMan's viewer (a file here), and
-         * the plane's "N" (line 24), which no shader here reads; its
-         * facevarying "st" is read (s and t of the grid). */
+         * the plane's "N" (line 24), which a subdivision surface does not
+         * use; its facevarying "st" is read (s and t of the grid). */
         cr_expect_eq(r.warnings, 2, "%s", r.log);
         cr_expect(strstr(r.log, ".rib:4: warning: Display type \"it\" is not one this renderer "
                                 "has"), "%s", r.log);
-        cr_expect(strstr(r.log, ".rib:24: warning: primitive variable \"N\" is not used") &&
+        cr_expect(strstr(r.log, ".rib:24: warning: primitive variable \"N\" is ignored on a "
+                                "subdivision surface") &&
                       !strstr(r.log, "\"st\""),
                   "%s", r.log);
         cr_assert_eq(r.n, 1);
