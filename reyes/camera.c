@@ -32,8 +32,11 @@ int ry_camera_setup(ry_camera *cam, const ry_options *opt, ry_err *err)
         for (int k = 0; k < 4; k++)
             cam->screen[k] = opt->screen[k];
     } else {
-        /* The RenderMan default: [-1, 1] on the shorter side. */
-        float aspect = (float)opt->xres * opt->pixel_aspect / (float)opt->yres;
+        /* The RenderMan default: [-1, 1] on the shorter side of the frame,
+         * whose aspect is FrameAspectRatio, else the image's own. */
+        float aspect = opt->frame_aspect > 0
+                           ? opt->frame_aspect
+                           : (float)opt->xres * opt->pixel_aspect / (float)opt->yres;
         if (aspect >= 1) {
             cam->screen[0] = -aspect; cam->screen[1] = aspect;
             cam->screen[2] = -1; cam->screen[3] = 1;

@@ -2764,3 +2764,42 @@ Test(render, primvar_n_on_polygons_is_the_shading_normal)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* The default ScreenWindow spans [-1, 1] on the frame's shorter side
+ * (RenderMan specification, Camera options), the frame's aspect being
+ * FrameAspectRatio when given and xres * pixel aspect / yres otherwise;
+ * an explicit ScreenWindow wins over both. */
+Test(render, default_screen_window_follows_the_frame_aspect_ratio)
+{
+    static const struct {
+        int xres, yres;
+        float pixel_aspect, frame_aspect;
+        float want[4];
+    } cases[] = {
+        {640, 480, 1, 0, {-4.0f / 3, 4.0f / 3, -1, 1}},
+        {480, 640, 1, 0, {-1, 1, -4.0f / 3, 4.0f / 3}},
+        {640, 480, 2, 0, {-8.0f / 3, 8.0f / 3, -1, 1}},
+        {640, 480, 1, 2, {-2, 2, -1, 1}},
+        {640, 480, 1, 0.5f, {-1, 1, -2, 2}},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        ry_options o;
+        ry_options_default(&o);
+        o.xres = cases[k].xres;
+        o.yres = cases[k].yres;
+        o.pixel_aspect = cases[k].pixel_aspect;
+        o.frame_aspect = cases[k].frame_aspect;
+        ry_camera cam;
+        ry_err err;
+        cr_assert_eq(ry_camera_setup(&cam, &o, &err), 0, "%s", err.msg);
+        for (int c = 0; c < 4; c++)
+            cr_expect_float_eq(cam.screen[c], cases[k].want[c], 1e-6, "case %zu [%d]: %g, expected %g",
+                               k, c, cam.screen[c], cases[k].want[c]);
+        o.screen_set = 1;
+        float sw[4] = {-3, 1, -0.5f, 2};
+        memcpy(o.screen, sw, sizeof sw);
+        cr_assert_eq(ry_camera_setup(&cam, &o, &err), 0, "%s", err.msg);
+        cr_expect(memcmp(cam.screen, sw, sizeof sw) == 0, "case %zu: ScreenWindow not kept", k);
+        ry_options_free(&o);
+    }
+}
