@@ -275,10 +275,18 @@ static int resolve(ryi_req *q, const ryi_arg *na, const char *tok, char *name, s
 
 static int quiet_undeclared(const ryi_req *q)
 {
-    /* Option, Attribute and friends warn about the whole unknown name. */
-    return strcmp(q->name, "Option") == 0 || strcmp(q->name, "Attribute") == 0 ||
-           strcmp(q->name, "Hider") == 0 || strcmp(q->name, "Display") == 0 ||
-           strcmp(q->name, "Resource") == 0;
+    /* Option, Attribute and friends warn about the whole unknown name.  A
+     * shader's parameters are declared by the shader, as RenderMan reads
+     * them from the compiled shader: binding it checks the name and the
+     * number of values (ry_shader_bind). */
+    static const char *const quiet[] = {"Option", "Attribute", "Hider", "Display", "Resource",
+                                        "Surface", "Displacement", "LightSource",
+                                        "AreaLightSource", "Atmosphere", "Interior", "Exterior",
+                                        "Imager", "Deformation"};
+    for (size_t k = 0; k < sizeof quiet / sizeof *quiet; k++)
+        if (strcmp(q->name, quiet[k]) == 0)
+            return 1;
+    return 0;
 }
 
 static int convert(ryi_req *q, const ryi_arg *va, ry_param *p)

@@ -295,14 +295,15 @@ static int set_value(const ry_sparam_decl *d, const ry_param *p, ry_sval *v)
         v->s = p->s[0];
         return 0;
     }
-    int n = ry_ptype_size(d->type) * (d->arraylen > 0 ? d->arraylen : 1);
-    if (n > 16)
-        n = 16;
-    if (p->f && p->count >= n) {
+    /* as many values as the parameter has: "Kd" [0.5 0.8] is a mistake,
+     * not a 0.5 */
+    int want = ry_ptype_size(d->type) * (d->arraylen > 0 ? d->arraylen : 1);
+    int n = want > 16 ? 16 : want;
+    if (p->f && p->count == want) {
         memcpy(v->f, p->f, (size_t)n * sizeof(float));
         return 0;
     }
-    if (p->i && p->count >= n) {
+    if (p->i && p->count == want) {
         for (int k = 0; k < n; k++)
             v->f[k] = (float)p->i[k];
         return 0;
@@ -379,10 +380,16 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
         }
         if (set_value(&cls->params[k], p, &val[k]) != 0) {
             snprintf(key, sizeof key, "ptype:%s:%s", ref->name, p->name);
+            const ry_sparam_decl *d = &cls->params[k];
+            int want = d->type == RY_PT_STRING
+                           ? 1
+                           : ry_ptype_size(d->type) * (d->arraylen > 0 ? d->arraylen : 1);
             ry_log_warn_once(f->log, key, file, line, 0,
-                             "shader \"%s\" parameter \"%s\" wants %s%s; value ignored",
-                             ref->name, p->name, cls->params[k].arraylen > 1 ? "an array of " : "a ",
-                             ry_ptype_name(cls->params[k].type));
+                             "shader \"%s\" parameter \"%s\" wants %s%s (%d %s%s), got %d %s%s; "
+                             "value ignored", ref->name, p->name,
+                             d->arraylen > 1 ? "an array of " : "a ", ry_ptype_name(d->type), want,
+                             d->type == RY_PT_STRING ? "string" : "number", want == 1 ? "" : "s",
+                             p->count, p->s ? "string" : "number", p->count == 1 ? "" : "s");
         }
     }
     /* Strings point into ref, which outlives the binding (the scene is

@@ -2803,3 +2803,34 @@ Test(render, default_screen_window_follows_the_frame_aspect_ratio)
         ry_options_free(&o);
     }
 }
+
+/* A shader's parameters are declared by the shader (as RenderMan reads
+ * them from the compiled shader), so the RIB need not declare them: no
+ * "not declared" warning for sinedisp's "frequency".  The binding checks
+ * the number of values: "Kd" [0.5 0.7] is one value too many for a float
+ * and is ignored with a warning saying so, where it used to be taken as
+ * 0.5; a name the shader lacks is a warning too. */
+Test(render, shader_parameters_are_typed_by_the_shader)
+{
+    char *dir = tu_tmpdir("sparam");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/s.exr\" \"openexr\" \"rgba\"\nFormat 16 16 1\nWorldBegin\n"
+             "Translate 0 0 5\nAttribute \"displacementbound\" \"sphere\" [0.2]\n"
+             "Displacement \"sinedisp\" \"frequency\" [4] \"amplitude\" [0.1]\n"
+             "Surface \"plastic\" \"Kd\" [0.5 0.7] \"Ks\" [0.5] \"nosuch\" [1]\n"
+             "Sphere 1 -1 1 360\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "s.rib", rib), *err = NULL;
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect(!strstr(err, "not declared"), "%s", err);
+    cr_expect(strstr(err, "s.rib:7: warning: shader \"plastic\" parameter \"Kd\" wants a float "
+                          "(1 number), got 2 numbers; value ignored"), "%s", err);
+    cr_expect(strstr(err, "s.rib:7: warning: shader \"plastic\" has no parameter \"nosuch\""), "%s",
+              err);
+    cr_expect(!strstr(err, "\"Ks\"") && !strstr(err, "\"frequency\""), "%s", err);
+    free(err);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

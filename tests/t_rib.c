@@ -890,14 +890,17 @@ Test(rib_req, declare_and_inline_types)
     cr_expect(strstr(r.err.msg, "t.rib:1:13: Declare"), "%s", r.err.msg);
     run_free(&r);
 
-    /* An undeclared name is kept, guessed from its values, with a warning. */
-    read_text(&r, "WorldBegin\nSurface \"s\" \"mystery\" [1 2] \"label\" \"x\"\nSphere 1 -1 1 360\n"
-                  "WorldEnd\n");
+    /* An undeclared name is kept, guessed from its values.  On a shader
+     * request that is silent: the shader declares its parameters, and
+     * binding checks them (t_render.c); elsewhere it is a warning. */
+    read_text(&r, "WorldBegin\nSurface \"s\" \"mystery\" [1 2] \"label\" \"x\"\n"
+                  "Sphere 1 -1 1 360 \"enigma\" [3]\nWorldEnd\n");
     assert_ok(&r);
     p = &obj(&r, 0, 0)->attrs.surface.params;
     cr_expect_eq(must_find(p, "mystery")->decl.type, RY_PT_FLOAT);
     cr_expect_eq(must_find(p, "label")->decl.type, RY_PT_STRING);
-    cr_expect(strstr(r.log, "t.rib:2: warning: Surface: parameter \"mystery\" is not declared"),
+    cr_expect(!strstr(r.log, "\"mystery\"") && !strstr(r.log, "\"label\""), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:3: warning: Sphere: parameter \"enigma\" is not declared"),
               "%s", r.log);
     run_free(&r);
 }
