@@ -43,6 +43,12 @@ typedef struct decl {
     ry_pdecl d;
 } decl;
 
+typedef struct objdef {
+    char *name;
+    ry_object *objs; /* kind, u and attrs.object_to_world (relative) only */
+    int n, cap;
+} objdef;
+
 struct ryi_ri {
     ry_rib_opts opts;
     ry_rib_frame_fn fn;
@@ -67,6 +73,9 @@ struct ryi_ri {
     ry_scene *scene;
     int discard;
     int stop;
+    objdef *defs;
+    int ndefs, capdefs;
+    int recording;        /* the definition being recorded, or -1 */
 };
 
 static const char *blk_name(ryi_blk k, int end)
@@ -74,7 +83,8 @@ static const char *blk_name(ryi_blk k, int end)
     static const char *names[][2] = {{"FrameBegin", "FrameEnd"}, {"WorldBegin", "WorldEnd"},
                                      {"AttributeBegin", "AttributeEnd"},
                                      {"TransformBegin", "TransformEnd"},
-                                     {"ResourceBegin", "ResourceEnd"}};
+                                     {"ResourceBegin", "ResourceEnd"},
+                                     {"ObjectBegin", "ObjectEnd"}};
     return names[k][end ? 1 : 0];
 }
 
@@ -93,7 +103,23 @@ ryi_ri *ryi_ri_new(const ry_rib_opts *opts, ry_rib_frame_fn fn, void *ud, ry_log
     ry_attrs_default(&ri->attrs);
     ri->ctm = ry_mat_identity();
     ri->cam_to_world = ry_mat_identity();
+    ri->recording = -1;
     return ri;
+}
+
+static void object_free(ry_object *o)
+{
+    if (o->kind == RY_GEOM_MESH)
+        ry_mesh_free(&o->u.mesh);
+}
+
+static void objdef_clear(objdef *d)
+{
+    for (int k = 0; k < d->n; k++)
+        object_free(&d->objs[k]);
+    free(d->objs);
+    d->objs = NULL;
+    d->n = d->cap = 0;
 }
 
 static void block_free(block *b)
@@ -123,6 +149,11 @@ void ryi_ri_free(ryi_ri *ri)
         free(ri->cs[k].name);
     free(ri->cs);
     ry_scene_free(ri->scene);
+    for (int k = 0; k < ri->ndefs; k++) {
+        objdef_clear(&ri->defs[k]);
+        free(ri->defs[k].name);
+    }
+    free(ri->defs);
     for (int k = 0; k < ri->npool; k++)
         free(ri->pool[k]);
     free(ri->pool);
@@ -259,6 +290,8 @@ static void pop(ryi_ri *ri)
         ri->attrs = b->attrs;
     }
     ri->ctm = b->ctm;
+    if (b->kind == RYI_BLK_OBJECT)
+        ri->recording = -1;
     if (b->has_opt) {
         ry_options_free(&ri->opt);
         ri->opt = b->opt;
@@ -413,6 +446,13 @@ int ryi_ri_end(ryi_ri *ri, const ryi_loc *loc, ryi_blk kind, ry_err *err)
     /* World and frame ends close forgotten inner blocks with a warning:
      * exporters that miss one AttributeEnd are common enough, and the
      * state the outer block restores is well defined anyway. */
+    ryi_loc ob;
+    if ((kind == RYI_BLK_WORLD || kind == RYI_BLK_FRAME) && ryi_ri_object_open(ri, &ob))
+        /* closing it would draw nothing of what followed it: all of it went
+         * into the definition */
+        return ry_errf(err, RY_EPARSE, "%s:%d:%d: the body begun here is not closed before the "
+                       "%s at %s:%d (no ObjectEnd)", ob.file, ob.line, ob.col, blk_name(kind, 1),
+                       loc->file, loc->line);
     int open = 0;
     for (int k = ri->nstack - 1; k >= 0 && !open; k--)
         if (ri->stack[k].kind == kind)
@@ -698,6 +738,8 @@ int ryi_ri_illuminate(ryi_ri *ri, const ryi_loc *loc, int handle, const char *ha
 
 int ryi_ri_wants_geometry(ryi_ri *ri, const ryi_loc *loc, const char *request)
 {
+    if (ri->recording >= 0)
+        return 1; /* a definition outlives the frame: kept even for a frame not wanted */
     if (!ri->in_world) {
         char key[96];
         snprintf(key, sizeof key, "rib:geometry-outside-world:%s", request);
@@ -708,8 +750,115 @@ int ryi_ri_wants_geometry(ryi_ri *ri, const ryi_loc *loc, const char *request)
     return !ri->discard;
 }
 
+/* Records obj (moved in) into the definition being recorded. */
+static int record_object(ryi_ri *ri, const ryi_loc *loc, ry_object *obj, ry_err *err)
+{
+    objdef *d = &ri->defs[ri->recording];
+    if (d->n == d->cap) {
+        int ncap = d->cap ? 2 * d->cap : 4;
+        ry_object *no = realloc(d->objs, (size_t)ncap * sizeof *no);
+        if (!no) {
+            object_free(obj);
+            return oom(loc, err);
+        }
+        d->objs = no;
+        d->cap = ncap;
+    }
+    ry_object *o = &d->objs[d->n++];
+    memset(o, 0, sizeof *o);
+    o->kind = obj->kind;
+    o->u = obj->u;
+    o->attrs.object_to_world = ri->ctm;
+    return RY_OK;
+}
+
+int ryi_ri_object_begin(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_err *err)
+{
+    if (ri->recording >= 0)
+        return ry_errf(err, RY_EPARSE, "%s:%d:%d: ObjectBegin inside the definition of \"%s\" "
+                       "(object definitions do not nest)", loc->file, loc->line, loc->col,
+                       ri->defs[ri->recording].name);
+    int k = 0;
+    while (k < ri->ndefs && strcmp(ri->defs[k].name, name) != 0)
+        k++;
+    if (k == ri->ndefs) {
+        if (ri->ndefs == ri->capdefs) {
+            int ncap = ri->capdefs ? 2 * ri->capdefs : 8;
+            objdef *nd = realloc(ri->defs, (size_t)ncap * sizeof *nd);
+            if (!nd)
+                return oom(loc, err);
+            ri->defs = nd;
+            ri->capdefs = ncap;
+        }
+        objdef *d = &ri->defs[k];
+        memset(d, 0, sizeof *d);
+        if (!(d->name = strdup(name)))
+            return oom(loc, err);
+        ri->ndefs++;
+    } else {
+        objdef_clear(&ri->defs[k]); /* defined again: the new body replaces the old */
+    }
+    int rc = push(ri, loc, RYI_BLK_OBJECT, err);
+    if (rc)
+        return rc;
+    ri->ctm = ry_mat_identity();
+    ri->recording = k;
+    return RY_OK;
+}
+
+int ryi_ri_object_open(const ryi_ri *ri, ryi_loc *loc)
+{
+    if (loc)
+        *loc = (ryi_loc){"?", 0, 0};
+    if (ri->recording < 0)
+        return 0;
+    for (int k = ri->nstack - 1; loc && k >= 0; k--)
+        if (ri->stack[k].kind == RYI_BLK_OBJECT) {
+            *loc = ri->stack[k].loc;
+            break;
+        }
+    return 1;
+}
+
+int ryi_ri_object_instance(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_err *err)
+{
+    if (ri->recording >= 0) {
+        ry_log_warn(ri->log, loc->file, loc->line, 0, "ObjectInstance \"%s\" inside an object "
+                    "definition is ignored (instances do not nest)", name);
+        return RY_OK;
+    }
+    int k = 0;
+    while (k < ri->ndefs && strcmp(ri->defs[k].name, name) != 0)
+        k++;
+    if (k == ri->ndefs) {
+        ry_log_warn(ri->log, loc->file, loc->line, 0, "ObjectInstance \"%s\": no object of that "
+                    "name is defined; ignored", name);
+        return RY_OK;
+    }
+    if (!ryi_ri_wants_geometry(ri, loc, "ObjectInstance"))
+        return RY_OK;
+    const objdef *d = &ri->defs[k];
+    ry_mat4 ctm = ri->ctm;
+    int rc = RY_OK;
+    for (int j = 0; j < d->n && !rc; j++) {
+        ry_object o;
+        memset(&o, 0, sizeof o);
+        o.kind = d->objs[j].kind;
+        o.u = d->objs[j].u;
+        if (o.kind == RY_GEOM_MESH && ry_mesh_copy(&o.u.mesh, &d->objs[j].u.mesh) != 0)
+            return oom(loc, err);
+        /* the object's own transform first, then the instance's */
+        ri->ctm = ry_mat_mul(&d->objs[j].attrs.object_to_world, &ctm);
+        rc = ryi_ri_add_object(ri, loc, &o, err);
+    }
+    ri->ctm = ctm;
+    return rc;
+}
+
 int ryi_ri_add_object(ryi_ri *ri, const ryi_loc *loc, ry_object *obj, ry_err *err)
 {
+    if (ri->recording >= 0)
+        return record_object(ri, loc, obj, err);
     ry_scene *s = ri->scene;
     if (!s || ri->discard) { /* callers check first; be safe anyway */
         if (obj->kind == RY_GEOM_MESH)

@@ -39,7 +39,9 @@ typedef struct ryi_loc {
 
 typedef struct ryi_ri ryi_ri;
 
-typedef enum { RYI_BLK_FRAME, RYI_BLK_WORLD, RYI_BLK_ATTR, RYI_BLK_XFORM, RYI_BLK_RESOURCE } ryi_blk;
+typedef enum {
+    RYI_BLK_FRAME, RYI_BLK_WORLD, RYI_BLK_ATTR, RYI_BLK_XFORM, RYI_BLK_RESOURCE, RYI_BLK_OBJECT
+} ryi_blk;
 
 ryi_ri *ryi_ri_new(const ry_rib_opts *opts, ry_rib_frame_fn fn, void *ud, ry_log *log);
 void ryi_ri_free(ryi_ri *ri);
@@ -95,7 +97,22 @@ int ryi_ri_light(ryi_ri *ri, const ryi_loc *loc, const char *shader, int handle,
 int ryi_ri_illuminate(ryi_ri *ri, const ryi_loc *loc, int handle, const char *handle_name, int on,
                       ry_err *err);
 
-/* 1 when geometry is kept: inside a world of a frame the caller wants. */
+/* Object instancing (RI 3.2, 4.4).  ObjectBegin opens a block (saving
+ * attributes and CTM, as AttributeBegin does) with the CTM reset to the
+ * identity; until its ObjectEnd (ryi_ri_end with RYI_BLK_OBJECT) the
+ * geometry is recorded, with its transform relative to the block, under
+ * name (a number's text or a string; a name defined again is replaced).
+ * ObjectInstance adds a copy of each recorded object with the attributes
+ * current at the instance and its transform followed by the CTM.
+ * Definitions last for the whole read.  An unknown name is a warning. */
+int ryi_ri_object_begin(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_err *err);
+int ryi_ri_object_instance(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_err *err);
+/* 1 (and its ObjectBegin's place, when loc is not NULL) while a definition
+ * is being recorded. */
+int ryi_ri_object_open(const ryi_ri *ri, ryi_loc *loc);
+
+/* 1 when geometry is kept: inside a world of a frame the caller wants, or
+ * inside an object definition. */
 int ryi_ri_wants_geometry(ryi_ri *ri, const ryi_loc *loc, const char *request);
 /* Adds an object (kind and u filled in; moved in) with the current
  * attributes and CTM. */

@@ -12,8 +12,10 @@
  *     not taken, requests are read (so syntax errors still show) but not run.
  *   - MotionBegin/MotionEnd: motion blur is not supported, so only the first
  *     request of a motion block runs (its first time sample).
- *   - ObjectBegin/End and ArchiveBegin/End: their bodies are definitions
- *     for later instancing, which is not supported: skipped, with a warning.
+ *   - ArchiveBegin/End: its body is an inline archive for a later
+ *     ReadArchive, which is not supported: skipped, with a warning.
+ *     (ObjectBegin/End are requests of ri.c, which records and instances
+ *     them.)
  *   - ReadArchive: the archive is found (see rib.h for the search order),
  *     checked against the stack of open files for loops and depth, and read
  *     in place by a nested loop over its own lexer.
@@ -84,7 +86,7 @@ struct ryi_parser {
     cond *conds;
     int nconds, capconds;
     int in_motion, motion_ran;
-    int skip_depth;         /* inside ObjectBegin/ArchiveBegin bodies */
+    int skip_depth;         /* inside ArchiveBegin bodies */
     const char *skip_end;   /* the request that ends the outermost one */
     ryi_loc skip_loc;       /* where the outermost one began */
     int eof_line, eof_col;  /* where the last file read ended */
@@ -327,9 +329,8 @@ static int control(ryi_parser *p, ryi_req *q, int *rc)
             *rc = p->skip_depth ? RY_OK : cond_request(p, q, k);
             return 1;
         }
-    static const struct { const char *begin, *end; } skips[] = {{"ObjectBegin", "ObjectEnd"},
-                                                               {"ArchiveBegin", "ArchiveEnd"}};
-    for (int k = 0; k < 2; k++) {
+    static const struct { const char *begin, *end; } skips[] = {{"ArchiveBegin", "ArchiveEnd"}};
+    for (int k = 0; k < 1; k++) {
         if (strcmp(q->name, skips[k].begin) == 0) {
             if (p->skip_depth == 0 && running(p)) {
                 ryi_req_warn_once(q, "request", "%s is not supported: its body is skipped and "
@@ -488,18 +489,23 @@ static int parse_bytes(ryi_parser *p, const char *name, const char *data, size_t
     if (!file || push_file(p, name))
         return ry_errf(err, RY_ENOMEM, "%s: out of memory", name);
     ryi_lex *lx;
-    int skipping = p->skip_depth;
+    int skipping = p->skip_depth, defining = ryi_ri_object_open(p->ri, NULL);
     int rc = ryi_lex_new(file, data, len, &lx, err);
     if (rc == RY_OK) {
         rc = parse_lexer(p, lx, file, err);
         ryi_lex_free(lx);
     }
     /* a body opened in this file must close in it: an archive's unclosed
-     * ObjectBegin would otherwise swallow the rest of the file that read it */
+     * ArchiveBegin or ObjectBegin would otherwise swallow the rest of the
+     * file that read it */
+    ryi_loc ob;
     if (rc == RY_OK && p->skip_depth > 0 && !skipping)
         rc = ry_errf(err, RY_EPARSE, "%s:%d:%d: the body begun here is not closed before the end "
                      "of %s (no %s)", p->skip_loc.file, p->skip_loc.line, p->skip_loc.col, name,
                      p->skip_end);
+    else if (rc == RY_OK && !defining && ryi_ri_object_open(p->ri, &ob))
+        rc = ry_errf(err, RY_EPARSE, "%s:%d:%d: the body begun here is not closed before the end "
+                     "of %s (no ObjectEnd)", ob.file, ob.line, ob.col, name);
     pop_file(p);
     return rc;
 }

@@ -95,6 +95,43 @@ BLOCK(r_attr_end, RYI_BLK_ATTR, 0)
 BLOCK(r_xform_begin, RYI_BLK_XFORM, 1)
 BLOCK(r_xform_end, RYI_BLK_XFORM, 0)
 BLOCK(r_resource_end, RYI_BLK_RESOURCE, 0)
+BLOCK(r_object_end, RYI_BLK_OBJECT, 0)
+
+/* An object's handle: a number (RIB's own form, kept as its text) or a
+ * string (RenderMan 15 and later). */
+static int object_handle(ryi_req *q, char *buf, size_t n, const char **out)
+{
+    const ryi_arg *a = ryi_req_peek(q);
+    if (a && a->kind == RYI_ARG_STR)
+        return ryi_req_string(q, "object handle", out);
+    int h;
+    int rc = ryi_req_int(q, "object handle", &h);
+    if (rc)
+        return rc;
+    snprintf(buf, n, "%d", h);
+    *out = buf;
+    return RY_OK;
+}
+
+static int r_object_begin(ryi_req *q)
+{
+    char buf[32];
+    const char *name;
+    int rc = object_handle(q, buf, sizeof buf, &name);
+    if (rc || (rc = ryi_req_done(q)))
+        return rc;
+    return ryi_ri_object_begin(q->ri, &q->loc, name, q->err);
+}
+
+static int r_object_instance(ryi_req *q)
+{
+    char buf[32];
+    const char *name;
+    int rc = object_handle(q, buf, sizeof buf, &name);
+    if (rc || (rc = ryi_req_done(q)))
+        return rc;
+    return ryi_ri_object_instance(q->ri, &q->loc, name, q->err);
+}
 
 static int r_resource_begin(ryi_req *q)
 {
@@ -1152,7 +1189,9 @@ static const struct {
     {"MakeTexture", r_ignored},
     {"Matte", r_matte},
     {"NuPatch", r_ignored},
-    {"ObjectInstance", r_ignored},
+    {"ObjectBegin", r_object_begin},
+    {"ObjectEnd", r_object_end},
+    {"ObjectInstance", r_object_instance},
     {"Opacity", r_opacity},
     {"Option", r_option},
     {"Orientation", r_orientation},

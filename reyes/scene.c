@@ -141,6 +141,49 @@ void ry_mesh_free(ry_mesh *m)
     memset(m, 0, sizeof *m);
 }
 
+/* A copy of n elements of size es, or NULL for none (p NULL or n 0) and
+ * *fail set on OOM. */
+static void *dup_array(const void *p, size_t n, size_t es, int *fail)
+{
+    if (!p || n == 0)
+        return NULL;
+    void *q = malloc(n * es);
+    if (!q) {
+        *fail = 1;
+        return NULL;
+    }
+    memcpy(q, p, n * es);
+    return q;
+}
+
+int ry_mesh_copy(ry_mesh *dst, const ry_mesh *src)
+{
+    int fail = 0;
+    long ncv = 0;
+    for (int c = 0; c < src->ncreases; c++)
+        ncv += src->crease_nverts[c];
+    *dst = *src;
+    dst->nverts = dup_array(src->nverts, (size_t)src->nfaces, sizeof *src->nverts, &fail);
+    dst->verts = dup_array(src->verts, (size_t)src->nindices, sizeof *src->verts, &fail);
+    dst->P = dup_array(src->P, (size_t)src->npoints * 3, sizeof *src->P, &fail);
+    dst->crease_nverts = dup_array(src->crease_nverts, (size_t)src->ncreases,
+                                   sizeof *src->crease_nverts, &fail);
+    dst->crease_verts = dup_array(src->crease_verts, (size_t)ncv, sizeof *src->crease_verts, &fail);
+    dst->crease_sharp = dup_array(src->crease_sharp, (size_t)src->ncreases,
+                                  sizeof *src->crease_sharp, &fail);
+    dst->corner_verts = dup_array(src->corner_verts, (size_t)src->ncorners,
+                                  sizeof *src->corner_verts, &fail);
+    dst->corner_sharp = dup_array(src->corner_sharp, (size_t)src->ncorners,
+                                  sizeof *src->corner_sharp, &fail);
+    dst->holes = dup_array(src->holes, (size_t)src->nholes, sizeof *src->holes, &fail);
+    dst->prims = (ry_paramlist){0};
+    if (fail || ry_paramlist_copy(&dst->prims, &src->prims) != 0) {
+        ry_mesh_free(dst);
+        return -1;
+    }
+    return 0;
+}
+
 ry_scene *ry_scene_new(void)
 {
     ry_scene *s = calloc(1, sizeof *s);

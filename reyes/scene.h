@@ -181,6 +181,8 @@ int ry_attrs_copy(ry_attrs *dst, const ry_attrs *src);
 void ry_attrs_free(ry_attrs *a);
 void ry_options_free(ry_options *o);
 void ry_mesh_free(ry_mesh *m);
+/* A deep copy of src into dst; 0, or -1 on OOM with dst left empty. */
+int ry_mesh_copy(ry_mesh *dst, const ry_mesh *src);
 void ry_shader_ref_free(ry_shader_ref *r);
 int ry_shader_ref_copy(ry_shader_ref *dst, const ry_shader_ref *src);
 

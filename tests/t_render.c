@@ -2834,3 +2834,50 @@ Test(render, shader_parameters_are_typed_by_the_shader)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* Instances render where their transforms put them, in the colour of the
+ * instance: a unit square defined once (before the world, and again
+ * inside it under a string handle), drawn red at x = -1 and blue scaled
+ * 1.5 at x = 1.  Both land on pixel boundaries (16 pixels a unit), so the
+ * red sum is 16 x 16 pixels and the blue 24 x 24, exactly, whatever the
+ * samples and the pixel filter (its weights sum to one). */
+Test(render, object_instances_are_drawn_with_their_own_transform_and_colour)
+{
+    char *dir = tu_tmpdir("inst");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/i.exr\" \"openexr\" \"rgba\"\nFormat 64 32 1\nProjection \"orthographic\"\n"
+             "ScreenWindow -2 2 -1 1\n"
+             "ObjectBegin 1\nPointsPolygons [4] [0 1 2 3] \"P\" [-0.5 -0.5 0  0.5 -0.5 0  0.5 0.5 0  -0.5 0.5 0]\n"
+             "ObjectEnd\nWorldBegin\n"
+             "ObjectBegin \"sq\"\nObjectInstance 1\nObjectEnd\n"
+             "ObjectBegin \"sq\"\nPointsPolygons [4] [0 1 2 3] \"P\" [-0.5 -0.5 0  0.5 -0.5 0  0.5 0.5 0  -0.5 0.5 0]\n"
+             "ObjectEnd\nSurface \"constant\"\nTranslate 0 0 5\n"
+             "AttributeBegin\nTranslate -1 0 0\nColor [1 0 0]\nObjectInstance 1\nAttributeEnd\n"
+             "AttributeBegin\nTranslate 1 0 0\nScale 1.5 1.5 1\nColor [0 0 1]\nObjectInstance \"sq\"\n"
+             "AttributeEnd\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "i.rib", rib), *out = cat(dir, "i.exr"), *err = NULL;
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    /* the first body of "sq" held a nested instance: said, and replaced */
+    cr_expect(strstr(err, "inside an object definition is ignored"), "%s", err);
+    img im;
+    img_load(&im, out);
+    double sum[4] = {0, 0, 0, 0};
+    for (long i = 0; i < (long)im.w * im.h; i++)
+        for (int c = 0; c < 4; c++)
+            sum[c] += im.px[4 * i + c];
+    cr_expect_float_eq(sum[0], 256, 256e-4, "red covers %g pixels", sum[0]);
+    cr_expect_float_eq(sum[1], 0, 1e-6, "green %g", sum[1]);
+    cr_expect_float_eq(sum[2], 576, 576e-4, "blue covers %g pixels", sum[2]);
+    cr_expect_float_eq(sum[3], 832, 832e-4, "alpha covers %g pixels", sum[3]);
+    /* and where: the red square's centre pixel, the blue one's */
+    cr_expect_float_eq(at(&im, 16, 16, 0), 1, 1e-5);
+    cr_expect_float_eq(at(&im, 48, 16, 2), 1, 1e-5);
+    free(im.px);
+    free(err);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

@@ -1419,10 +1419,17 @@ Test(rib_archive, a_body_opened_in_an_archive_must_close_in_it)
     cr_expect(strstr(r.err.msg, "ob.rib:2:1: the body begun here is not closed before the end of"),
               "%s", r.err.msg);
     run_free(&r);
-    /* the same at the end of the scene file itself */
+    /* the same at the end of the scene file itself, and at a WorldEnd
+     * (which would have drawn nothing of what followed the ObjectBegin) */
     read_text(&r, "WorldBegin\nObjectBegin 1\nWorldEnd\n");
     cr_expect_eq(r.rc, RY_EPARSE);
-    cr_expect(strstr(r.err.msg, "t.rib:2:1: the body begun here is not closed"), "%s", r.err.msg);
+    cr_expect(strstr(r.err.msg, "t.rib:2:1: the body begun here is not closed before the WorldEnd "
+                                "at t.rib:3 (no ObjectEnd)"), "%s", r.err.msg);
+    run_free(&r);
+    read_text(&r, "ObjectBegin 1\nSphere 1 -1 1 360\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:1:1: the body begun here is not closed before the end of "
+                                "t.rib (no ObjectEnd)"), "%s", r.err.msg);
     run_free(&r);
     free(top);
     free(dir);
@@ -1785,10 +1792,65 @@ Test(rib_frames, motion_blocks_use_the_first_sample)
                   "ObjectBegin 1\nSphere 9 -9 9 360\nObjectEnd\n"
                   "Sphere 1 -1 1 360\nWorldEnd\n");
     assert_ok(&r);
-    cr_assert_eq(r.s[0]->nobjects, 1); /* the ObjectBegin body is not drawn */
+    cr_assert_eq(r.s[0]->nobjects, 1); /* the ObjectBegin body is a definition, not drawn */
     assert_translation(&obj(&r, 0, 0)->attrs.object_to_world, 1, 0, 0);
     cr_expect(strstr(r.log, "motion blur is not supported"), "%s", r.log);
-    cr_expect(strstr(r.log, "ObjectBegin is not supported"), "%s", r.log);
+    run_free(&r);
+}
+
+/* ObjectBegin records geometry with its transform relative to the
+ * definition; each ObjectInstance adds a copy with the attributes current
+ * at the instance and the definition's transform followed by the CTM.
+ * Handles are numbers or strings; a definition made before WorldBegin
+ * serves every later world; defining a handle again replaces its body. */
+Test(rib_req, object_instances)
+{
+    run r = {0};
+    read_text(&r, "ObjectBegin 7\nTranslate 0 0 3\nSphere 1 -1 1 360\nObjectEnd\n"
+                  "FrameBegin 1\nWorldBegin\n"
+                  "ObjectBegin \"pair\"\nSphere 1 -1 1 360\nTranslate 10 0 0\n"
+                  "PointsPolygons [3] [0 1 2] \"P\" [0 0 0 1 0 0 0 1 0] \"Cs\" [1 0 0 0 1 0 0 0 1]\n"
+                  "ObjectEnd\n"
+                  "Color [0 1 0]\nTranslate 1 0 0\nObjectInstance 7\n"
+                  "AttributeBegin\nColor [0 0 1]\nTranslate 0 2 0\nObjectInstance \"pair\"\n"
+                  "ObjectInstance \"pair\"\nAttributeEnd\n"
+                  "Sphere 5 -5 5 360\nObjectInstance 99\nWorldEnd\nFrameEnd\n"
+                  "FrameBegin 2\nWorldBegin\nObjectInstance 7\n"
+                  "ObjectBegin 7\nSphere 2 -2 2 360\nObjectEnd\nObjectInstance 7\nWorldEnd\nFrameEnd\n");
+    assert_ok(&r);
+    cr_assert_eq(r.n, 2);
+    /* frame 1: instance 7, the pair twice, the plain sphere */
+    cr_assert_eq(r.s[0]->nobjects, 6);
+    const ry_object *o = obj(&r, 0, 0);
+    cr_expect_eq(o->kind, RY_GEOM_SPHERE);
+    cr_expect_float_eq(o->u.sphere.radius, 1, 0);
+    assert_translation(&o->attrs.object_to_world, 1, 0, 3); /* its own, then the CTM's */
+    cr_expect_float_eq(o->attrs.color[1], 1, 0);
+    for (int k = 1; k <= 3; k += 2) {
+        const ry_object *s = obj(&r, 0, k), *m = obj(&r, 0, k + 1);
+        cr_expect_eq(s->kind, RY_GEOM_SPHERE);
+        assert_translation(&s->attrs.object_to_world, 1, 2, 0);
+        cr_expect_float_eq(s->attrs.color[2], 1, 0, "the instance's colour");
+        cr_assert_eq(m->kind, RY_GEOM_MESH);
+        assert_translation(&m->attrs.object_to_world, 11, 2, 0);
+        cr_expect_eq(m->u.mesh.nfaces, 1);
+        cr_expect(must_find(&m->u.mesh.prims, "Cs")->count == 9, "primitive variables copied");
+    }
+    cr_expect(obj(&r, 0, 2)->u.mesh.P != obj(&r, 0, 4)->u.mesh.P, "each instance owns its mesh");
+    cr_expect_float_eq(obj(&r, 0, 5)->u.sphere.radius, 5, 0);
+    cr_expect(strstr(r.log, "t.rib:22: warning: ObjectInstance \"99\": no object of that name is "
+                            "defined; ignored"), "%s", r.log);
+    /* frame 2: the first definition of 7, then its replacement */
+    cr_assert_eq(r.s[1]->nobjects, 2);
+    cr_expect_float_eq(obj(&r, 1, 0)->u.sphere.radius, 1, 0);
+    cr_expect_float_eq(obj(&r, 1, 1)->u.sphere.radius, 2, 0);
+    cr_expect_eq(r.warnings, 1, "%s", r.log);
+    run_free(&r);
+    /* definitions do not nest */
+    read_text(&r, "WorldBegin\nObjectBegin 1\nObjectBegin 2\n");
+    cr_expect_eq(r.rc, RY_EPARSE);
+    cr_expect(strstr(r.err.msg, "t.rib:3:1: ObjectBegin inside the definition of \"1\""), "%s",
+              r.err.msg);
     run_free(&r);
 }
 
