@@ -45,8 +45,9 @@ typedef struct ry_img_spec {
     const char *format;               /* OIIO format name, NULL = from the file extension */
     int threads;                      /* threads that may compress (0 = 1) */
     const char *compression;          /* NULL = the format's default (EXR: zip) */
-    /* The colour channels are already divided by alpha (PNG's own meaning),
-     * so the writer must not divide them again. */
+    /* The colour channels are not multiplied by alpha (PNG's own meaning:
+     * divided by it, or composited over an Imager background), so the
+     * writer must not divide them. */
     int unassociated;
 } ry_img_spec;
 

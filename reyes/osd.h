@@ -132,7 +132,8 @@ int ry_osd_primvar_new(const ry_osd *osd, int width, const float *data, ry_osd_p
 void ry_osd_primvar_free(ry_osd_primvar *pv);
 /* The variable's limit values at n points (u[i], v[i]) of one Ptex face,
  * clamped as ry_osd_eval clamps: width floats a point into out.  Returns
- * 0, or RY_EINVAL for a bad ptex id or a hole. */
+ * 0, RY_EINVAL for a bad ptex id or a hole, or RY_EINTERNAL if OpenSubdiv
+ * fails. */
 int ry_osd_primvar_eval(const ry_osd *osd, const ry_osd_primvar *pv, int ptex, int n,
                         const float *u, const float *v, float *out);
 

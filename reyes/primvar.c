@@ -8,9 +8,10 @@ int ry_pvars_init(ry_pvars *pv, const ry_mesh *m, const ry_osd *osd, ry_err *err
 {
     memset(pv, 0, sizeof *pv);
     pv->mesh = m;
-    /* in ry_pv_which order, so "st" is applied before "s" and "t" */
+    /* in ry_pv_which order, so "st" is applied before "s" and "t"; of a
+     * name given twice the last counts, as ry_paramlist_find has it */
     for (int k = 0; k < RY_PV_COUNT; k++)
-        for (int i = 0; i < m->prims.n; i++) {
+        for (int i = m->prims.n - 1; i >= 0; i--) {
             const ry_param *p = &m->prims.p[i];
             if (ry_pvar_which(p) != k || (k == RY_PV_N && m->scheme != RY_SCHEME_BILINEAR))
                 continue;
@@ -19,7 +20,7 @@ int ry_pvars_init(ry_pvars *pv, const ry_mesh *m, const ry_osd *osd, ry_err *err
             v->klass = p->decl.klass;
             v->width = ry_ptype_size(p->decl.type) * p->decl.arraylen;
             v->data = p->f;
-            break; /* the reader keeps one parameter a name */
+            break;
         }
     if (!pv->n)
         return 0;

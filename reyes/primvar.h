@@ -72,7 +72,7 @@ void ry_pvars_release(ry_pvars *pv);
  * variables' values at its points; normals go to camera space through
  * from_camera, the inverse of the object-to-camera matrix.  g->u and g->v
  * must hold the Ptex face's own (u, v).  Returns 0, RY_ENOMEM, or
- * RY_EINVAL for a face OpenSubdiv cannot evaluate. */
+ * RY_EINVAL or RY_EINTERNAL for a face OpenSubdiv cannot evaluate. */
 int ry_pvars_apply(const ry_pvars *pv, const ry_osd *osd, int ptex, const ry_mat4 *from_camera,
                    ry_grid *g);
 

@@ -967,7 +967,9 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
         const ry_attrs *a = &ob->attrs;
         o->to_camera = ry_mat_mul(&a->object_to_world, &f->opt.world_to_camera);
         if (ry_mat_invert(&o->to_camera, &o->from_camera) != 0)
-            o->from_camera = ry_mat_scale(1, 1, 1); /* flat to a point or line: seen as nothing */
+            /* flattened (Scale 1 1 0 and the like): a primitive variable "N"
+             * goes through unchanged, the one use of this matrix */
+            o->from_camera = ry_mat_scale(1, 1, 1);
         o->flip_normals = (det3(&o->to_camera) < 0) != (a->reverse_orientation != 0);
         ry_mat4 dspace = o->to_camera;
         if (a->displacement_bound_space) {

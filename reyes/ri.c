@@ -76,6 +76,7 @@ struct ryi_ri {
     objdef *defs;
     int ndefs, capdefs;
     int recording;        /* the definition being recorded, or -1 */
+    int def_attrs;        /* attributes were set while recording */
 };
 
 static const char *blk_name(ryi_blk k, int end)
@@ -165,7 +166,11 @@ int ryi_ri_stop(const ryi_ri *ri) { return ri->stop; }
 int ryi_ri_in_world(const ryi_ri *ri) { return ri->in_world; }
 int ryi_ri_frame(const ryi_ri *ri) { return ri->frame; }
 const char *ryi_ri_archive_path(const ryi_ri *ri) { return ri->opt.archive_path; }
-ry_attrs *ryi_ri_attrs(ryi_ri *ri) { return &ri->attrs; }
+ry_attrs *ryi_ri_attrs(ryi_ri *ri)
+{
+    ri->def_attrs |= ri->recording >= 0; /* said at the ObjectEnd */
+    return &ri->attrs;
+}
 
 const char *ryi_ri_intern(ryi_ri *ri, const char *file)
 {
@@ -394,6 +399,11 @@ static int world_end(ryi_ri *ri, const ryi_loc *loc, ry_err *err)
 
 int ryi_ri_begin(ryi_ri *ri, const ryi_loc *loc, ryi_blk kind, int frame, ry_err *err)
 {
+    ryi_loc ob;
+    if ((kind == RYI_BLK_FRAME || kind == RYI_BLK_WORLD) && ryi_ri_object_open(ri, &ob))
+        return ry_errf(err, RY_EPARSE, "%s:%d:%d: %s inside the object definition begun at %s:%d "
+                       "(no ObjectEnd before it)", loc->file, loc->line, loc->col,
+                       blk_name(kind, 0), ob.file, ob.line);
     switch (kind) {
     case RYI_BLK_FRAME: {
         if (ri->in_world)
@@ -480,6 +490,13 @@ int ryi_ri_end(ryi_ri *ri, const ryi_loc *loc, ryi_blk kind, ry_err *err)
     }
     if (kind == RYI_BLK_WORLD)
         return world_end(ri, loc, err);
+    if (kind == RYI_BLK_OBJECT && ri->def_attrs)
+        ry_log_warn(ri->log, loc->file, loc->line, 0, "attributes set inside the object "
+                    "definition begun at %s:%d do not reach its instances, which take those "
+                    "current at each ObjectInstance", ri->stack[ri->nstack - 1].loc.file,
+                    ri->stack[ri->nstack - 1].loc.line);
+    if (kind == RYI_BLK_OBJECT)
+        ri->def_attrs = 0;
     pop(ri);
     if (kind == RYI_BLK_FRAME) {
         ri->in_frame = 0;
@@ -541,6 +558,12 @@ int ryi_ri_coordsys(ryi_ri *ri, const ryi_loc *loc, const char *name, int scoped
 int ryi_ri_coordsys_transform(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_err *err)
 {
     (void)err;
+    if (ri->recording >= 0) {
+        /* an absolute transform has no meaning relative to an instance */
+        ry_log_warn(ri->log, loc->file, loc->line, 0, "CoordSysTransform \"%s\" inside an object "
+                    "definition is ignored", name);
+        return RY_OK;
+    }
     for (int k = ri->ncs - 1; k >= 0; k--) {
         const csys *c = &ri->cs[k];
         if (strcmp(c->name, name) != 0)
@@ -656,6 +679,12 @@ const ry_param *ryi_ri_user(const ryi_ri *ri, const char *name)
 int ryi_ri_light(ryi_ri *ri, const ryi_loc *loc, const char *shader, int handle,
                  const char *handle_name, ry_paramlist *params, ry_err *err)
 {
+    if (ri->recording >= 0) {
+        ry_log_warn(ri->log, loc->file, loc->line, 0, "LightSource \"%s\" inside an object "
+                    "definition is ignored (a definition holds geometry only)", shader);
+        ry_paramlist_free(params);
+        return RY_OK;
+    }
     if (!ri->in_world) {
         ry_log_warn(ri->log, loc->file, loc->line, 0,
                     "LightSource \"%s\" outside WorldBegin/WorldEnd is ignored", shader);
@@ -845,8 +874,10 @@ int ryi_ri_object_instance(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_
         memset(&o, 0, sizeof o);
         o.kind = d->objs[j].kind;
         o.u = d->objs[j].u;
-        if (o.kind == RY_GEOM_MESH && ry_mesh_copy(&o.u.mesh, &d->objs[j].u.mesh) != 0)
-            return oom(loc, err);
+        if (o.kind == RY_GEOM_MESH && ry_mesh_copy(&o.u.mesh, &d->objs[j].u.mesh) != 0) {
+            rc = oom(loc, err);
+            break;
+        }
         /* the object's own transform first, then the instance's */
         ri->ctm = ry_mat_mul(&d->objs[j].attrs.object_to_world, &ctm);
         rc = ryi_ri_add_object(ri, loc, &o, err);

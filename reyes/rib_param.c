@@ -278,7 +278,8 @@ static int quiet_undeclared(const ryi_req *q)
     /* Option, Attribute and friends warn about the whole unknown name.  A
      * shader's parameters are declared by the shader, as RenderMan reads
      * them from the compiled shader: binding it checks the name and the
-     * number of values (ry_shader_bind). */
+     * number of values (ry_shader_bind; the requests this renderer does
+     * not bind are said to be ignored as a whole). */
     static const char *const quiet[] = {"Option", "Attribute", "Hider", "Display", "Resource",
                                         "Surface", "Displacement", "LightSource",
                                         "AreaLightSource", "Atmosphere", "Interior", "Exterior",

@@ -2582,7 +2582,8 @@ Test(render, primvar_cs_follows_the_surface_in_every_class_and_scheme)
         cube[i][0] = x1, cube[i][1] = y2, cube[i][2] = z2 + 5;
     }
     static const char cube_faces[] = "[4 4 4 4 4 4] [0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  0 4 6 2  1 3 7 5]";
-    /* an octahedron for Loop (valence 4 everywhere: regular), and a flat
+    /* an octahedron for Loop (valence 4 everywhere, extraordinary: Loop's
+     * regular valence is 6), and a flat
      * hexagon facing the camera, one n-gon of six subfaces */
     static const double octa[6][3] = {{1.8, 0, 5}, {-1.8, 0, 5}, {0, 1.8, 5}, {0, -1.8, 5},
                                       {0, 0, 3.2}, {0, 0, 6.8}};
@@ -2620,7 +2621,9 @@ Test(render, primvar_cs_follows_the_surface_in_every_class_and_scheme)
                 snprintf(rib, sizeof rib, "%sPointsPolygons [6] [1 2 3 4 5 0] \"P\" [%s] "
                          "\"facevarying color Cs\" [%s]\nWorldEnd\n", head, P, cs);
             } else {
-                snprintf(rib, sizeof rib, "%sPointsPolygons [6] [0 1 2 3 4 5] \"P\" [%s] "
+                /* the face starts at the third vertex, so a vertex value
+                 * looked up by face corner instead of by vertex is seen */
+                snprintf(rib, sizeof rib, "%sPointsPolygons [6] [2 3 4 5 0 1] \"P\" [%s] "
                          "\"%s color Cs\" [%s]\nWorldEnd\n", head, P, k == 2 ? "vertex" : "varying", cs);
             }
         }
@@ -2647,7 +2650,7 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
     char rib[4096];
     snprintf(rib, sizeof rib,
              "Display \"%s/a.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/s.exr\" \"openexr\" \"s\"\n"
-             "Display \"+%s/t.exr\" \"openexr\" \"t\"\nDisplay \"+%s/o.exr\" \"openexr\" \"Os\"\n"
+             "Display \"+%s/t.exr\" \"openexr\" \"t\"\n"
              "Format 64 32 1\nScreenWindow -2 2 -1 1\nProjection \"orthographic\"\nPixelSamples 3 3\n"
              "PixelFilter \"box\" 1 1\nHider \"hidden\" \"jitter\" [0]\nWorldBegin\nSurface \"constant\"\n"
              "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-2 -1 1  0 -1 1  2 -1 1  -2 1 1  0 1 1  2 1 1]\n"
@@ -2656,12 +2659,12 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
              "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-2 -1 2  0 -1 2  2 -1 2  -2 1 2  0 1 2  2 1 2]\n"
              "  \"facevarying color Cs\" [0 0 0  1 0 0  1 0 0  0 0 0   0 0 1  0 0 1  0 0 1  0 0 1]\n"
              "WorldEnd\n",
-             dir, dir, dir, dir);
+             dir, dir, dir);
     char *path = put(dir, "f.rib", rib);
     RENDER("-q %s", path);
-    static const char *files[4] = {"a.exr", "s.exr", "t.exr", "o.exr"};
-    img im[4];
-    for (int k = 0; k < 4; k++) {
+    static const char *files[3] = {"a.exr", "s.exr", "t.exr"};
+    img im[3];
+    for (int k = 0; k < 3; k++) {
         char *p = cat(dir, files[k]);
         img_load(&im[k], p);
         free(p);
@@ -2686,7 +2689,7 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
             cr_assert_float_eq(at(&im[2], x, y, 0), 1 - (y + 0.5) / 32, 1e-4, "t at %d %d: %g", x, y,
                                at(&im[2], x, y, 0));
         }
-    for (int k = 0; k < 4; k++)
+    for (int k = 0; k < 3; k++)
         free(im[k].px);
     free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
