@@ -150,7 +150,7 @@ FUZZ_EXE := $(patsubst tests/fuzz/%.c,$(FUZZ_DIR)/%,$(FUZZ_SRC))
 FUZZ_SRC_fuzz_ptex := $(PTEX_SRC)
 FUZZ_SRC_fuzz_rib  := $(wildcard reyes/rib*.c) reyes/ri.c reyes/scene.c reyes/param.c \
                       reyes/log.c reyes/err.c reyes/mathx.c reyes/obj.c reyes/pixfilter.c \
-                      reyes/textfile.c
+                      reyes/textfile.c reyes/polytri.c
 FUZZ_SRC_fuzz_obj  := reyes/obj.c reyes/scene.c reyes/param.c reyes/err.c reyes/mathx.c \
                       reyes/textfile.c
 fuzz: deps-fuzz $(FUZZ_EXE)

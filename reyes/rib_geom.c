@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "obj.h"
+#include "polytri.h"
 #include "primvar.h"
 #include "rib_int.h"
 
@@ -513,13 +514,57 @@ done:
     return rc;
 }
 
-/* Holes are not supported: each polygon keeps its first loop, and the
- * facevarying values of the dropped loops go with them. */
+/* A copy of p with element k of the result taken from element map[k] of
+ * p (n elements of elem scalars): uniform values repeated for the
+ * triangles of one polygon, facevarying ones gathered at their corners. */
+static int gather(ry_param *p, const int *map, int n, int elem)
+{
+    size_t cnt = (size_t)n * elem;
+    if (p->s) {
+        char **s = calloc(cnt ? cnt : 1, sizeof *s);
+        if (!s)
+            return -1;
+        for (size_t k = 0; k < cnt; k++)
+            if (!(s[k] = strdup(p->s[(size_t)map[k / elem] * elem + k % elem]))) {
+                for (size_t j = 0; j < k; j++)
+                    free(s[j]);
+                free(s);
+                return -1;
+            }
+        for (int k = 0; k < p->count; k++)
+            free(p->s[k]);
+        free(p->s);
+        p->s = s;
+    } else if (p->i) {
+        int *v = malloc((cnt ? cnt : 1) * sizeof *v);
+        if (!v)
+            return -1;
+        for (size_t k = 0; k < cnt; k++)
+            v[k] = p->i[(size_t)map[k / elem] * elem + k % elem];
+        free(p->i);
+        p->i = v;
+    } else if (p->f) {
+        float *v = malloc((cnt ? cnt : 1) * sizeof *v);
+        if (!v)
+            return -1;
+        for (size_t k = 0; k < cnt; k++)
+            v[k] = p->f[(size_t)map[k / elem] * elem + k % elem];
+        free(p->f);
+        p->f = v;
+    }
+    p->count = (int)cnt;
+    return 0;
+}
+
+/* Polygons with holes, and concave ones, are cut into triangles
+ * (polytri.c): their Ptex faces are then the triangles' subfaces.  Convex
+ * polygons without holes stay n-gons, as Ptex numbers them.  Uniform
+ * values follow their polygon's triangles, facevarying ones their corners. */
 int ryi_geom_points_general_polygons(ryi_req *q)
 {
     int *nloops = NULL, *nverts = NULL, *verts = NULL, np = 0, nl = 0, nv = 0;
-    int *fn = NULL, *fv = NULL;
-    char *keep = NULL;
+    int *fn = NULL, *fv = NULL, *cmap = NULL, *pmap = NULL, *tri = NULL;
+    float *corner = NULL;
     ry_paramlist pl = {0};
     ry_mesh m;
     memset(&m, 0, sizeof m);
@@ -555,77 +600,101 @@ int ryi_geom_points_general_polygons(ryi_req *q)
                           sv, nv);
         goto done;
     }
-    fn = malloc((size_t)(np ? np : 1) * sizeof *fn);
-    fv = malloc((size_t)(nv ? nv : 1) * sizeof *fv);
-    keep = calloc((size_t)(nv ? nv : 1), 1);
-    if (!fn || !fv || !keep) {
+    /* the positions decide the cut; without usable ones finish_mesh says why */
+    const ry_param *P = ry_paramlist_find(&pl, "P");
+    int npts = P && P->f && P->decl.type == RY_PT_POINT && P->decl.arraylen == 1 ? P->count / 3 : -1;
+    for (int k = 0; k < nv && npts >= 0; k++)
+        if (verts[k] < 0 || verts[k] >= npts) {
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "vertex index %d (entry %d) is outside [0, %d) "
+                              "(the points in \"P\")", verts[k], k, npts);
+            goto done;
+        }
+    /* at most 3 (corners + 2 holes) corners a polygon: enough for its triangles */
+    size_t cap = (size_t)nv + 2 * (size_t)nl + 1;
+    fn = malloc(cap * sizeof *fn);
+    pmap = malloc(cap * sizeof *pmap);
+    fv = malloc(3 * cap * sizeof *fv);
+    cmap = malloc(3 * cap * sizeof *cmap);
+    tri = malloc(3 * cap * sizeof *tri);
+    corner = malloc(3 * (size_t)(nv ? nv : 1) * sizeof *corner);
+    if (!fn || !pmap || !fv || !cmap || !tri || !corner) {
         rc = oom(q);
         goto done;
     }
-    int li = 0, vi = 0, kept = 0, dropped = 0;
-    for (int p = 0; p < np; p++)
-        for (int l = 0; l < nloops[p]; l++, li++) {
-            if (l == 0) {
-                fn[p] = nverts[li];
-                for (int j = 0; j < nverts[li]; j++) {
-                    keep[vi + j] = 1;
-                    fv[kept++] = verts[vi + j];
-                }
-            } else {
-                dropped++;
-            }
-            vi += nverts[li];
+    /* clipping costs about the square of a polygon's corners, and up to
+     * the cube: past this budget for the request, polygons stay n-gons */
+    long long budget = 50000000;
+    int nf = 0, nc = 0, cut = 0, rough = 0;
+    for (int p = 0, li = 0, vi = 0; p < np; p++) {
+        int v0 = vi, total = 0;
+        for (int l = 0; l < nloops[p]; l++)
+            total += nverts[li + l];
+        if (nverts[li] < 3) {
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "polygon %d's outer loop has %d vertices; at "
+                              "least 3 are needed", p, nverts[li]);
+            goto done;
         }
-    if (dropped) {
-        ryi_req_warn_once(q, "holes", "PointsGeneralPolygons: holes are not supported; only the "
-                          "outer loop of each polygon is kept");
-        for (int k = 0; k < pl.n; k++) {
-            ry_param *p = &pl.p[k];
-            if (p->decl.klass != RY_PC_FACEVARYING && p->decl.klass != RY_PC_FACEVERTEX)
-                continue;
-            int elem = ry_ptype_size(p->decl.type) * p->decl.arraylen;
-            if ((long long)p->count != (long long)nv * elem)
-                continue; /* finish_mesh reports the count */
-            int w = 0;
-            for (int c = 0; c < nv; c++) {
-                if (!keep[c] && p->s) { /* a dropped loop's strings, before a kept one lands there */
-                    for (int e = 0; e < elem; e++)
-                        free(p->s[c * elem + e]), p->s[c * elem + e] = NULL;
-                    continue;
-                }
-                if (keep[c]) {
-                    for (int e = 0; e < elem; e++) {
-                        if (p->f)
-                            p->f[w * elem + e] = p->f[c * elem + e];
-                        else if (p->i)
-                            p->i[w * elem + e] = p->i[c * elem + e];
-                        else { /* strings move; the dropped ones were freed above */
-                            char *s = p->s[c * elem + e];
-                            p->s[c * elem + e] = NULL;
-                            p->s[w * elem + e] = s;
-                        }
-                    }
-                    w++;
-                }
+        for (int c = 0; c < total && npts >= 0; c++)
+            memcpy(corner + 3 * c, P->f + 3 * (size_t)verts[v0 + c], 3 * sizeof *corner);
+        int ntri = -1, clean = 1;
+        if (npts >= 0 && (nloops[p] > 1 || !ry_poly_convex(corner, nverts[li]))) {
+            budget -= (long long)total * total;
+            if (budget < 0 || total > RY_POLYTRI_MAX) {
+                rough++; /* an n-gon of its outer loop, as if convex */
+            } else if ((ntri = ry_polytri(corner, nloops[p], nverts + li, tri, &clean)) < 0) {
+                rc = oom(q);
+                goto done;
             }
-            if (p->s)
-                for (int c = w * elem; c < p->count; c++)
-                    free(p->s[c]), p->s[c] = NULL;
-            p->count = w * elem;
+        }
+        if (ntri < 0) { /* the outer loop as it is */
+            fn[nf] = nverts[li];
+            pmap[nf++] = p;
+            for (int c = 0; c < nverts[li]; c++)
+                cmap[nc++] = v0 + c;
+        } else {
+            cut++;
+            rough += !clean;
+            for (int t = 0; t < ntri; t++) {
+                fn[nf] = 3;
+                pmap[nf++] = p;
+                for (int c = 0; c < 3; c++)
+                    cmap[nc++] = v0 + tri[3 * t + c];
+            }
+        }
+        li += nloops[p];
+        vi += total;
+    }
+    for (int c = 0; c < nc; c++)
+        fv[c] = verts[cmap[c]];
+    if (cut)
+        ryi_req_warn_once(q, "cut", "PointsGeneralPolygons: %d polygon%s with holes or concave %s "
+                          "cut into triangles, whose subfaces are its Ptex faces", cut,
+                          cut == 1 ? "" : "s", cut == 1 ? "is" : "are");
+    if (rough)
+        ryi_req_warn_once(q, "rough", "PointsGeneralPolygons: %d polygon%s could not be cut "
+                          "cleanly (self-intersecting, without area, or a hole outside %s); the "
+                          "rest of %s fanned", rough, rough == 1 ? "" : "s",
+                          rough == 1 ? "it" : "them", rough == 1 ? "it is" : "them are");
+    for (int k = 0; k < pl.n; k++) {
+        ry_param *p = &pl.p[k];
+        long long elem = (long long)ry_ptype_size(p->decl.type) * p->decl.arraylen;
+        int fvar = p->decl.klass == RY_PC_FACEVARYING || p->decl.klass == RY_PC_FACEVERTEX;
+        if (p->decl.klass == RY_PC_UNIFORM && p->count == (long long)np * elem)
+            rc = gather(p, pmap, nf, (int)elem);
+        else if (fvar && p->count == (long long)nv * elem)
+            rc = gather(p, cmap, nc, (int)elem);
+        /* other counts: finish_mesh reports them against the original sizes */
+        if (rc) {
+            rc = oom(q);
+            goto done;
         }
     }
     m.scheme = RY_SCHEME_BILINEAR;
     m.boundary = RY_BOUNDARY_EDGE_AND_CORNER;
-    rc = set_faces(q, &m, fn, np, fv, kept);
+    rc = set_faces(q, &m, fn, nf, fv, nc);
     fn = fv = NULL;
     if (rc || (rc = finish_mesh(q, &m, &pl)))
         goto done;
-    for (int k = 0; k < nv; k++)
-        if (verts[k] < 0 || verts[k] >= m.npoints) {
-            rc = ryi_req_fail(q, NULL, RY_EINVAL, "a hole loop names vertex %d, outside [0, %d)",
-                              verts[k], m.npoints);
-            goto done;
-        }
     if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
         rc = add_mesh(q, &m);
 done:
@@ -634,7 +703,10 @@ done:
     free(verts);
     free(fn);
     free(fv);
-    free(keep);
+    free(cmap);
+    free(pmap);
+    free(tri);
+    free(corner);
     ry_paramlist_free(&pl);
     ry_mesh_free(&m);
     return rc;

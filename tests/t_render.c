@@ -2884,3 +2884,35 @@ Test(render, object_instances_are_drawn_with_their_own_transform_and_colour)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* A general polygon with a hole covers the outer square less the hole: a
+ * 3 x 3 square with a 1 x 1 hole, on pixel boundaries (16 pixels a unit),
+ * covers 48^2 - 16^2 pixels exactly, whatever the samples and the pixel
+ * filter; the hole's centre is empty and the ring is solid.  Before, the
+ * hole was dropped and the square drawn whole. */
+Test(render, a_general_polygon_with_a_hole_leaves_it_empty)
+{
+    char *dir = tu_tmpdir("hole");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/h.exr\" \"openexr\" \"rgba\"\nFormat 64 64 1\nProjection \"orthographic\"\n"
+             "ScreenWindow -2 2 -2 2\nWorldBegin\nSurface \"constant\"\nTranslate 0 0 5\n"
+             "PointsGeneralPolygons [2] [4 4] [0 1 2 3  4 5 6 7] \"P\" [-1.5 -1.5 0  1.5 -1.5 0  "
+             "1.5 1.5 0  -1.5 1.5 0  -0.5 -0.5 0  0.5 -0.5 0  0.5 0.5 0  -0.5 0.5 0]\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "h.rib", rib), *out = cat(dir, "h.exr");
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    double sum = 0;
+    for (long i = 0; i < (long)im.w * im.h; i++)
+        sum += im.px[4 * i + 3];
+    cr_expect_float_eq(sum, 2048, 2048e-4, "alpha covers %g pixels", sum);
+    cr_expect_float_eq(at(&im, 32, 32, 3), 0, 1e-6, "the hole's centre");
+    cr_expect_float_eq(at(&im, 12, 32, 3), 1, 1e-5, "the ring");
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

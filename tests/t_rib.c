@@ -1246,21 +1246,46 @@ Test(rib_mesh, bad_meshes)
 /* A dropped hole's facevarying strings are freed, and the kept ones keep
  * their order: LeakSanitizer (make SAN=1 test) reports the first, the
  * values the second.  Polygon 0's hole is vertices 4-6 of 10. */
-Test(rib_mesh, holes_drop_their_facevarying_strings)
+/* A polygon with a hole is cut into triangles (polytri.c): its
+ * facevarying values go with their corners and its uniform ones with each
+ * of its triangles; a convex polygon without holes stays as it is. */
+Test(rib_mesh, general_polygons_with_holes_are_cut_and_keep_their_values)
 {
     run r = {0};
     read_text(&r, "WorldBegin\n"
-                  "PointsGeneralPolygons [2 1] [4 3 3] [0 1 2 3 0 1 2 4 1 2]\n"
-                  "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 2 2 0]\n"
-                  "  \"facevarying string tag\" [\"s0\" \"s1\" \"s2\" \"s3\" \"s4\" \"s5\" \"s6\" \"s7\" "
-                  "\"s8\" \"s9\"]\n"
+                  "PointsGeneralPolygons [2 1] [4 4 3] [0 1 2 3  4 5 6 7  1 8 2]\n"
+                  "  \"P\" [0 0 0  3 0 0  3 3 0  0 3 0  1 1 0  2 1 0  2 2 0  1 2 0  4 1 0]\n"
+                  "  \"facevarying float f\" [0 1 2 3 4 5 6 7 8 9 10]\n"
+                  "  \"facevarying string tag\" [\"s0\" \"s1\" \"s2\" \"s3\" \"s4\" \"s5\" \"s6\" "
+                  "\"s7\" \"s8\" \"s9\" \"s10\"]\n"
+                  "  \"uniform float g\" [100 200]\n"
                   "WorldEnd\n");
     assert_ok(&r);
-    const ry_param *t = must_find(&mesh(&r, 0)->prims, "tag");
-    cr_assert_eq(t->count, 7);
-    static const char *const want[7] = {"s0", "s1", "s2", "s3", "s7", "s8", "s9"};
-    for (int k = 0; k < 7; k++)
-        cr_expect_str_eq(t->s[k], want[k], "value %d", k);
+    static const int orig[11] = {0, 1, 2, 3, 4, 5, 6, 7, 1, 8, 2};
+    const ry_mesh *m = mesh(&r, 0);
+    /* 4 + 4 corners and one hole: 8 triangles; then the triangle */
+    cr_assert_eq(m->nfaces, 9);
+    cr_assert_eq(m->nindices, 27);
+    const ry_param *f = must_find(&m->prims, "f"), *t = must_find(&m->prims, "tag"),
+                   *g = must_find(&m->prims, "g");
+    cr_assert_eq(f->count, 27);
+    cr_assert_eq(t->count, 27);
+    cr_assert_eq(g->count, 9);
+    for (int k = 0; k < 27; k++) {
+        int c = (int)f->f[k];
+        cr_assert(c >= 0 && c < 11, "corner %d: value %g", k, f->f[k]);
+        cr_expect_eq(m->verts[k], orig[c], "corner %d names vertex %d, its value is corner %d's", k,
+                     m->verts[k], c);
+        char want[8];
+        snprintf(want, sizeof want, "s%d", c);
+        cr_expect_str_eq(t->s[k], want, "corner %d", k);
+        cr_expect_eq(k < 24, c < 8, "corner %d: a value of the other polygon", k);
+    }
+    for (int k = 0; k < 9; k++) {
+        cr_expect_eq(m->nverts[k], 3);
+        cr_expect_float_eq(g->f[k], k < 8 ? 100 : 200, 0, "face %d", k);
+    }
+    cr_expect(strstr(r.log, "1 polygon with holes or concave is cut into triangles"), "%s", r.log);
     run_free(&r);
 }
 
@@ -1270,8 +1295,8 @@ Test(rib_mesh, polygons)
     read_text(&r, "WorldBegin\n"
                   "PointsPolygons [3 4] [0 1 2 0 2 3 4] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 2 0]\n"
                   "  \"uniform float faceid\" [5 6] \"facevarying float[2] st\" [0 0 1 0 1 1 0 0 1 1 0 1 0 2]\n"
-                  "PointsGeneralPolygons [2 1] [4 3 3] [0 1 2 3 0 1 2 4 1 2]\n"
-                  "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 2 2 0] \"facevarying float f\" [0 1 2 3 4 5 6 7 8 9]\n"
+                  "PointsGeneralPolygons [1 1] [4 3] [0 1 2 3 4 1 2]\n"
+                  "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 2 2 0] \"facevarying float f\" [0 1 2 3 7 8 9]\n"
                   "Polygon \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 2 0]\n"
                   "WorldEnd\n");
     assert_ok(&r);
@@ -1282,7 +1307,7 @@ Test(rib_mesh, polygons)
     cr_expect_eq(pp->faceindex_base, 5); /* faceid 5 6: faces numbered from 5 */
     cr_expect_null(ry_paramlist_find(&pp->prims, "faceid"));
     const ry_mesh *gp = mesh(&r, 1);
-    /* Polygon 0 keeps its outer loop (4 vertices), loses the 3-vertex hole. */
+    /* convex polygons without holes stay as they are: a square, a triangle */
     cr_assert_eq(gp->nfaces, 2);
     cr_expect_eq(gp->nverts[0], 4);
     cr_expect_eq(gp->nverts[1], 3);
@@ -1291,8 +1316,8 @@ Test(rib_mesh, polygons)
     const ry_param *f = must_find(&gp->prims, "f");
     cr_assert_eq(f->count, 7);
     cr_expect_float_eq(f->f[3], 3.0f, 0);
-    cr_expect_float_eq(f->f[4], 7.0f, 0); /* values 4 5 6 were the hole's */
-    cr_expect(strstr(r.log, "holes are not supported"), "%s", r.log);
+    cr_expect_float_eq(f->f[4], 7.0f, 0);
+    cr_expect(!strstr(r.log, "cut into triangles"), "%s", r.log);
     const ry_mesh *pg = mesh(&r, 2);
     cr_expect_eq(pg->nfaces, 1);
     cr_expect_eq(pg->nverts[0], 5);
