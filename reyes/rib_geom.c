@@ -560,20 +560,19 @@ static int gather(ry_param *p, const int *map, int n, int elem)
  * (polytri.c): their Ptex faces are then the triangles' subfaces.  Convex
  * polygons without holes stay n-gons, as Ptex numbers them.  Uniform
  * values follow their polygon's triangles, facevarying ones their corners. */
-int ryi_geom_points_general_polygons(ryi_req *q)
+/* The polygons of PointsGeneralPolygons and GeneralPolygon: np polygons
+ * of nloops[p] loops each, nl loops of nverts[l] vertices, nv indices in
+ * verts, parameters pl (emptied).  The arrays stay the caller's. */
+static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nverts, int nl,
+                            const int *verts, int nv, ry_paramlist *pl_in)
 {
-    int *nloops = NULL, *nverts = NULL, *verts = NULL, np = 0, nl = 0, nv = 0;
     int *fn = NULL, *fv = NULL, *cmap = NULL, *pmap = NULL, *tri = NULL;
     float *corner = NULL;
-    ry_paramlist pl = {0};
+    ry_paramlist pl = *pl_in;
+    *pl_in = (ry_paramlist){0};
     ry_mesh m;
     memset(&m, 0, sizeof m);
-    int rc;
-    if ((rc = ryi_req_int_array(q, "loop counts", &nloops, &np)) ||
-        (rc = ryi_req_int_array(q, "vertex counts", &nverts, &nl)) ||
-        (rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)) ||
-        (rc = ryi_req_params(q, &pl)))
-        goto done;
+    int rc = RY_OK;
     long long sl = 0, sv = 0;
     for (int k = 0; k < np; k++) {
         if (nloops[k] < 1) {
@@ -698,9 +697,6 @@ int ryi_geom_points_general_polygons(ryi_req *q)
     if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
         rc = add_mesh(q, &m);
 done:
-    free(nloops);
-    free(nverts);
-    free(verts);
     free(fn);
     free(fv);
     free(cmap);
@@ -709,6 +705,56 @@ done:
     free(corner);
     ry_paramlist_free(&pl);
     ry_mesh_free(&m);
+    return rc;
+}
+
+int ryi_geom_points_general_polygons(ryi_req *q)
+{
+    int *nloops = NULL, *nverts = NULL, *verts = NULL, np = 0, nl = 0, nv = 0;
+    ry_paramlist pl = {0};
+    int rc;
+    if (!(rc = ryi_req_int_array(q, "loop counts", &nloops, &np)) &&
+        !(rc = ryi_req_int_array(q, "vertex counts", &nverts, &nl)) &&
+        !(rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)) &&
+        !(rc = ryi_req_params(q, &pl)))
+        rc = general_polygons(q, nloops, np, nverts, nl, verts, nv, &pl);
+    free(nloops);
+    free(nverts);
+    free(verts);
+    ry_paramlist_free(&pl);
+    return rc;
+}
+
+/* One polygon of loops (outer, then holes) over the points of "P" in
+ * order, which must be as many as the loops' vertices. */
+int ryi_geom_general_polygon(ryi_req *q)
+{
+    int *nverts = NULL, *verts = NULL, nl = 0;
+    ry_paramlist pl = {0};
+    int rc;
+    if ((rc = ryi_req_int_array(q, "vertex counts", &nverts, &nl)) || (rc = ryi_req_params(q, &pl)))
+        goto done;
+    long long nv = 0;
+    for (int k = 0; k < nl; k++)
+        nv += nverts[k] > 0 ? nverts[k] : 0;
+    const ry_param *P = ry_paramlist_find(&pl, "P");
+    if (P && P->count / 3 != nv) {
+        rc = ryi_req_fail(q, NULL, RY_EINVAL, "the loops have %lld vertices in all, but \"P\" "
+                          "holds %d points", nv, P->count / 3);
+        goto done;
+    }
+    if (nv > (1 << 28) || !(verts = malloc((size_t)(nv ? nv : 1) * sizeof *verts))) {
+        rc = oom(q);
+        goto done;
+    }
+    for (int k = 0; k < nv; k++)
+        verts[k] = k;
+    int one = nl;
+    rc = general_polygons(q, &one, 1, nverts, nl, verts, (int)nv, &pl);
+done:
+    free(nverts);
+    free(verts);
+    ry_paramlist_free(&pl);
     return rc;
 }
 

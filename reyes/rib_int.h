@@ -91,6 +91,7 @@ int ryi_parse_archive(ryi_parser *p, const ryi_loc *loc, const char *name, ry_er
 int ryi_geom_subdivision_mesh(ryi_req *q);
 int ryi_geom_points_polygons(ryi_req *q);
 int ryi_geom_points_general_polygons(ryi_req *q);
+int ryi_geom_general_polygon(ryi_req *q);
 int ryi_geom_polygon(ryi_req *q);
 int ryi_geom_sphere(ryi_req *q);
 /* An OBJ file read as a Catmull-Clark mesh with the current attributes. */

@@ -1170,7 +1170,7 @@ static const struct {
     {"FrameAspectRatio", r_frame_aspect},
     {"FrameBegin", r_frame_begin},
     {"FrameEnd", r_frame_end},
-    {"GeneralPolygon", r_ignored},
+    {"GeneralPolygon", ryi_geom_general_polygon},
     {"GeometricApproximation", r_ignored},
     {"Geometry", r_ignored},
     {"Hider", r_hider},

@@ -1289,6 +1289,29 @@ Test(rib_mesh, general_polygons_with_holes_are_cut_and_keep_their_values)
     run_free(&r);
 }
 
+/* GeneralPolygon is one such polygon over the points of "P" in order. */
+Test(rib_mesh, general_polygon)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nGeneralPolygon [4 3] \"P\" [0 0 0  4 0 0  4 4 0  0 4 0  1 1 0  2 1 0  1 2 0]\n"
+                  "  \"uniform color Cs\" [1 0 0]\n"
+                  "GeneralPolygon [3] \"P\" [0 0 0  1 0 0  0 1 0]\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_mesh *m = mesh(&r, 0);
+    cr_expect_eq(m->npoints, 7);
+    cr_expect_eq(m->nfaces, 7); /* 7 corners, one hole: 7 triangles */
+    cr_expect_eq(must_find(&m->prims, "Cs")->count, 21);
+    const ry_mesh *t = mesh(&r, 1);
+    cr_expect_eq(t->nfaces, 1);
+    cr_expect_eq(t->nverts[0], 3);
+    run_free(&r);
+    read_text(&r, "WorldBegin\nGeneralPolygon [4] \"P\" [0 0 0  1 0 0  1 1 0]\nWorldEnd\n");
+    cr_expect_eq(r.rc, RY_EINVAL);
+    cr_expect(strstr(r.err.msg, "the loops have 4 vertices in all, but \"P\" holds 3 points"), "%s",
+              r.err.msg);
+    run_free(&r);
+}
+
 Test(rib_mesh, polygons)
 {
     run r = {0};
