@@ -340,6 +340,10 @@ int ry_dice(const ry_robj *o, const ry_prim *p, const ry_camera *cam, int nu, in
     vars |= RY_VAR_P | RY_VAR_CI | RY_VAR_OI;
     if (vars & (RY_VAR_N | RY_VAR_NG))
         vars |= RY_VAR_DPDU | RY_VAR_DPDV | RY_VAR_N | RY_VAR_NG;
+    /* the two come from one evaluation and are transformed together: a
+     * "dPdu" display alone used to leave dPdv NULL, and crash */
+    if (vars & (RY_VAR_DPDU | RY_VAR_DPDV))
+        vars |= RY_VAR_DPDU | RY_VAR_DPDV;
     int rc = ry_grid_alloc(g, nu, nv, vars | RY_VAR_UV);
     if (rc)
         return rc;

@@ -2916,3 +2916,37 @@ Test(render, a_general_polygon_with_a_hole_leaves_it_empty)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* Every variable a Display can show renders on its own, whatever the
+ * shader reads: a "dPdu" display with the constant shader (which reads
+ * neither derivative) used to crash, the dicer making dPdu without dPdv.
+ * A sphere's derivatives are not zero where it is seen. */
+Test(render, every_display_variable_renders_alone)
+{
+    static const char *vars[] = {"N", "Ng", "P", "u", "v", "s", "t", "faceid", "Cs", "Os", "dPdu", "dPdv"};
+    char *dir = tu_tmpdir("aovalone");
+    for (size_t k = 0; k < sizeof vars / sizeof *vars; k++) {
+        char rib[1024];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/v.exr\" \"openexr\" \"%s\"\nFormat 16 16 1\nWorldBegin\nTranslate 0 0 5\n"
+                 "Surface \"constant\"\nSphere 1 -1 1 360\nWorldEnd\n",
+                 dir, vars[k]);
+        char *path = put(dir, "v.rib", rib), *out = cat(dir, "v.exr"), *err = NULL;
+        int rc = reyes(&err, "-q %s", path);
+        cr_assert_eq(rc, 0, "%s: exit %d: %s", vars[k], rc, err);
+        if (!strncmp(vars[k], "dPd", 3)) {
+            img im;
+            img_load(&im, out);
+            double len = 0;
+            for (int c = 0; c < im.nch; c++)
+                len += (double)at(&im, 8, 8, c) * at(&im, 8, 8, c);
+            cr_expect_gt(len, 1e-6, "%s is zero at the sphere's centre", vars[k]);
+            free(im.px);
+        }
+        free(err);
+        free(out);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
