@@ -149,8 +149,15 @@ static int join_hole(bridge_ctx *b, int h, int reversed)
             !in_cone(p[cwp], pm, p[cwn], pv))
             continue;
         int blocked = 0;
-        for (int e = 0; e < b->m && !blocked; e++)
-            blocked = crosses(pm, pv, p[b->poly[e]], p[b->poly[(e + 1) % b->m]]);
+        for (int e = 0; e < b->m && !blocked; e++) {
+            v2 e0 = p[b->poly[e]], e1 = p[b->poly[(e + 1) % b->m]];
+            /* a hole whose corner M lies on the outline: that edge touches
+             * every bridge from M, and blocks none (in_cone keeps the
+             * bridge off the edge itself) */
+            if (cross(e0, e1, pm) == 0 && on_segment(e0, e1, pm))
+                continue;
+            blocked = crosses(pm, pv, e0, e1);
+        }
         for (int l = 1; l < b->nloops && !blocked; l++) {
             if (b->joined[l] || b->n[l] < 3)
                 continue;
@@ -216,10 +223,30 @@ int ry_polytri(const float *pts, int nloops, const int *n, int *tri, int *clean)
         free(p), free(poly), free(off), free(joined);
         return -1;
     }
-    for (int i = 0; i < total; i++)
-        p[i] = (v2){pts[3 * i + ax], pts[3 * i + ay]};
-    for (int l = 0, o = 0; l < nloops; o += n[l], l++)
-        off[l] = o;
+    /* each loop without corners repeated at one place (exports write
+     * them): a zero-length edge has no direction for the tests below.
+     * orig[] takes a kept corner back to the caller's numbering. */
+    int *orig = malloc((size_t)total * sizeof *orig), *nk = malloc((size_t)nloops * sizeof *nk);
+    if (!orig || !nk) {
+        free(p), free(poly), free(off), free(joined), free(orig), free(nk);
+        return -1;
+    }
+    int kept = 0;
+    for (int l = 0, o = 0; l < nloops; o += n[l], l++) {
+        off[l] = kept;
+        for (int i = 0; i < n[l]; i++) {
+            v2 x = {pts[3 * (o + i) + ax], pts[3 * (o + i) + ay]};
+            if (kept > off[l] && same(x, p[kept - 1]))
+                continue;
+            p[kept] = x;
+            orig[kept++] = o + i;
+        }
+        while (kept - off[l] > 1 && same(p[kept - 1], p[off[l]]))
+            kept--;
+        nk[l] = kept - off[l];
+    }
+    n = nk;
+    total = kept;
     bridge_ctx b = {p, poly, n[0], off, n, joined, nloops};
     for (int k = 0; k < n[0]; k++)
         poly[k] = k;
@@ -268,7 +295,13 @@ int ry_polytri(const float *pts, int nloops, const int *n, int *tri, int *clean)
                 found = i;
         }
         if (found < 0) {
-            *clean = 0; /* self-intersecting or degenerate: the rest is fanned */
+            /* what is left has no area (corners in a line), and fanning it
+             * adds nothing; or it crosses itself, and the fan is a guess */
+            double rest = 0;
+            for (int i = 0; i < m; i++)
+                rest += p[poly[i]].x * p[poly[(i + 1) % m]].y - p[poly[(i + 1) % m]].x * p[poly[i]].y;
+            if (fabs(rest) > 1e-9 * fabs(area2(p, n[0])))
+                *clean = 0;
             break;
         }
         tri[3 * t] = poly[(found + m - 1) % m];
@@ -280,6 +313,8 @@ int ry_polytri(const float *pts, int nloops, const int *n, int *tri, int *clean)
         from = found > 0 ? found - 1 : 0;
     }
     t += fan(poly, m, tri + 3 * t);
-    free(p), free(poly), free(off), free(joined);
+    for (int k = 0; k < 3 * t; k++)
+        tri[k] = orig[tri[k]];
+    free(p), free(poly), free(off), free(joined), free(orig), free(nk);
     return t;
 }

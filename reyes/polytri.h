@@ -9,7 +9,7 @@
 
 /* Loops beyond this many corners in all are fanned, not clipped: clipping
  * costs up to the cube of the count. */
-#define RY_POLYTRI_MAX 1024
+#define RY_POLYTRI_MAX 8192
 
 /* The corners of nloops loops (outer first, then holes; n[l] corners each)
  * are corner 0, 1, ... of all of them in order, at pts[3 * i].  Writes

@@ -141,6 +141,33 @@ static void map_faceindex(ryi_req *q, ry_mesh *m)
     }
 }
 
+/* Every primitive variable of pl holds as many values as its class asks
+ * for on a mesh of these sizes; else an error naming it. */
+static int check_counts(ryi_req *q, const ry_paramlist *pl, int nfaces, int npoints, int nindices)
+{
+    for (int k = 0; k < pl->n; k++) {
+        const ry_param *p = &pl->p[k];
+        long long per = 1;
+        switch (p->decl.klass) {
+        case RY_PC_CONSTANT: per = 1; break;
+        case RY_PC_UNIFORM: per = nfaces; break;
+        case RY_PC_VARYING:
+        case RY_PC_VERTEX: per = npoints; break;
+        default: per = nindices;
+        }
+        long long elem = (long long)ry_ptype_size(p->decl.type) * p->decl.arraylen;
+        char arr[16] = "";
+        if (p->decl.arraylen > 1)
+            snprintf(arr, sizeof arr, "[%d]", p->decl.arraylen);
+        if ((long long)p->count != per * elem)
+            return ryi_req_fail(q, NULL, RY_EINVAL,
+                                "\"%s\" (%s %s%s) needs %lld x %lld = %lld values, got %d", p->name,
+                                class_name(p->decl.klass), ry_ptype_name(p->decl.type), arr, per,
+                                elem, per * elem, p->count);
+    }
+    return RY_OK;
+}
+
 /* Checks faces, indices and the value counts of every primitive variable,
  * and moves P and the primitive variables into m (pl is emptied). */
 static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
@@ -156,23 +183,8 @@ static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
                                     "face %d names vertex %d, outside [0, %d) (the points in \"P\")",
                                     f, v, m->npoints);
         }
-    for (int k = 0; k < pl->n; k++) {
-        const ry_param *p = &pl->p[k];
-        long long per = 1;
-        switch (p->decl.klass) {
-        case RY_PC_CONSTANT: per = 1; break;
-        case RY_PC_UNIFORM: per = m->nfaces; break;
-        case RY_PC_VARYING:
-        case RY_PC_VERTEX: per = m->npoints; break;
-        default: per = m->nindices;
-        }
-        long long elem = (long long)ry_ptype_size(p->decl.type) * p->decl.arraylen;
-        if ((long long)p->count != per * elem)
-            return ryi_req_fail(q, NULL, RY_EINVAL,
-                                "\"%s\" (%s %s%s) needs %lld x %lld = %lld values, got %d", p->name,
-                                class_name(p->decl.klass), ry_ptype_name(p->decl.type),
-                                p->decl.arraylen > 1 ? "[]" : "", per, elem, per * elem, p->count);
-    }
+    if ((rc = check_counts(q, pl, m->nfaces, m->npoints, m->nindices)) != 0)
+        return rc;
     /* Shaders see "Cs", "Os", "s", "t", "st" and, on polygons, "N"
      * (primvar.c), and nothing else of a mesh's primitive variables: say
      * so, once a name, rather than drop a Maya export's data unseen.  The
@@ -487,30 +499,33 @@ done:
     return rc;
 }
 
+static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nverts, int nl,
+                            const int *verts, int nv, ry_paramlist *pl_in);
+
+/* Polygons are general polygons of one loop each: convex ones stay
+ * n-gons, concave ones (which exports do write, though RIB says they must
+ * be convex) are cut into triangles rather than folded. */
 int ryi_geom_points_polygons(ryi_req *q)
 {
-    int *nverts = NULL, *verts = NULL, nf = 0, nv = 0;
+    int *nverts = NULL, *verts = NULL, *ones = NULL, nf = 0, nv = 0;
     ry_paramlist pl = {0};
-    ry_mesh m;
-    memset(&m, 0, sizeof m);
     int rc;
-    if ((rc = ryi_req_int_array(q, "vertex counts", &nverts, &nf)) ||
-        (rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)) ||
-        (rc = ryi_req_params(q, &pl)))
-        goto done;
-    m.scheme = RY_SCHEME_BILINEAR;
-    m.boundary = RY_BOUNDARY_EDGE_AND_CORNER;
-    rc = set_faces(q, &m, nverts, nf, verts, nv);
-    nverts = verts = NULL;
-    if (rc || (rc = finish_mesh(q, &m, &pl)))
-        goto done;
-    if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
-        rc = add_mesh(q, &m);
-done:
+    if (!(rc = ryi_req_int_array(q, "vertex counts", &nverts, &nf)) &&
+        !(rc = ryi_req_int_array(q, "vertex indices", &verts, &nv)) &&
+        !(rc = ryi_req_params(q, &pl))) {
+        if (nf == 0)
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "the mesh has no faces");
+        else if (!(ones = malloc((size_t)nf * sizeof *ones)))
+            rc = oom(q);
+        for (int k = 0; !rc && k < nf; k++)
+            ones[k] = 1;
+        if (!rc)
+            rc = general_polygons(q, ones, nf, nverts, nf, verts, nv, &pl);
+    }
+    free(ones);
     free(nverts);
     free(verts);
     ry_paramlist_free(&pl);
-    ry_mesh_free(&m);
     return rc;
 }
 
@@ -602,12 +617,21 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
     /* the positions decide the cut; without usable ones finish_mesh says why */
     const ry_param *P = ry_paramlist_find(&pl, "P");
     int npts = P && P->f && P->decl.type == RY_PT_POINT && P->decl.arraylen == 1 ? P->count / 3 : -1;
-    for (int k = 0; k < nv && npts >= 0; k++)
-        if (verts[k] < 0 || verts[k] >= npts) {
-            rc = ryi_req_fail(q, NULL, RY_EINVAL, "vertex index %d (entry %d) is outside [0, %d) "
-                              "(the points in \"P\")", verts[k], k, npts);
-            goto done;
-        }
+    for (int p = 0, li = 0, vi = 0; p < np && npts >= 0; li += nloops[p], p++)
+        for (int l = 0; l < nloops[p]; vi += nverts[li + l], l++)
+            for (int c = 0; c < nverts[li + l]; c++) {
+                int v = verts[vi + c];
+                if (v < 0 || v >= npts) {
+                    rc = ryi_req_fail(q, NULL, RY_EINVAL, "%s %d%s names vertex %d, outside [0, %d) "
+                                      "(the points in \"P\")", nl == np ? "face" : "polygon", p,
+                                      l ? " (a hole)" : "", v, npts);
+                    goto done;
+                }
+            }
+    /* the values are counted against the polygons as given, before any is
+     * cut into triangles */
+    if (npts >= 0 && (rc = check_counts(q, &pl, np, npts, nv)) != 0)
+        goto done;
     /* at most 3 (corners + 2 holes) corners a polygon: enough for its triangles */
     size_t cap = (size_t)nv + 2 * (size_t)nl + 1;
     fn = malloc(cap * sizeof *fn);
@@ -622,15 +646,16 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
     }
     /* clipping costs about the square of a polygon's corners, and up to
      * the cube: past this budget for the request, polygons stay n-gons */
-    long long budget = 50000000;
-    int nf = 0, nc = 0, cut = 0, rough = 0;
+    long long budget = 200000000;
+    int nf = 0, nc = 0, cut = 0, rough = 0, big = 0;
     for (int p = 0, li = 0, vi = 0; p < np; p++) {
         int v0 = vi, total = 0;
         for (int l = 0; l < nloops[p]; l++)
             total += nverts[li + l];
         if (nverts[li] < 3) {
-            rc = ryi_req_fail(q, NULL, RY_EINVAL, "polygon %d's outer loop has %d vertices; at "
-                              "least 3 are needed", p, nverts[li]);
+            rc = ryi_req_fail(q, NULL, RY_EINVAL, "%s %d%s has %d vertices; at least 3 are needed",
+                              nl == np ? "face" : "polygon", p, nl == np ? "" : "'s outer loop",
+                              nverts[li]);
             goto done;
         }
         for (int c = 0; c < total && npts >= 0; c++)
@@ -639,7 +664,7 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
         if (npts >= 0 && (nloops[p] > 1 || !ry_poly_convex(corner, nverts[li]))) {
             budget -= (long long)total * total;
             if (budget < 0 || total > RY_POLYTRI_MAX) {
-                rough++; /* an n-gon of its outer loop, as if convex */
+                big++; /* an n-gon of its outer loop, as if convex */
             } else if ((ntri = ry_polytri(corner, nloops[p], nverts + li, tri, &clean)) < 0) {
                 rc = oom(q);
                 goto done;
@@ -665,15 +690,21 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
     }
     for (int c = 0; c < nc; c++)
         fv[c] = verts[cmap[c]];
+    /* said once a read: an export has the same kind of polygon throughout */
     if (cut)
-        ryi_req_warn_once(q, "cut", "PointsGeneralPolygons: %d polygon%s with holes or concave %s "
-                          "cut into triangles, whose subfaces are its Ptex faces", cut,
-                          cut == 1 ? "" : "s", cut == 1 ? "is" : "are");
+        ryi_req_warn_once(q, "cut", "%s: %d polygon%s with holes or concave %s cut into "
+                          "triangles, whose subfaces are %s Ptex faces", q->name, cut,
+                          cut == 1 ? "" : "s", cut == 1 ? "is" : "are", cut == 1 ? "its" : "their");
     if (rough)
-        ryi_req_warn_once(q, "rough", "PointsGeneralPolygons: %d polygon%s could not be cut "
-                          "cleanly (self-intersecting, without area, or a hole outside %s); the "
-                          "rest of %s fanned", rough, rough == 1 ? "" : "s",
-                          rough == 1 ? "it" : "them", rough == 1 ? "it is" : "them are");
+        ryi_req_warn_once(q, "rough", "%s: %d polygon%s could not be cut cleanly "
+                          "(self-intersecting, or a hole crossing %s outline or outside it); the "
+                          "rest of %s fanned", q->name, rough, rough == 1 ? "" : "s",
+                          rough == 1 ? "its" : "their", rough == 1 ? "it is" : "them are");
+    if (big)
+        ryi_req_warn_once(q, "big", "%s: %d polygon%s of more than %d corners, or past the "
+                          "request's budget for cutting, %s drawn as %s outer loop alone, without "
+                          "holes", q->name, big, big == 1 ? "" : "s", RY_POLYTRI_MAX,
+                          big == 1 ? "is" : "are", big == 1 ? "its" : "their");
     for (int k = 0; k < pl.n; k++) {
         ry_param *p = &pl.p[k];
         long long elem = (long long)ry_ptype_size(p->decl.type) * p->decl.arraylen;
@@ -761,8 +792,7 @@ done:
 int ryi_geom_polygon(ryi_req *q)
 {
     ry_paramlist pl = {0};
-    ry_mesh m;
-    memset(&m, 0, sizeof m);
+    int *verts = NULL;
     int rc = ryi_req_params(q, &pl);
     if (rc)
         goto done;
@@ -771,26 +801,17 @@ int ryi_geom_polygon(ryi_req *q)
         rc = ryi_req_fail(q, NULL, RY_EPARSE, "expected a \"P\" parameter with the vertex positions");
         goto done;
     }
-    int n = P->count / 3;
-    int *nverts = malloc(sizeof *nverts), *verts = malloc((size_t)(n ? n : 1) * sizeof *verts);
-    if (!nverts || !verts) {
-        free(nverts);
-        free(verts);
+    int n = P->count / 3, one = 1;
+    if (!(verts = malloc((size_t)(n ? n : 1) * sizeof *verts))) {
         rc = oom(q);
         goto done;
     }
-    nverts[0] = n;
     for (int k = 0; k < n; k++)
         verts[k] = k;
-    m.scheme = RY_SCHEME_BILINEAR;
-    m.boundary = RY_BOUNDARY_EDGE_AND_CORNER;
-    if ((rc = set_faces(q, &m, nverts, 1, verts, n)) || (rc = finish_mesh(q, &m, &pl)))
-        goto done;
-    if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
-        rc = add_mesh(q, &m);
+    rc = general_polygons(q, &one, 1, &n, 1, verts, n, &pl);
 done:
+    free(verts);
     ry_paramlist_free(&pl);
-    ry_mesh_free(&m);
     return rc;
 }
 

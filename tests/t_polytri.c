@@ -183,3 +183,53 @@ Test(polytri, convexity)
     cr_expect(ry_poly_convex(&st[0][0], 5));
     cr_expect(!ry_poly_convex(&star[0][0], 5));
 }
+
+/* What exports write and a user meets: corners repeated at one place, a
+ * straight run of corners, and a hole with an edge on the outline.  The
+ * triangles still cover the polygon exactly (the count rule does not hold
+ * once repeated corners are dropped, so it is not checked here). */
+static void check_area(const double (*const *loops)[2], const int *n, int nloops, double want)
+{
+    int total = 0;
+    for (int l = 0; l < nloops; l++)
+        total += n[l];
+    float pts[3 * 64];
+    cr_assert_leq(total, 64);
+    for (int l = 0, c = 0; l < nloops; l++)
+        for (int i = 0; i < n[l]; i++, c++)
+            pts[3 * c] = (float)loops[l][i][0], pts[3 * c + 1] = (float)loops[l][i][1], pts[3 * c + 2] = 0;
+    int tri[3 * 80], clean = -1;
+    int nt = ry_polytri(pts, nloops, n, tri, &clean);
+    cr_assert(clean == 1 && nt > 0, "clean %d, %d triangles", clean, nt);
+    double sum = 0;
+    for (int t = 0; t < nt; t++) {
+        const float *a = pts + 3 * tri[3 * t], *b = pts + 3 * tri[3 * t + 1], *c = pts + 3 * tri[3 * t + 2];
+        double ar = 0.5 * (((double)b[0] - a[0]) * ((double)c[1] - a[1]) - ((double)b[1] - a[1]) * ((double)c[0] - a[0]));
+        cr_assert_geq(ar, -1e-9, "triangle %d turns the other way", t);
+        sum += ar;
+    }
+    cr_assert_float_eq(sum, want, 1e-6, "triangles cover %g, the polygon %g", sum, want);
+}
+
+Test(polytri, repeated_corners_straight_runs_and_holes_on_the_outline)
+{
+    static const double sq[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+    static const double rep[6][2] = {{-1, -1}, {1, -1}, {1, -1}, {1, 1}, {-1, 1}, {-1, -1}};
+    static const double line[6][2] = {{-1, -1}, {0, -1}, {1, -1}, {1, 0}, {1, 1}, {-1, 1}};
+    static const double hrep[4][2] = {{-.5, -.5}, {.5, .5}, {.5, .5}, {-.5, .5}};  /* area 0.5 */
+    static const double honedge[3][2] = {{0, -.5}, {.5, -1}, {-.5, -1}};           /* area 0.25 */
+    static const double hcorner[3][2] = {{-1, -1}, {0, 0}, {0, -1}};               /* area 0.5 */
+    const double (*l1[1])[2] = {rep};
+    int n1[1] = {6};
+    check_area(l1, n1, 1, 4);
+    l1[0] = line;
+    check_area(l1, n1, 1, 4);
+    const double (*l2[2])[2] = {sq, hrep};
+    int n2[2] = {4, 4};
+    check_area(l2, n2, 2, 3.5);
+    l2[1] = honedge;
+    n2[1] = 3;
+    check_area(l2, n2, 2, 3.75);
+    l2[1] = hcorner;
+    check_area(l2, n2, 2, 3.5);
+}

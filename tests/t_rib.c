@@ -1316,11 +1316,11 @@ Test(rib_mesh, polygons)
 {
     run r = {0};
     read_text(&r, "WorldBegin\n"
-                  "PointsPolygons [3 4] [0 1 2 0 2 3 4] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 2 0]\n"
+                  "PointsPolygons [3 4] [0 1 2 0 2 3 4] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 -1 0.5 0]\n"
                   "  \"uniform float faceid\" [5 6] \"facevarying float[2] st\" [0 0 1 0 1 1 0 0 1 1 0 1 0 2]\n"
                   "PointsGeneralPolygons [1 1] [4 3] [0 1 2 3 4 1 2]\n"
                   "  \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 2 2 0] \"facevarying float f\" [0 1 2 3 7 8 9]\n"
-                  "Polygon \"P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 2 0]\n"
+                  "Polygon \"P\" [0 0 0 1 0 0 1 1 0 0.5 1.5 0 0 1 0]\n"
                   "WorldEnd\n");
     assert_ok(&r);
     const ry_mesh *pp = mesh(&r, 0);
@@ -1344,6 +1344,19 @@ Test(rib_mesh, polygons)
     const ry_mesh *pg = mesh(&r, 2);
     cr_expect_eq(pg->nfaces, 1);
     cr_expect_eq(pg->nverts[0], 5);
+    run_free(&r);
+    /* a concave face (an L) is cut into its 4 triangles, with a warning;
+     * the convex one beside it stays */
+    read_text(&r, "WorldBegin\nPointsPolygons [6 3] [0 1 2 3 4 5 1 6 2] \"P\" [0 0 0 2 0 0 2 1 0 1 1 0 "
+                  "1 2 0 0 2 0 3 0 0]\n  \"uniform float g\" [1 2]\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_mesh *L = mesh(&r, 0);
+    cr_expect_eq(L->nfaces, 5);
+    const ry_param *g = must_find(&L->prims, "g");
+    cr_assert_eq(g->count, 5);
+    cr_expect(g->f[0] == 1 && g->f[3] == 1 && g->f[4] == 2, "uniform values follow the faces");
+    cr_expect(strstr(r.log, "t.rib:2: warning: PointsPolygons: 1 polygon with holes or concave is "
+                            "cut into triangles"), "%s", r.log);
     run_free(&r);
 }
 
