@@ -462,6 +462,14 @@ static int r_quantize(ryi_req *q)
     if (!o)
         return RY_OK;
     ry_quantize qz = {v[0], v[1], v[2], v[3]};
+    /* one 0 asks for floats; otherwise a negative one or an empty range
+     * would write every pixel as the same value */
+    if (v[0] < 0 || (v[0] != 0 && (v[1] > v[2] || v[2] < 0)) || !(v[3] >= 0)) {
+        ryi_req_warn_once(q, "quantize", "Quantize \"%s\" %g %g %g %g is not a usable "
+                          "quantization (one >= 0, min <= max, max >= 0, dither >= 0); ignored",
+                          type, v[0], v[1], v[2], v[3]);
+        return RY_OK;
+    }
     if (strcmp(type, "rgba") == 0)
         o->quant_color = qz;
     else if (strcmp(type, "z") == 0)
@@ -774,9 +782,12 @@ static int r_attribute(ryi_req *q)
             if (strcmp(p->s[0], "object") != 0 &&
                 !(a->displacement_bound_space = strdup(p->s[0])))
                 rc = oom(q);
-        } else if (strcmp(cat, "visibility") == 0 && strcmp(p->name, "camera") == 0 &&
-                   (p->i || p->f) && p->count == 1) {
-            a->camera_hidden = p->i ? p->i[0] == 0 : p->f[0] == 0;
+        } else if (strcmp(cat, "visibility") == 0 && strcmp(p->name, "camera") == 0) {
+            if ((p->i || p->f) && p->count == 1)
+                a->camera_hidden = p->i ? p->i[0] == 0 : p->f[0] == 0;
+            else
+                ryi_req_warn_once(q, "visibility:camera", "Attribute \"visibility\" \"camera\" "
+                                  "wants one integer, 0 or 1; ignored");
         } else if (strcmp(cat, "identifier") == 0 && strcmp(p->name, "name") == 0 && p->s) {
             free(a->name);
             if (!(a->name = strdup(p->s[0])))

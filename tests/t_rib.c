@@ -1753,6 +1753,28 @@ Test(rib_req, eyesplits_are_capped)
     run_free(&r);
 }
 
+/* Values that cannot mean what they say are warnings at their line and
+ * leave the state as it was: a Quantize with a negative one or an empty
+ * range (every pixel would come out the same), a camera visibility that
+ * is not one number. */
+Test(rib_req, unusable_quantize_and_visibility_are_said_and_ignored)
+{
+    run r = {0};
+    read_text(&r, "Quantize \"rgba\" 255 0 255 0\nQuantize \"rgba\" -1 0 255 0\n"
+                  "Quantize \"rgba\" 255 255 0 0\nWorldBegin\n"
+                  "Attribute \"visibility\" \"int camera\" [0 1]\nSphere 1 -1 1 360\nWorldEnd\n");
+    assert_ok(&r);
+    const ry_options *o = &r.s[0]->opt;
+    cr_expect(o->quant_color.one == 255 && o->quant_color.min == 0 && o->quant_color.max == 255 &&
+                  o->quant_color.dither == 0, "the first, usable Quantize is kept");
+    cr_expect(strstr(r.log, "t.rib:2: warning: Quantize \"rgba\" -1 0 255 0 is not a usable"), "%s",
+              r.log);
+    cr_expect_eq(obj(&r, 0, 0)->attrs.camera_hidden, 0);
+    cr_expect(strstr(r.log, "t.rib:5: warning: Attribute \"visibility\" \"camera\" wants one "
+                            "integer"), "%s", r.log);
+    run_free(&r);
+}
+
 /* Camera values a renderer cannot honour: a resolution beyond --res's
  * limits is an error at its place; samples outside 1-64, a non-positive
  * pixel aspect and an unknown pixel filter are replaced, each with one
