@@ -47,6 +47,37 @@ static void parse_aov(const char *mode, char name[32], int *nfloats)
         *nfloats = 1;
 }
 
+/* A Display mode is a comma-separated list of parts ("rgba", "Ci,a,z",
+ * "rgba,N,P", "color diffuse"): the next one into buf, *p moved past it;
+ * 0 at the end. */
+static int next_part(const char **p, char *buf, size_t n)
+{
+    const char *s = *p;
+    while (*s == ',' || *s == ' ')
+        s++;
+    if (!*s)
+        return 0;
+    const char *e = strchr(s, ',');
+    if (!e)
+        e = s + strlen(s);
+    size_t len = (size_t)(e - s);
+    while (len && s[len - 1] == ' ')
+        len--;
+    if (len >= n)
+        len = n - 1;
+    memcpy(buf, s, len);
+    buf[len] = 0;
+    *p = e;
+    return 1;
+}
+
+/* The beauty channels a part names, as rgbaz letters ("Ci" is RenderMan's
+ * name for the colour), or NULL for a variable. */
+static const char *beauty_letters(const char *part)
+{
+    return !strcmp(part, "Ci") ? "rgb" : is_rgbaz(part) ? part : NULL;
+}
+
 static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
 {
     char name[32];
@@ -97,10 +128,14 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
     fb->yres = cam->yres;
     for (int d = 0; d < opt->ndisplays; d++) {
         const char *mode = opt->displays[d].mode ? opt->displays[d].mode : "rgba";
-        if (!is_rgbaz(mode))
-            add_slot(fb, mode, log);
-        else
-            fb->has_z |= strchr(mode, 'z') != NULL;
+        char part[64];
+        for (const char *p = mode; next_part(&p, part, sizeof part);) {
+            const char *letters = beauty_letters(part);
+            if (!letters)
+                add_slot(fb, part, log);
+            else
+                fb->has_z |= strchr(letters, 'z') != NULL;
+        }
     }
     fb->bw = bw > 0 ? bw : 16;
     fb->bh = bh > 0 ? bh : 16;
@@ -228,11 +263,12 @@ typedef struct chan {
     int index;    /* rgba index or aov float index */
 } chan;
 
-static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int max)
+static int part_channels(const ry_framebuf *fb, const char *mode, chan *ch, int max)
 {
     int n = 0;
-    if (is_rgbaz(mode)) {
-        for (const char *p = mode; *p && n < max; p++) {
+    const char *letters = beauty_letters(mode);
+    if (letters) {
+        for (const char *p = letters; *p && n < max; p++) {
             chan *c = &ch[n++];
             c->name[0] = (char)toupper((unsigned char)*p);
             c->name[1] = 0;
@@ -261,6 +297,16 @@ static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int ma
             h->index = s->offset + c;
         }
     }
+    return n;
+}
+
+/* The channels of a whole mode, part after part. */
+static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int max)
+{
+    int n = 0;
+    char part[64];
+    for (const char *p = mode; next_part(&p, part, sizeof part);)
+        n += part_channels(fb, part, ch + n, max - n);
     return n;
 }
 

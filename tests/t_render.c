@@ -2950,3 +2950,44 @@ Test(render, every_display_variable_renders_alone)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* A Display mode may list several parts, RenderMan's way: "Ci,a,N" is the
+ * colour (Ci), alpha and the normal in one file, each channel exactly what
+ * the "rgba" and "N" displays of the same frame hold. */
+Test(render, a_display_mode_lists_several_parts)
+{
+    char *dir = tu_tmpdir("modes");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/a.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/l.exr\" \"openexr\" \"Ci,a,N\"\n"
+             "Display \"+%s/n.exr\" \"openexr\" \"N\"\nFormat 24 24 1\nWorldBegin\nTranslate 0 0 5\n"
+             "Surface \"plastic\"\nLightSource \"distantlight\" 1\nSphere 1 -1 1 360\nWorldEnd\n",
+             dir, dir, dir);
+    char *path = put(dir, "m.rib", rib);
+    RENDER("-q %s", path);
+    img a, l, n;
+    char *pa = cat(dir, "a.exr"), *pl = cat(dir, "l.exr"), *pn = cat(dir, "n.exr");
+    img_load(&a, pa);
+    img_load(&l, pl);
+    img_load(&n, pn);
+    cr_assert(a.nch == 4 && l.nch == 7 && n.nch == 3, "channels %d %d %d", a.nch, l.nch, n.nch);
+    double lit = 0;
+    for (int y = 0; y < 24; y++)
+        for (int x = 0; x < 24; x++) {
+            for (int c = 0; c < 4; c++)
+                cr_assert_eq(at(&l, x, y, c), at(&a, x, y, c), "%d %d: channel %d", x, y, c);
+            for (int c = 0; c < 3; c++)
+                cr_assert_eq(at(&l, x, y, 4 + c), at(&n, x, y, c), "%d %d: N[%d]", x, y, c);
+            lit += at(&a, x, y, 0);
+        }
+    cr_expect_gt(lit, 1, "the sphere is lit");
+    free(a.px);
+    free(l.px);
+    free(n.px);
+    free(pa);
+    free(pl);
+    free(pn);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
