@@ -171,8 +171,8 @@ int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
 {
     o->obj = obj;
     memset(&o->pv, 0, sizeof o->pv);
-    if (obj->kind == RY_GEOM_SPHERE) {
-        o->ops = &ry_geom_sphere;
+    if (obj->kind == RY_GEOM_SPHERE || obj->kind == RY_GEOM_QUADRIC) {
+        o->ops = obj->kind == RY_GEOM_SPHERE ? &ry_geom_sphere : &ry_geom_quadric;
         o->nfaces = 1;
         o->triangles = 0;
         return 0;

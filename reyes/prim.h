@@ -73,7 +73,7 @@ typedef struct ry_prim {
     int depth;               /* splits from the root face (ry_prim_split) */
 } ry_prim;
 
-extern const ry_geom_ops ry_geom_mesh, ry_geom_tri, ry_geom_sphere;
+extern const ry_geom_ops ry_geom_mesh, ry_geom_tri, ry_geom_sphere, ry_geom_quadric;
 
 /* The Ptex face a primitive face belongs to. */
 static inline int ry_robj_ptex(const ry_robj *o, int face) { return o->triangles ? face / 3 : face; }

@@ -842,6 +842,58 @@ int ryi_geom_sphere(ryi_req *q)
     return ryi_ri_add_object(q->ri, &q->loc, &obj, q->err);
 }
 
+/* Cylinder, Cone, Disk, Paraboloid, Hyperboloid and Torus: the request's
+ * numbers, thetamax last, into one ry_quadric (scene.h has the order). */
+int ryi_geom_quadric(ryi_req *q)
+{
+    static const struct {
+        const char *name, *args;
+        ry_quadric_kind kind;
+        int n;
+    } kinds[] = {
+        {"Cylinder", "radius zmin zmax thetamax", RY_Q_CYLINDER, 4},
+        {"Cone", "height radius thetamax", RY_Q_CONE, 3},
+        {"Disk", "height radius thetamax", RY_Q_DISK, 3},
+        {"Paraboloid", "rmax zmin zmax thetamax", RY_Q_PARABOLOID, 4},
+        {"Hyperboloid", "point1 point2 thetamax", RY_Q_HYPERBOLOID, 7},
+        {"Torus", "rmajor rminor phimin phimax thetamax", RY_Q_TORUS, 5},
+    };
+    int k = 0;
+    while (strcmp(kinds[k].name, q->name) != 0)
+        k++;
+    float v[7];
+    ry_paramlist pl = {0};
+    int rc = ryi_req_floats(q, kinds[k].args, kinds[k].n, v);
+    if (rc || (rc = ryi_req_params(q, &pl))) {
+        ry_paramlist_free(&pl);
+        return rc;
+    }
+    if (pl.n > 0)
+        ryi_req_warn_once(q, "params", "%s: primitive variables are not supported and are ignored",
+                          q->name);
+    ry_paramlist_free(&pl);
+    for (int i = 0; i < kinds[k].n; i++)
+        if (!isfinite(v[i]))
+            return ryi_req_fail(q, NULL, RY_EINVAL, "%s: argument %d is not a finite number",
+                                q->name, i + 1);
+    float *tm = &v[kinds[k].n - 1];
+    if (fabsf(*tm) > 360) { /* a sweep past a whole turn is the whole turn */
+        ryi_req_warn_once(q, "thetamax", "%s: thetamax %g is more than a turn; using %g", q->name,
+                          *tm, *tm > 0 ? 360.0 : -360.0);
+        *tm = *tm > 0 ? 360 : -360;
+    }
+    if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+        return RY_OK;
+    ry_object obj;
+    memset(&obj, 0, sizeof obj);
+    obj.kind = RY_GEOM_QUADRIC;
+    obj.u.quadric.kind = kinds[k].kind;
+    for (int i = 0; i + 1 < kinds[k].n; i++)
+        obj.u.quadric.p[i] = v[i];
+    obj.u.quadric.thetamax = *tm;
+    return ryi_ri_add_object(q->ri, &q->loc, &obj, q->err);
+}
+
 int ryi_geom_obj(ryi_ri *ri, const ryi_loc *loc, const char *path, ry_err *err)
 {
     if (!ryi_ri_wants_geometry(ri, loc, "ReadArchive"))

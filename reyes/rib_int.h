@@ -93,6 +93,7 @@ int ryi_geom_points_polygons(ryi_req *q);
 int ryi_geom_points_general_polygons(ryi_req *q);
 int ryi_geom_general_polygon(ryi_req *q);
 int ryi_geom_polygon(ryi_req *q);
+int ryi_geom_quadric(ryi_req *q);
 int ryi_geom_sphere(ryi_req *q);
 /* An OBJ file read as a Catmull-Clark mesh with the current attributes. */
 int ryi_geom_obj(ryi_ri *ri, const ryi_loc *loc, const char *path, ry_err *err);

@@ -135,7 +135,22 @@ typedef struct ry_sphere {
     float radius, zmin, zmax, thetamax; /* degrees */
 } ry_sphere;
 
-typedef enum { RY_GEOM_MESH, RY_GEOM_SPHERE } ry_geom_kind;
+/* The other quadrics of the RenderMan specification, each swept through
+ * thetamax degrees about z; p[] holds the request's numbers in order:
+ *   Cylinder radius zmin zmax; Cone height radius; Disk height radius;
+ *   Paraboloid rmax zmin zmax; Hyperboloid x1 y1 z1 x2 y2 z2;
+ *   Torus rmajor rminor phimin phimax (degrees). */
+typedef enum {
+    RY_Q_CYLINDER, RY_Q_CONE, RY_Q_DISK, RY_Q_PARABOLOID, RY_Q_HYPERBOLOID, RY_Q_TORUS
+} ry_quadric_kind;
+
+typedef struct ry_quadric {
+    ry_quadric_kind kind;
+    float p[6];
+    float thetamax; /* degrees */
+} ry_quadric;
+
+typedef enum { RY_GEOM_MESH, RY_GEOM_SPHERE, RY_GEOM_QUADRIC } ry_geom_kind;
 
 typedef struct ry_object {
     ry_geom_kind kind;
@@ -144,6 +159,7 @@ typedef struct ry_object {
     union {
         ry_mesh mesh;
         ry_sphere sphere;
+        ry_quadric quadric;
     } u;
 } ry_object;
 

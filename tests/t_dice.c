@@ -840,3 +840,63 @@ Test(dice, eye_splits_terminate)
     }
     world_free(&w);
 }
+
+/* The quadrics' bounds hold their surfaces: for random rectangles of each
+ * kind's (u, v), every point of a dense lattice over the rectangle lies in
+ * the box of the hull's points.  Shapes chosen to curve every way: a
+ * half-turn torus across its inner equator, a paraboloid from its apex, a
+ * hyperboloid whose line is skew to the axis. */
+Test(dice, quadric_hulls_hold_the_surface)
+{
+    static const ry_quadric qs[] = {
+        {RY_Q_CYLINDER, {1.5f, -1, 2}, 300},    {RY_Q_CONE, {2, 1}, 360},
+        {RY_Q_DISK, {0.5f, 2}, -270},           {RY_Q_PARABOLOID, {1, 0, 2}, 360},
+        {RY_Q_HYPERBOLOID, {1, -1, -1, 0.5f, 1, 1}, 360},
+        {RY_Q_TORUS, {2, 0.5f, -90, 270}, 180},
+    };
+    uint64_t seed = 12345;
+    for (size_t k = 0; k < sizeof qs / sizeof *qs; k++) {
+        ry_object ob;
+        memset(&ob, 0, sizeof ob);
+        ob.kind = RY_GEOM_QUADRIC;
+        ob.u.quadric = qs[k];
+        ry_robj o;
+        memset(&o, 0, sizeof o);
+        ry_err err;
+        cr_assert_eq(ry_robj_geometry(&o, &ob, &err), 0, "%s", err.msg);
+        for (int r = 0; r < 200; r++) {
+            float c[4];
+            for (int i = 0; i < 4; i++) {
+                seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+                c[i] = (float)((seed >> 40) & 0xffffff) / 16777216.0f;
+            }
+            float u0 = fminf(c[0], c[1]), u1 = fmaxf(c[0], c[1]);
+            float v0 = fminf(c[2], c[3]), v1 = fmaxf(c[2], c[3]);
+            if (r % 4 == 0)
+                v0 = 0; /* the apex, the tip, the centre */
+            ry_vec3 hull[64];
+            int nh = o.ops->hull(&o, 0, u0, u1, v0, v1, hull, 64);
+            cr_assert(nh > 0 && nh <= 64);
+            ry_box3 b = ry_box_empty();
+            for (int h = 0; h < nh; h++)
+                ry_box_add(&b, hull[h]);
+            enum { N = 33 };
+            float uu[N * N], vv[N * N];
+            ry_vec3 P[N * N];
+            for (int j = 0; j < N; j++)
+                for (int i = 0; i < N; i++) {
+                    uu[j * N + i] = u0 + (u1 - u0) * i / (N - 1);
+                    vv[j * N + i] = v0 + (v1 - v0) * j / (N - 1);
+                }
+            cr_assert_eq(o.ops->eval(&o, 0, N * N, uu, vv, P, NULL, NULL), 0);
+            for (int i = 0; i < N * N; i++) {
+                const float e = 1e-5f;
+                cr_assert(P[i].x >= b.lo.x - e && P[i].x <= b.hi.x + e && P[i].y >= b.lo.y - e &&
+                              P[i].y <= b.hi.y + e && P[i].z >= b.lo.z - e && P[i].z <= b.hi.z + e,
+                          "quadric %zu, rectangle [%g %g] x [%g %g]: (%g %g %g) outside the hull",
+                          k, u0, u1, v0, v1, P[i].x, P[i].y, P[i].z);
+            }
+        }
+        ry_robj_release(&o);
+    }
+}

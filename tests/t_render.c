@@ -2991,3 +2991,53 @@ Test(render, a_display_mode_lists_several_parts)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* The quadrics cover their projected areas, from analytic geometry, seen
+ * orthographically in a 4 x 4 window: a disk of radius 1 (pi), half of
+ * one (pi / 2), a cylinder from the side (2 x 2), a cone from the side (a
+ * triangle of base 2 and height 2), a torus from above (the annulus
+ * between radii 0.75 and 1.25: pi), a paraboloid along its axis (pi) and
+ * from the side (2 times the integral of sqrt z over [0, 1]: 4/3), a
+ * hyperboloid of a line from (1, -1, -1) to (1, 1, 1) from the side
+ * (radius sqrt(1 + t^2) over t in [-1, 1]: 2 (sqrt 2 + asinh 1)).  Curved
+ * edges are antialiased by 4 x 4 samples: within 0.3 %. */
+Test(render, quadrics_cover_their_projected_areas)
+{
+    const struct {
+        const char *geom;
+        double area;
+    } cases[] = {
+        {"Disk 0 1 360", M_PI},
+        {"Disk 0 1 180", M_PI / 2},
+        {"Rotate 90 1 0 0\nCylinder 1 -1 1 360", 4},
+        {"Translate 0 1 0\nRotate 90 1 0 0\nCone 2 1 360", 2},
+        {"Torus 1 0.25 0 360 360", M_PI},
+        {"Paraboloid 1 0 1 360", M_PI},
+        {"Translate 0 -0.5 0\nRotate -90 1 0 0\nParaboloid 1 0 1 360", 4.0 / 3},
+        {"Rotate 90 1 0 0\nHyperboloid 1 -1 -1 1 1 1 360", 2 * (sqrt(2.0) + asinh(1.0))},
+    };
+    char *dir = tu_tmpdir("quadrics");
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        char rib[1024];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/q.exr\" \"openexr\" \"rgba\"\nFormat 128 128 1\nProjection "
+                 "\"orthographic\"\nScreenWindow -2 2 -2 2\nPixelSamples 4 4\nWorldBegin\n"
+                 "Surface \"constant\"\nTranslate 0 0 5\n%s\nWorldEnd\n",
+                 dir, cases[k].geom);
+        char *path = put(dir, "q.rib", rib), *out = cat(dir, "q.exr");
+        RENDER("-q %s", path);
+        img im;
+        img_load(&im, out);
+        double sum = 0;
+        for (long i = 0; i < (long)im.w * im.h; i++)
+            sum += im.px[4 * i + 3];
+        double area = sum * 16 / (128.0 * 128.0);
+        cr_expect_float_eq(area, cases[k].area, 3e-3 * cases[k].area, "%s: covers %g, expected %g",
+                           cases[k].geom, area, cases[k].area);
+        free(im.px);
+        free(out);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
