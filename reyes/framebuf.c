@@ -300,13 +300,26 @@ static int part_channels(const ry_framebuf *fb, const char *mode, chan *ch, int 
     return n;
 }
 
-/* The channels of a whole mode, part after part. */
-static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int max)
+/* The channels of a whole mode, part after part; a channel named twice
+ * ("Ci,Ci", "rgba,a") is kept once, and *dup set. */
+static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int max, int *dup)
 {
     int n = 0;
     char part[64];
-    for (const char *p = mode; next_part(&p, part, sizeof part);)
-        n += part_channels(fb, part, ch + n, max - n);
+    *dup = 0;
+    for (const char *p = mode; next_part(&p, part, sizeof part);) {
+        chan tmp[64];
+        int m = part_channels(fb, part, tmp, 64);
+        for (int k = 0; k < m && n < max; k++) {
+            int seen = 0;
+            for (int j = 0; j < n && !seen; j++)
+                seen = !strcmp(ch[j].name, tmp[k].name);
+            if (seen)
+                *dup = 1;
+            else
+                ch[n++] = tmp[k];
+        }
+    }
     return n;
 }
 
@@ -398,9 +411,14 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
 {
     const char *mode = d->mode ? d->mode : "rgba";
     chan ch[64];
-    int nch = channels_of(fb, mode, ch, 64);
+    int dup;
+    int nch = channels_of(fb, mode, ch, 64, &dup);
     if (nch == 0)
         return ry_errf(err, RY_EINVAL, "display \"%s\": mode \"%s\" has no channels", name, mode);
+    if (dup)
+        ry_log_warn(log, d->loc.file ? d->loc.file : name, d->loc.line, 0,
+                    "Display \"%s\": mode \"%s\" names a channel twice; it is written once",
+                    name, mode);
     const char *fmt = format_of(d, name);
     const char *ext = ext_of(name);
     if (!strcmp(fmt, "tiff") && *ext && !ieq(ext, "tif") && !ieq(ext, "tiff") &&

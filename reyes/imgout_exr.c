@@ -19,6 +19,7 @@
 #include <emmintrin.h>
 #endif
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -52,20 +53,26 @@ typedef struct exr_job {
     int written;               /* chunks written so far */
     exr_result_t rc;           /* the first failure; the others stop waiting */
     int fill_failed;
+    struct exr_errbuf *eb;
 } exr_job;
 
 typedef struct exr_errbuf {
+    atomic_int claimed; /* the first message is the cause, later ones echo it */
     char msg[256];
 } exr_errbuf;
 
+/* The write this thread is doing, for on_error.  Not the context's user
+ * data: OpenEXRCore calls the handler with the context's lock held (a
+ * duplicate channel name in exr_add_channel), and exr_get_user_data takes
+ * that lock again, so asking for it there deadlocked the render. */
+static _Thread_local exr_errbuf *current_errbuf;
+
 static void on_error(exr_const_context_t ctx, exr_result_t code, const char *msg)
 {
-    void *ud = NULL;
-    if (exr_get_user_data(ctx, &ud) == EXR_ERR_SUCCESS && ud) {
-        exr_errbuf *e = ud;
-        if (!e->msg[0]) /* the first message is the cause, later ones echo it */
-            snprintf(e->msg, sizeof e->msg, "%s", msg ? msg : exr_get_default_error_message(code));
-    }
+    (void)ctx;
+    exr_errbuf *e = current_errbuf;
+    if (e && atomic_exchange(&e->claimed, 1) == 0)
+        snprintf(e->msg, sizeof e->msg, "%s", msg ? msg : exr_get_default_error_message(code));
 }
 
 /* Chunks of a scanline file go to it in order, but compressing them takes
@@ -241,6 +248,7 @@ static exr_result_t do_chunk(exr_job *j, int k, unsigned char *buf, exr_encode_p
 static void *encode_worker(void *arg)
 {
     exr_job *j = arg;
+    current_errbuf = j->eb;
     const ry_img_spec *s = j->spec;
     unsigned char *buf = malloc((size_t)s->width * s->nchannels * sizeof(float) * j->chunk_rows);
     exr_encode_pipeline_t enc;
@@ -347,15 +355,17 @@ static int map_channels(exr_context_t ctx, const ry_img_spec *s, int *chan_of)
     return 0;
 }
 
-int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec,
-                 ry_img_fill_fn fill, void *ud, int threads, ry_err *err)
+static int write_exr(const char *path, const char *out_path, const ry_img_spec *spec,
+                     ry_img_fill_fn fill, void *ud, int threads, ry_err *err)
 {
     if (spec->type != RY_PIX_HALF && spec->type != RY_PIX_FLOAT)
         return ry_errf(err, RY_EINVAL, "%s: EXR pixels must be half or float", path);
-    exr_errbuf eb = {{0}};
+    exr_errbuf eb;
+    memset(&eb, 0, sizeof eb);
+    atomic_init(&eb.claimed, 0);
+    current_errbuf = &eb;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = on_error;
-    init.user_data = &eb;
     exr_context_t ctx = NULL;
     exr_result_t rc = exr_start_write(&ctx, out_path, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rc != EXR_ERR_SUCCESS) {
@@ -379,7 +389,7 @@ int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec
         threads = 1;
     if (threads > 64)
         threads = 64;
-    exr_job j = {.spec = spec, .ctx = ctx, .fill = fill, .ud = ud, .chunk_rows = chunk_rows,
+    exr_job j = {.spec = spec, .ctx = ctx, .fill = fill, .ud = ud, .chunk_rows = chunk_rows, .eb = &eb,
                  .chan_of = chan_of};
     j.nchunks = (spec->height + chunk_rows - 1) / chunk_rows;
     j.ahead = 4 * threads;
@@ -418,4 +428,12 @@ int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec
         return ry_errf(err, RY_EIO, "%s: write failed: %s", path,
                        eb.msg[0] ? eb.msg : exr_get_default_error_message(rc));
     return 0;
+}
+
+int ry_exr_write(const char *path, const char *out_path, const ry_img_spec *spec,
+                 ry_img_fill_fn fill, void *ud, int threads, ry_err *err)
+{
+    int rc = write_exr(path, out_path, spec, fill, ud, threads, err);
+    current_errbuf = NULL; /* it pointed into write_exr's frame */
+    return rc;
 }

@@ -443,3 +443,26 @@ Test(imgout, an_exr_render_does_not_load_openimageio)
     free(path);
     free(dir);
 }
+
+/* Two channels of one name are an error with OpenEXRCore's reason, not a
+ * hang: the library reports it with its context locked, and our handler
+ * used to ask that context for its user data, taking the lock again (a
+ * "Ci,Ci" display hung the render for good).  A criterion timeout would
+ * catch a hang here too. */
+Test(imgout, duplicate_exr_channel_names_are_an_error_not_a_hang, .timeout = 20)
+{
+    char *dir = tu_tmpdir("exrdup");
+    char *path = join(dir, "d.exr");
+    float px[4 * 4 * 2] = {0};
+    static const char *const names[2] = {"R", "R"};
+    ry_img_spec spec = plain_spec(4, 4, 2, RY_PIX_FLOAT, 1, NULL);
+    spec.channel_names = names;
+    ry_err err;
+    int rc = ry_img_write(path, &spec, px, &err);
+    cr_expect_neq(rc, 0);
+    cr_expect(strstr(err.msg, "d.exr"), "%s", err.msg);
+    cr_expect(access(path, F_OK) != 0, "no file is left behind");
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(path);
+    free(dir);
+}
