@@ -78,6 +78,18 @@ static const char *beauty_letters(const char *part)
     return !strcmp(part, "Ci") ? "rgb" : is_rgbaz(part) ? part : NULL;
 }
 
+int ry_framebuf_mode_has(const char *mode, const char *name)
+{
+    char part[64], n[32];
+    int nf;
+    for (const char *p = mode; next_part(&p, part, sizeof part);) {
+        parse_aov(part, n, &nf);
+        if (!strcmp(n, name))
+            return 1;
+    }
+    return 0;
+}
+
 static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
 {
     char name[32];

@@ -57,6 +57,8 @@ typedef struct ry_framebuf {
 /* Lays out the AOVs the displays need and allocates the pixels.  A display
  * mode that names an unknown variable becomes a 3-float shader output slot
  * (filled by shaders that write an AOV of that name, zero otherwise). */
+/* 1 if the Display mode (a comma-separated list) has a part named name. */
+int ry_framebuf_mode_has(const char *mode, const char *name);
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
                      ry_log *log, ry_err *err);
 void ry_framebuf_free(ry_framebuf *fb);

@@ -158,8 +158,11 @@ static int join_hole(bridge_ctx *b, int h, int reversed)
                 continue;
             blocked = crosses(pm, pv, e0, e1);
         }
+        /* the holes not yet joined, this one included: a bridge from a
+         * hooked hole's corner can pass through the hole itself (crosses
+         * skips the two edges that meet at M) */
         for (int l = 1; l < b->nloops && !blocked; l++) {
-            if (b->joined[l] || b->n[l] < 3)
+            if ((b->joined[l] && l != h) || b->n[l] < 3)
                 continue;
             for (int e = 0; e < b->n[l] && !blocked; e++)
                 blocked = crosses(pm, pv, p[b->off[l] + e], p[b->off[l] + (e + 1) % b->n[l]]);

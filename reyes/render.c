@@ -1306,8 +1306,8 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
             if (f->fb.slot[k].source == RY_AOV_SHADER && !atomic_load(&f->aov_written[k])) {
                 const ry_srcloc *at = NULL; /* the Display that asked for it */
                 for (int d = 0; !at && d < f->opt.ndisplays; d++)
-                    if (f->opt.displays[d].mode && strstr(f->opt.displays[d].mode,
-                                                          f->fb.slot[k].name))
+                    if (f->opt.displays[d].mode &&
+                        ry_framebuf_mode_has(f->opt.displays[d].mode, f->fb.slot[k].name))
                         at = &f->opt.displays[d].loc;
                 ry_log_warn(env->log, at ? at->file : NULL, at ? at->line : 0, 0,
                             "Display mode \"%s\": no shader wrote it in frame %d, so its "

@@ -647,7 +647,7 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
     /* clipping costs about the square of a polygon's corners, and up to
      * the cube: past this budget for the request, polygons stay n-gons */
     long long budget = 200000000;
-    int nf = 0, nc = 0, cut = 0, rough = 0, big = 0;
+    int nf = 0, nc = 0, cut = 0, rough = 0, big = 0, folded = 0, empty = 0;
     for (int p = 0, li = 0, vi = 0; p < np; p++) {
         int v0 = vi, total = 0;
         for (int l = 0; l < nloops[p]; l++)
@@ -661,7 +661,13 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
         for (int c = 0; c < total && npts >= 0; c++)
             memcpy(corner + 3 * c, P->f + 3 * (size_t)verts[v0 + c], 3 * sizeof *corner);
         int ntri = -1, clean = 1;
-        if (npts >= 0 && (nloops[p] > 1 || !ry_poly_convex(corner, nverts[li]))) {
+        /* Only holes are cut: Ptex numbers an n-gon's subfaces, and a
+         * concave face cut into triangles would move the Ptex ids of every
+         * face after it, so a texture made for the mesh would no longer
+         * fit.  A concave face keeps its subfaces, which fold. */
+        if (npts >= 0 && nloops[p] == 1 && !ry_poly_convex(corner, nverts[li]))
+            folded++;
+        if (npts >= 0 && nloops[p] > 1) {
             budget -= (long long)total * total;
             if (budget < 0 || total > RY_POLYTRI_MAX) {
                 big++; /* an n-gon of its outer loop, as if convex */
@@ -675,6 +681,8 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
             pmap[nf++] = p;
             for (int c = 0; c < nverts[li]; c++)
                 cmap[nc++] = v0 + c;
+        } else if (ntri == 0) {
+            empty++; /* no area at all: nothing to draw */
         } else {
             cut++;
             rough += !clean;
@@ -692,9 +700,21 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
         fv[c] = verts[cmap[c]];
     /* said once a read: an export has the same kind of polygon throughout */
     if (cut)
-        ryi_req_warn_once(q, "cut", "%s: %d polygon%s with holes or concave %s cut into "
-                          "triangles, whose subfaces are %s Ptex faces", q->name, cut,
-                          cut == 1 ? "" : "s", cut == 1 ? "is" : "are", cut == 1 ? "its" : "their");
+        ryi_req_warn_once(q, "cut", "%s: %d polygon%s with holes %s cut into triangles, whose "
+                          "subfaces are %s Ptex faces (the faces after %s number on from them)",
+                          q->name, cut, cut == 1 ? "" : "s", cut == 1 ? "is" : "are",
+                          cut == 1 ? "its" : "their", cut == 1 ? "it" : "them");
+    if (folded)
+        ryi_req_warn_once(q, "folded", "%s: %d concave face%s %s drawn as Ptex numbers %s, in "
+                          "subfaces from the centroid, which fold over each other where the face "
+                          "is concave (split it in the model to draw it right)", q->name, folded,
+                          folded == 1 ? "" : "s", folded == 1 ? "is" : "are",
+                          folded == 1 ? "it" : "them");
+    if (empty)
+        ryi_req_warn_once(q, "empty", "%s: %d polygon%s with holes and no area %s not drawn",
+                          q->name, empty, empty == 1 ? "" : "s", empty == 1 ? "is" : "are");
+    if (nf == 0) /* every polygon was empty: nothing to add, and no mistake */
+        goto done;
     if (rough)
         ryi_req_warn_once(q, "rough", "%s: %d polygon%s could not be cut cleanly "
                           "(self-intersecting, or a hole crossing %s outline or outside it); the "
@@ -768,13 +788,18 @@ int ryi_geom_general_polygon(ryi_req *q)
     long long nv = 0;
     for (int k = 0; k < nl; k++)
         nv += nverts[k] > 0 ? nverts[k] : 0;
+    /* "P" first: the loop counts alone are numbers anyone can make large */
     const ry_param *P = ry_paramlist_find(&pl, "P");
-    if (P && P->count / 3 != nv) {
+    if (!P) {
+        rc = ryi_req_fail(q, NULL, RY_EPARSE, "expected a \"P\" parameter with the vertex positions");
+        goto done;
+    }
+    if (P->count / 3 != nv) {
         rc = ryi_req_fail(q, NULL, RY_EINVAL, "the loops have %lld vertices in all, but \"P\" "
                           "holds %d points", nv, P->count / 3);
         goto done;
     }
-    if (nv > (1 << 28) || !(verts = malloc((size_t)(nv ? nv : 1) * sizeof *verts))) {
+    if (!(verts = malloc((size_t)(nv ? nv : 1) * sizeof *verts))) {
         rc = oom(q);
         goto done;
     }

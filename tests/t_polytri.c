@@ -233,3 +233,15 @@ Test(polytri, repeated_corners_straight_runs_and_holes_on_the_outline)
     l2[1] = hcorner;
     check_area(l2, n2, 2, 3.5);
 }
+
+/* A hooked hole whose rightmost corner's nearest outline corner lies
+ * behind the hook: the bridge must go round, not through the hole (a
+ * review found it went through, and the hole was filled in). */
+Test(polytri, a_bridge_does_not_cross_its_own_hole)
+{
+    static const double outer[4][2] = {{-5, -20}, {20, -20}, {20, 5}, {-5, 5}};
+    static const double hook[5][2] = {{0, 0}, {-0.6, 2}, {-4, 2}, {-4, 2.5}, {-0.1, 2.5}};
+    const double (*loops[2])[2] = {outer, hook};
+    int n[2] = {4, 5};
+    check(loops, n, 2, 1);
+}

@@ -1243,12 +1243,10 @@ Test(rib_mesh, bad_meshes)
     }
 }
 
-/* A dropped hole's facevarying strings are freed, and the kept ones keep
- * their order: LeakSanitizer (make SAN=1 test) reports the first, the
- * values the second.  Polygon 0's hole is vertices 4-6 of 10. */
 /* A polygon with a hole is cut into triangles (polytri.c): its
- * facevarying values go with their corners and its uniform ones with each
- * of its triangles; a convex polygon without holes stays as it is. */
+ * facevarying values go with their corners (strings copied, which
+ * LeakSanitizer checks under make SAN=1 test) and its uniform ones with
+ * each of its triangles; a convex polygon without holes stays as it is. */
 Test(rib_mesh, general_polygons_with_holes_are_cut_and_keep_their_values)
 {
     run r = {0};
@@ -1285,7 +1283,7 @@ Test(rib_mesh, general_polygons_with_holes_are_cut_and_keep_their_values)
         cr_expect_eq(m->nverts[k], 3);
         cr_expect_float_eq(g->f[k], k < 8 ? 100 : 200, 0, "face %d", k);
     }
-    cr_expect(strstr(r.log, "1 polygon with holes or concave is cut into triangles"), "%s", r.log);
+    cr_expect(strstr(r.log, "1 polygon with holes is cut into triangles"), "%s", r.log);
     run_free(&r);
 }
 
@@ -1345,18 +1343,23 @@ Test(rib_mesh, polygons)
     cr_expect_eq(pg->nfaces, 1);
     cr_expect_eq(pg->nverts[0], 5);
     run_free(&r);
-    /* a concave face (an L) is cut into its 4 triangles, with a warning;
-     * the convex one beside it stays */
+    /* a concave face (an L) keeps its 6 Ptex subfaces, so the faces after
+     * it keep their Ptex ids (a cut would move them), and says that it
+     * folds; a polygon with a hole and no area draws nothing, and is no
+     * error */
     read_text(&r, "WorldBegin\nPointsPolygons [6 3] [0 1 2 3 4 5 1 6 2] \"P\" [0 0 0 2 0 0 2 1 0 1 1 0 "
-                  "1 2 0 0 2 0 3 0 0]\n  \"uniform float g\" [1 2]\nWorldEnd\n");
+                  "1 2 0 0 2 0 3 0 0]\n  \"uniform float g\" [1 2]\n"
+                  "GeneralPolygon [3 3] \"P\" [0 0 0 0 0 0 1 0 0 0 0 0 0 0 0 0 0 0]\nWorldEnd\n");
     assert_ok(&r);
+    cr_assert_eq(r.s[0]->nobjects, 1);
     const ry_mesh *L = mesh(&r, 0);
-    cr_expect_eq(L->nfaces, 5);
-    const ry_param *g = must_find(&L->prims, "g");
-    cr_assert_eq(g->count, 5);
-    cr_expect(g->f[0] == 1 && g->f[3] == 1 && g->f[4] == 2, "uniform values follow the faces");
-    cr_expect(strstr(r.log, "t.rib:2: warning: PointsPolygons: 1 polygon with holes or concave is "
-                            "cut into triangles"), "%s", r.log);
+    cr_expect_eq(L->nfaces, 2);
+    cr_expect_eq(L->nverts[0], 6);
+    cr_expect_eq(must_find(&L->prims, "g")->count, 2);
+    cr_expect(strstr(r.log, "t.rib:2: warning: PointsPolygons: 1 concave face is drawn as Ptex "
+                            "numbers it"), "%s", r.log);
+    cr_expect(strstr(r.log, "t.rib:4: warning: GeneralPolygon: 1 polygon with holes and no area is "
+                            "not drawn"), "%s", r.log);
     run_free(&r);
 }
 
