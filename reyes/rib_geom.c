@@ -502,9 +502,9 @@ done:
 static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nverts, int nl,
                             const int *verts, int nv, ry_paramlist *pl_in);
 
-/* Polygons are general polygons of one loop each: convex ones stay
- * n-gons, concave ones (which exports do write, though RIB says they must
- * be convex) are cut into triangles rather than folded. */
+/* Polygons are general polygons of one loop each: every face stays the
+ * n-gon Ptex numbers; a concave one (exports do write them, though RIB
+ * says they must be convex) is warned about, as its subfaces fold. */
 int ryi_geom_points_polygons(ryi_req *q)
 {
     int *nverts = NULL, *verts = NULL, *ones = NULL, nf = 0, nv = 0;
@@ -571,10 +571,10 @@ static int gather(ry_param *p, const int *map, int n, int elem)
     return 0;
 }
 
-/* Polygons with holes, and concave ones, are cut into triangles
- * (polytri.c): their Ptex faces are then the triangles' subfaces.  Convex
- * polygons without holes stay n-gons, as Ptex numbers them.  Uniform
- * values follow their polygon's triangles, facevarying ones their corners. */
+/* Polygons with holes are cut into triangles (polytri.c): their Ptex
+ * faces are then the triangles' subfaces.  Polygons without holes stay
+ * n-gons, as Ptex numbers them.  Uniform values follow their polygon's
+ * triangles, facevarying ones their corners. */
 /* The polygons of PointsGeneralPolygons and GeneralPolygon: np polygons
  * of nloops[p] loops each, nl loops of nverts[l] vertices, nv indices in
  * verts, parameters pl (emptied).  The arrays stay the caller's. */
