@@ -135,14 +135,9 @@ static int sphere_eval(const ry_robj *o, int face, int n, const float *u, const 
     return 0;
 }
 
-/* The box of a 5x5 lattice of the rectangle, grown by how far the sphere
- * can bulge past the chords between lattice points. */
-static int sphere_hull(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
-                       ry_vec3 *pts, int max)
+int ry_lattice_box(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
+                   float grow, ry_vec3 *pts)
 {
-    if (max < 8)
-        return 8;
-    sphere_frame f = sphere_of(o);
     float uu[25], vv[25];
     ry_vec3 P[25];
     for (int j = 0; j < 5; j++)
@@ -150,17 +145,28 @@ static int sphere_hull(const ry_robj *o, int face, float u0, float u1, float v0,
             uu[j * 5 + i] = u0 + (u1 - u0) * i / 4;
             vv[j * 5 + i] = v0 + (v1 - v0) * j / 4;
         }
-    sphere_eval(o, face, 25, uu, vv, P, NULL, NULL);
+    o->ops->eval(o, face, 25, uu, vv, P, NULL, NULL);
     ry_box3 b = ry_box_empty();
     for (int k = 0; k < 25; k++)
         ry_box_add(&b, P[k]);
-    float ang = fabsf(u1 - u0) * fabsf(f.thetamax) / 4 + fabsf(v1 - v0) * (f.phimax - f.phimin) / 4;
-    float grow = fabsf(f.r) * (1 - cosf(fminf(ang, (float)M_PI) * 0.5f)) * 1.01f + 1e-6f * fabsf(f.r);
     b.lo = ry_sub(b.lo, ry_v3(grow, grow, grow));
     b.hi = ry_add(b.hi, ry_v3(grow, grow, grow));
     for (int k = 0; k < 8; k++)
         pts[k] = ry_v3(k & 1 ? b.hi.x : b.lo.x, k & 2 ? b.hi.y : b.lo.y, k & 4 ? b.hi.z : b.lo.z);
     return 8;
+}
+
+/* The lattice box grown by how far the sphere can bulge past the chords
+ * between lattice points. */
+static int sphere_hull(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
+                       ry_vec3 *pts, int max)
+{
+    if (max < 8)
+        return 8;
+    sphere_frame f = sphere_of(o);
+    float ang = fabsf(u1 - u0) * fabsf(f.thetamax) / 4 + fabsf(v1 - v0) * (f.phimax - f.phimin) / 4;
+    float grow = fabsf(f.r) * (1 - cosf(fminf(ang, (float)M_PI) * 0.5f)) * 1.01f + 1e-6f * fabsf(f.r);
+    return ry_lattice_box(o, face, u0, u1, v0, v1, grow, pts);
 }
 
 const ry_geom_ops ry_geom_sphere = {"sphere", sphere_hull, sphere_eval, NULL};

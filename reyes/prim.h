@@ -75,6 +75,13 @@ typedef struct ry_prim {
 
 extern const ry_geom_ops ry_geom_mesh, ry_geom_tri, ry_geom_sphere, ry_geom_quadric;
 
+/* Hull points for the analytic kinds: the box of a 5 x 5 lattice of the
+ * rectangle (through o's own eval) grown by grow on every side, as its 8
+ * corners into pts; returns 8.  The caller's grow bounds how far the
+ * surface strays from the bilinear patches between lattice points. */
+int ry_lattice_box(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
+                   float grow, ry_vec3 *pts);
+
 /* The Ptex face a primitive face belongs to. */
 static inline int ry_robj_ptex(const ry_robj *o, int face) { return o->triangles ? face / 3 : face; }
 

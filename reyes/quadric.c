@@ -142,17 +142,6 @@ static int quadric_hull(const ry_robj *o, int face, float u0, float u1, float v0
     if (max < 8)
         return 8;
     qframe f = frame_of(o);
-    float uu[25], vv[25];
-    ry_vec3 P[25];
-    for (int j = 0; j < 5; j++)
-        for (int i = 0; i < 5; i++) {
-            uu[j * 5 + i] = u0 + (u1 - u0) * i / 4;
-            vv[j * 5 + i] = v0 + (v1 - v0) * j / 4;
-        }
-    quadric_eval(o, face, 25, uu, vv, P, NULL, NULL);
-    ry_box3 b = ry_box_empty();
-    for (int k = 0; k < 25; k++)
-        ry_box_add(&b, P[k]);
     float rm = max_radius(&f, v0, v1), hu = (u1 - u0) / 4, hv = (v1 - v0) / 4;
     int unbounded;
     float pvv = max_pvv(&f, v0, v1, &unbounded);
@@ -160,11 +149,7 @@ static int quadric_hull(const ry_robj *o, int face, float u0, float u1, float v0
     if (unbounded) /* the paraboloid's apex: the whole circle of the widest radius */
         grow = fmaxf(grow, 2 * rm);
     grow = grow * 1.01f + 1e-6f * (rm + 1);
-    b.lo = ry_sub(b.lo, ry_v3(grow, grow, grow));
-    b.hi = ry_add(b.hi, ry_v3(grow, grow, grow));
-    for (int k = 0; k < 8; k++)
-        pts[k] = ry_v3(k & 1 ? b.hi.x : b.lo.x, k & 2 ? b.hi.y : b.lo.y, k & 4 ? b.hi.z : b.lo.z);
-    return 8;
+    return ry_lattice_box(o, face, u0, u1, v0, v1, grow, pts);
 }
 
 const ry_geom_ops ry_geom_quadric = {"quadric", quadric_hull, quadric_eval, NULL};
