@@ -96,6 +96,28 @@ static int reyes(char **err, const char *fmt, ...)
         free(e_);                                                                        \
     } while (0)
 
+/* Writes rib to dir/name, renders it (it must succeed) and loads the
+ * image it writes, dir/image. */
+static void render_and_load(const char *dir, const char *name, const char *rib, const char *image,
+                            img *im)
+{
+    char *path = put(dir, name, rib), *out = cat(dir, image);
+    RENDER("-q %s", path);
+    img_load(im, out);
+    free(out);
+    free(path);
+}
+
+/* The sum of channel c over the image: for alpha, the covered area in
+ * pixels (the pixel filter's weights sum to one). */
+static double channel_sum(const img *im, int c)
+{
+    double s = 0;
+    for (long i = 0; i < (long)im->w * im->h; i++)
+        s += im->px[(size_t)i * im->nch + c];
+    return s;
+}
+
 /* The statistics JSON a render wrote. */
 static json_value *load_stats(const char *path)
 {
@@ -1057,10 +1079,8 @@ Test(render, png_stores_colour_divided_by_alpha)
              "Opacity [0.5 0.5 0.5]\n"
              "PointsPolygons [4] [0 1 2 3] \"P\" [-3 -3 2  3 -3 2  3 3 2  -3 3 2]\nWorldEnd\n",
              dir);
-    char *path = put(dir, "u.rib", rib), *png = cat(dir, "u.png");
-    RENDER("-q %s", path);
     img im;
-    img_load(&im, png);
+    render_and_load(dir, "u.rib", rib, "u.png", &im);
     cr_assert_eq(im.nch, 4);
     static const float stored[3] = {32, 70, 102};
     for (long i = 0; i < (long)im.w * im.h; i++) {
@@ -1074,8 +1094,6 @@ Test(render, png_stores_colour_divided_by_alpha)
         }
     }
     free(im.px);
-    free(png);
-    free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
@@ -2712,18 +2730,14 @@ Test(render, visibility_camera_0_hides_the_object)
              "Color [0 1 0]\n"
              "PointsPolygons [4] [0 1 2 3] \"P\" [-2 -2 2  2 -2 2  2 2 2  -2 2 2]\nWorldEnd\n",
              dir);
-    char *path = put(dir, "v.rib", rib), *out = cat(dir, "v.exr");
-    RENDER("-q %s", path);
     img im;
-    img_load(&im, out);
+    render_and_load(dir, "v.rib", rib, "v.exr", &im);
     for (int y = 0; y < 16; y++)
         for (int x = 0; x < 16; x++) {
             cr_assert_float_eq(at(&im, x, y, 0), 0, 1e-6, "red at %d %d", x, y);
             cr_assert_float_eq(at(&im, x, y, 1), 1, 1e-5, "green at %d %d: %g", x, y, at(&im, x, y, 1));
         }
     free(im.px);
-    free(out);
-    free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
@@ -2747,10 +2761,8 @@ Test(render, primvar_n_on_polygons_is_the_shading_normal)
              "PointsPolygons [4] [0 1 2 3] \"P\" [-0.5 -1 0  0.5 -1 0  0.5 1 0  -0.5 1 0]\n"
              "  \"N\" [-0.5 -1 -1  0.5 -1 -1  0.5 1 -1  -0.5 1 -1]\nWorldEnd\n",
              dir);
-    char *path = put(dir, "n.rib", rib), *out = cat(dir, "n.exr");
-    RENDER("-q %s", path);
     img im;
-    img_load(&im, out);
+    render_and_load(dir, "n.rib", rib, "n.exr", &im);
     cr_assert_eq(im.nch, 3);
     for (int y = 0; y < 32; y++)
         for (int x = 0; x < 32; x++) {
@@ -2762,8 +2774,6 @@ Test(render, primvar_n_on_polygons_is_the_shading_normal)
                                    x, y, c, at(&im, x, y, c), want[c]);
         }
     free(im.px);
-    free(out);
-    free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
@@ -2866,10 +2876,9 @@ Test(render, object_instances_are_drawn_with_their_own_transform_and_colour)
     cr_expect(strstr(err, "inside an object definition is ignored"), "%s", err);
     img im;
     img_load(&im, out);
-    double sum[4] = {0, 0, 0, 0};
-    for (long i = 0; i < (long)im.w * im.h; i++)
-        for (int c = 0; c < 4; c++)
-            sum[c] += im.px[4 * i + c];
+    double sum[4];
+    for (int c = 0; c < 4; c++)
+        sum[c] = channel_sum(&im, c);
     cr_expect_float_eq(sum[0], 256, 256e-4, "red covers %g pixels", sum[0]);
     cr_expect_float_eq(sum[1], 0, 1e-6, "green %g", sum[1]);
     cr_expect_float_eq(sum[2], 576, 576e-4, "blue covers %g pixels", sum[2]);
@@ -2900,19 +2909,13 @@ Test(render, a_general_polygon_with_a_hole_leaves_it_empty)
              "PointsGeneralPolygons [2] [4 4] [0 1 2 3  4 5 6 7] \"P\" [-1.5 -1.5 0  1.5 -1.5 0  "
              "1.5 1.5 0  -1.5 1.5 0  -0.5 -0.5 0  0.5 -0.5 0  0.5 0.5 0  -0.5 0.5 0]\nWorldEnd\n",
              dir);
-    char *path = put(dir, "h.rib", rib), *out = cat(dir, "h.exr");
-    RENDER("-q %s", path);
     img im;
-    img_load(&im, out);
-    double sum = 0;
-    for (long i = 0; i < (long)im.w * im.h; i++)
-        sum += im.px[4 * i + 3];
+    render_and_load(dir, "h.rib", rib, "h.exr", &im);
+    double sum = channel_sum(&im, 3);
     cr_expect_float_eq(sum, 2048, 2048e-4, "alpha covers %g pixels", sum);
     cr_expect_float_eq(at(&im, 32, 32, 3), 0, 1e-6, "the hole's centre");
     cr_expect_float_eq(at(&im, 12, 32, 3), 1, 1e-5, "the ring");
     free(im.px);
-    free(out);
-    free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
@@ -3024,19 +3027,12 @@ Test(render, quadrics_cover_their_projected_areas)
                  "\"orthographic\"\nScreenWindow -2 2 -2 2\nPixelSamples 4 4\nWorldBegin\n"
                  "Surface \"constant\"\nTranslate 0 0 5\n%s\nWorldEnd\n",
                  dir, cases[k].geom);
-        char *path = put(dir, "q.rib", rib), *out = cat(dir, "q.exr");
-        RENDER("-q %s", path);
         img im;
-        img_load(&im, out);
-        double sum = 0;
-        for (long i = 0; i < (long)im.w * im.h; i++)
-            sum += im.px[4 * i + 3];
-        double area = sum * 16 / (128.0 * 128.0);
+        render_and_load(dir, "q.rib", rib, "q.exr", &im);
+        double area = channel_sum(&im, 3) * 16 / (128.0 * 128.0);
         cr_expect_float_eq(area, cases[k].area, 3e-3 * cases[k].area, "%s: covers %g, expected %g",
                            cases[k].geom, area, cases[k].area);
         free(im.px);
-        free(out);
-        free(path);
     }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
