@@ -665,7 +665,7 @@ static int general_polygons(ryi_req *q, const int *nloops, int np, const int *nv
          * concave face cut into triangles would move the Ptex ids of every
          * face after it, so a texture made for the mesh would no longer
          * fit.  A concave face keeps its subfaces, which fold. */
-        if (npts >= 0 && nloops[p] == 1 && !ry_poly_convex(corner, nverts[li]))
+        if (npts >= 0 && nloops[p] == 1 && nverts[li] > 3 && !ry_poly_convex(corner, nverts[li]))
             folded++;
         if (npts >= 0 && nloops[p] > 1) {
             budget -= (long long)total * total;
