@@ -2660,8 +2660,9 @@ Test(render, primvar_cs_follows_the_surface_in_every_class_and_scheme)
  * and t from 0 to 1 across the frame, so at a pixel centre s = (x + 0.5)
  * / 64 and t = 1 - (y + 0.5) / 32 (a linear function: filtering keeps
  * it, and samples at the strata's centres, not jittered, average to the
- * pixel's centre).  Constant "Os" 0.5 makes the front pair half opaque.  Checked away from the frame's
- * edges and the shared edge (the pixel filter reaches 1 pixel). */
+ * pixel's centre).  Constant "Os" 0.5 makes the front pair half opaque.
+ * Checked away from the frame's edges and the shared edge (the pixel
+ * filter reaches 1 pixel). */
 Test(render, primvar_uniform_facevarying_st_and_constant_os)
 {
     char *dir = tu_tmpdir("pvface");
