@@ -105,6 +105,8 @@ static const char help_text[] =
     "    uniform, varying, facevarying and facevertex (bilinear over the face,\n"
     "    linear over a Loop triangle), vertex (by the subdivision rules); so\n"
     "    does \"N\" on polygons (a subdivision surface keeps its limit normal).\n"
+    "    On a quadric they take 1 value (constant, uniform) or 4, at its\n"
+    "    (u, v) corners (0,0) (1,0) (0,1) (1,1), bilinear between them.\n"
     "    Other variables are ignored, with a warning.\n"
     "    Requests and options it does not implement are reported once each as\n"
     "    warnings and rendering goes on; syntax errors stop with\n"

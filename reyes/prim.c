@@ -181,7 +181,7 @@ int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
         o->ops = obj->kind == RY_GEOM_SPHERE ? &ry_geom_sphere : &ry_geom_quadric;
         o->nfaces = 1;
         o->triangles = 0;
-        return 0;
+        return ry_pvars_init(&o->pv, obj, NULL, err);
     }
     const ry_mesh *m = &obj->u.mesh;
     ry_osd_desc d;
@@ -215,7 +215,7 @@ int ry_robj_geometry(ry_robj *o, const ry_object *obj, ry_err *err)
     o->ops = o->triangles ? &ry_geom_tri : &ry_geom_mesh;
     o->nfaces = ry_osd_num_ptex(o->osd) * (o->triangles ? 3 : 1);
     o->faceid_offset = m->faceindex_base;
-    return ry_pvars_init(&o->pv, m, o->osd, err);
+    return ry_pvars_init(&o->pv, obj, o->osd, err);
 }
 
 void ry_robj_release(ry_robj *o)

@@ -62,7 +62,7 @@ struct ry_robj {
     ry_shader_inst *displacement; /* may be NULL */
     ry_shade_object shade;   /* what shaders see of the object */
     uint32_t vars;           /* grid variables the bound shaders need */
-    ry_pvars pv;             /* meshes: primitive variables that set Cs, Os, s, t */
+    ry_pvars pv;             /* primitive variables that set Cs, Os, s, t (and N) */
 };
 
 typedef struct ry_prim {

@@ -1,4 +1,4 @@
-/* primvar.h: a mesh's primitive variables, interpolated to grid points.
+/* primvar.h: a primitive's variables, interpolated to grid points.
  *
  * The variables shaders read as standard grid variables: "Cs" and "Os"
  * (color), "s" and "t" (float), "st" (float[2]) and, on polygons only,
@@ -11,7 +11,10 @@
  *     edge midpoints and the centroid; on a Loop triangle: linear);
  *   - vertex: by the mesh's own subdivision rules, as P is (through
  *     OpenSubdiv), which for polygons is the bilinear rule above.
- * Anything else a mesh carries stays unread, with the reader's warning. */
+ * A quadric is one face: its varying, vertex and facevarying values are
+ * its four corners' (scene.h), interpolated bilinearly in (u, v); "N" is
+ * not read on it.  Anything else a primitive carries stays unread, with
+ * the reader's warning. */
 #ifndef RY_PRIMVAR_H
 #define RY_PRIMVAR_H
 
@@ -36,8 +39,8 @@ typedef struct ry_pvar {
 typedef struct ry_pvars {
     int n;
     ry_pvar v[RY_PV_COUNT];    /* in the order they are applied: st before s and t */
-    const ry_mesh *mesh;
-    int *fstart;               /* first face-vertex of each face, [nfaces] */
+    const ry_mesh *mesh;       /* NULL for a quadric */
+    int *fstart;               /* a mesh's first face-vertex of each face, [nfaces] */
 } ry_pvars;
 
 /* Which standard variable p is, or -1 when the renderer does not read it
@@ -62,10 +65,11 @@ static inline int ry_pvar_which(const ry_param *p)
     return -1;
 }
 
-/* Collects the variables of m that ry_pvar_which knows ("N" only on a
- * bilinear mesh; the reader has checked their counts).  osd is m's surface.  Returns 0, RY_ENOMEM or an
- * error from OpenSubdiv. */
-int ry_pvars_init(ry_pvars *pv, const ry_mesh *m, const ry_osd *osd, ry_err *err);
+/* Collects the variables of obj that ry_pvar_which knows ("N" only on a
+ * bilinear mesh; the reader has checked their counts).  osd is a mesh's
+ * surface (NULL for a quadric).  Returns 0, RY_ENOMEM or an error from
+ * OpenSubdiv. */
+int ry_pvars_init(ry_pvars *pv, const ry_object *obj, const ry_osd *osd, ry_err *err);
 void ry_pvars_release(ry_pvars *pv);
 
 /* Overwrites the grid's Cs, Os, s, t and N (those it has) with the

@@ -108,16 +108,10 @@ ryi_ri *ryi_ri_new(const ry_rib_opts *opts, ry_rib_frame_fn fn, void *ud, ry_log
     return ri;
 }
 
-static void object_free(ry_object *o)
-{
-    if (o->kind == RY_GEOM_MESH)
-        ry_mesh_free(&o->u.mesh);
-}
-
 static void objdef_clear(objdef *d)
 {
     for (int k = 0; k < d->n; k++)
-        object_free(&d->objs[k]);
+        ry_geom_free(&d->objs[k]);
     free(d->objs);
     d->objs = NULL;
     d->n = d->cap = 0;
@@ -787,7 +781,7 @@ static int record_object(ryi_ri *ri, const ryi_loc *loc, ry_object *obj, ry_err 
         int ncap = d->cap ? 2 * d->cap : 4;
         ry_object *no = realloc(d->objs, (size_t)ncap * sizeof *no);
         if (!no) {
-            object_free(obj);
+            ry_geom_free(obj);
             return oom(loc, err);
         }
         d->objs = no;
@@ -872,9 +866,7 @@ int ryi_ri_object_instance(ryi_ri *ri, const ryi_loc *loc, const char *name, ry_
     for (int j = 0; j < d->n && !rc; j++) {
         ry_object o;
         memset(&o, 0, sizeof o);
-        o.kind = d->objs[j].kind;
-        o.u = d->objs[j].u;
-        if (o.kind == RY_GEOM_MESH && ry_mesh_copy(&o.u.mesh, &d->objs[j].u.mesh) != 0) {
+        if (ry_geom_copy(&o, &d->objs[j]) != 0) {
             rc = oom(loc, err);
             break;
         }
@@ -892,13 +884,11 @@ int ryi_ri_add_object(ryi_ri *ri, const ryi_loc *loc, ry_object *obj, ry_err *er
         return record_object(ri, loc, obj, err);
     ry_scene *s = ri->scene;
     if (!s || ri->discard) { /* callers check first; be safe anyway */
-        if (obj->kind == RY_GEOM_MESH)
-            ry_mesh_free(&obj->u.mesh);
+        ry_geom_free(obj);
         return RY_OK;
     }
     if (ry_attrs_copy(&obj->attrs, &ri->attrs) != 0) {
-        if (obj->kind == RY_GEOM_MESH)
-            ry_mesh_free(&obj->u.mesh);
+        ry_geom_free(obj);
         return oom(loc, err);
     }
     obj->attrs.object_to_world = ri->ctm;
@@ -908,8 +898,7 @@ int ryi_ri_add_object(ryi_ri *ri, const ryi_loc *loc, ry_object *obj, ry_err *er
     obj->loc.line = loc->line;
     if (ry_scene_add_object(s, obj) != 0) {
         ry_attrs_free(&obj->attrs);
-        if (obj->kind == RY_GEOM_MESH)
-            ry_mesh_free(&obj->u.mesh);
+        ry_geom_free(obj);
         return oom(loc, err);
     }
     return RY_OK;

@@ -168,39 +168,24 @@ static int check_counts(ryi_req *q, const ry_paramlist *pl, int nfaces, int npoi
     return RY_OK;
 }
 
-/* Checks faces, indices and the value counts of every primitive variable,
- * and moves P and the primitive variables into m (pl is emptied). */
-static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
+/* Shaders see "Cs", "Os", "s", "t", "st" and, where n_ignored is NULL,
+ * "N" (primvar.c), and nothing else of a primitive's variables: say so,
+ * once a name, rather than drop a Maya export's data unseen.  n_ignored
+ * says why "N" is not read; the face numbering ones are read
+ * (map_faceindex). */
+static void warn_unread(ryi_req *q, const ry_paramlist *pl, const char *n_ignored)
 {
-    int rc = take_points(q, pl, m);
-    if (rc)
-        return rc;
-    for (int f = 0, c = 0; f < m->nfaces; c += m->nverts[f], f++)
-        for (int j = 0; j < m->nverts[f]; j++) {
-            int v = m->verts[c + j];
-            if (v < 0 || v >= m->npoints)
-                return ryi_req_fail(q, NULL, RY_EINVAL,
-                                    "face %d names vertex %d, outside [0, %d) (the points in \"P\")",
-                                    f, v, m->npoints);
-        }
-    if ((rc = check_counts(q, pl, m->nfaces, m->npoints, m->nindices)) != 0)
-        return rc;
-    /* Shaders see "Cs", "Os", "s", "t", "st" and, on polygons, "N"
-     * (primvar.c), and nothing else of a mesh's primitive variables: say
-     * so, once a name, rather than drop a Maya export's data unseen.  The
-     * face numbering ones are read (map_faceindex). */
     for (int k = 0; k < pl->n; k++) {
         const ry_param *p = &pl->p[k];
         const char *name = p->name;
         int which = ry_pvar_which(p);
         if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid") ||
-            (which >= 0 && (which != RY_PV_N || m->scheme == RY_SCHEME_BILINEAR)))
+            (which >= 0 && (which != RY_PV_N || !n_ignored)))
             continue;
         char detail[96];
         snprintf(detail, sizeof detail, "primvar:%.64s", name);
         if (which == RY_PV_N) {
-            ryi_req_warn_once(q, detail, "primitive variable \"N\" is ignored on a subdivision "
-                              "surface: shading uses the limit surface's own normal");
+            ryi_req_warn_once(q, detail, "primitive variable \"N\" is ignored %s", n_ignored);
             continue;
         }
         static const char *const standard[][2] = {{"Cs", "color"}, {"Os", "color"},
@@ -219,6 +204,29 @@ static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
                               "and is ignored (shaders see Cs, Os, s, t and st, and on polygons "
                               "N)", name);
     }
+}
+
+/* Checks faces, indices and the value counts of every primitive variable,
+ * and moves P and the primitive variables into m (pl is emptied). */
+static int finish_mesh(ryi_req *q, ry_mesh *m, ry_paramlist *pl)
+{
+    int rc = take_points(q, pl, m);
+    if (rc)
+        return rc;
+    for (int f = 0, c = 0; f < m->nfaces; c += m->nverts[f], f++)
+        for (int j = 0; j < m->nverts[f]; j++) {
+            int v = m->verts[c + j];
+            if (v < 0 || v >= m->npoints)
+                return ryi_req_fail(q, NULL, RY_EINVAL,
+                                    "face %d names vertex %d, outside [0, %d) (the points in \"P\")",
+                                    f, v, m->npoints);
+        }
+    if ((rc = check_counts(q, pl, m->nfaces, m->npoints, m->nindices)) != 0)
+        return rc;
+    warn_unread(q, pl,
+                m->scheme == RY_SCHEME_BILINEAR
+                    ? NULL
+                    : "on a subdivision surface: shading uses the limit surface's own normal");
     m->prims = *pl;
     *pl = (ry_paramlist){0};
     map_faceindex(q, m);
@@ -840,6 +848,20 @@ done:
     return rc;
 }
 
+/* A quadric's primitive variables: counted as on a surface of one face
+ * and four corners (scene.h), the unread ones warned about.  On an error
+ * pl is freed. */
+static int quadric_prims(ryi_req *q, ry_paramlist *pl)
+{
+    int rc = check_counts(q, pl, 1, 4, 4);
+    if (rc) {
+        ry_paramlist_free(pl);
+        return rc;
+    }
+    warn_unread(q, pl, "on a quadric: shading uses the surface's own normal");
+    return RY_OK;
+}
+
 int ryi_geom_sphere(ryi_req *q)
 {
     float v[4];
@@ -849,21 +871,21 @@ int ryi_geom_sphere(ryi_req *q)
         ry_paramlist_free(&pl);
         return rc;
     }
-    if (pl.n > 0)
-        ryi_req_warn_once(q, "params", "Sphere: primitive variables are not supported and are "
-                          "ignored");
-    ry_paramlist_free(&pl);
+    if ((rc = quadric_prims(q, &pl)) != 0)
+        return rc;
     if (fabsf(v[3]) > 360) { /* a sweep past a whole turn is the whole turn */
         ryi_req_warn_once(q, "thetamax", "Sphere: thetamax %g is more than a turn; using %g", v[3],
                           v[3] > 0 ? 360.0 : -360.0);
         v[3] = v[3] > 0 ? 360 : -360;
     }
-    if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+    if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name)) {
+        ry_paramlist_free(&pl);
         return RY_OK;
+    }
     ry_object obj;
     memset(&obj, 0, sizeof obj);
     obj.kind = RY_GEOM_SPHERE;
-    obj.u.sphere = (ry_sphere){v[0], v[1], v[2], v[3]};
+    obj.u.sphere = (ry_sphere){v[0], v[1], v[2], v[3], pl};
     return ryi_ri_add_object(q->ri, &q->loc, &obj, q->err);
 }
 
@@ -893,25 +915,28 @@ int ryi_geom_quadric(ryi_req *q)
         ry_paramlist_free(&pl);
         return rc;
     }
-    if (pl.n > 0)
-        ryi_req_warn_once(q, "params", "%s: primitive variables are not supported and are ignored",
-                          q->name);
-    ry_paramlist_free(&pl);
+    if ((rc = quadric_prims(q, &pl)) != 0)
+        return rc;
     for (int i = 0; i < kinds[k].n; i++)
-        if (!isfinite(v[i]))
+        if (!isfinite(v[i])) {
+            ry_paramlist_free(&pl);
             return ryi_req_fail(q, NULL, RY_EINVAL, "%s: argument %d is not a finite number",
                                 q->name, i + 1);
+        }
     float *tm = &v[kinds[k].n - 1];
     if (fabsf(*tm) > 360) { /* a sweep past a whole turn is the whole turn */
         ryi_req_warn_once(q, "thetamax", "%s: thetamax %g is more than a turn; using %g", q->name,
                           *tm, *tm > 0 ? 360.0 : -360.0);
         *tm = *tm > 0 ? 360 : -360;
     }
-    if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
+    if (!ryi_ri_wants_geometry(q->ri, &q->loc, q->name)) {
+        ry_paramlist_free(&pl);
         return RY_OK;
+    }
     ry_object obj;
     memset(&obj, 0, sizeof obj);
     obj.kind = RY_GEOM_QUADRIC;
+    obj.u.quadric.prims = pl;
     obj.u.quadric.kind = kinds[k].kind;
     for (int i = 0; i + 1 < kinds[k].n; i++)
         obj.u.quadric.p[i] = v[i];

@@ -184,6 +184,40 @@ int ry_mesh_copy(ry_mesh *dst, const ry_mesh *src)
     return 0;
 }
 
+void ry_geom_free(ry_object *o)
+{
+    switch (o->kind) {
+    case RY_GEOM_MESH: ry_mesh_free(&o->u.mesh); break;
+    case RY_GEOM_SPHERE: ry_paramlist_free(&o->u.sphere.prims); break;
+    case RY_GEOM_QUADRIC: ry_paramlist_free(&o->u.quadric.prims); break;
+    }
+}
+
+int ry_geom_copy(ry_object *dst, const ry_object *src)
+{
+    dst->kind = src->kind;
+    dst->u = src->u;
+    switch (src->kind) {
+    case RY_GEOM_MESH: return ry_mesh_copy(&dst->u.mesh, &src->u.mesh);
+    case RY_GEOM_SPHERE:
+        dst->u.sphere.prims = (ry_paramlist){0};
+        return ry_paramlist_copy(&dst->u.sphere.prims, &src->u.sphere.prims) != 0 ? -1 : 0;
+    case RY_GEOM_QUADRIC:
+        dst->u.quadric.prims = (ry_paramlist){0};
+        return ry_paramlist_copy(&dst->u.quadric.prims, &src->u.quadric.prims) != 0 ? -1 : 0;
+    }
+    return 0;
+}
+
+const ry_paramlist *ry_object_prims(const ry_object *o)
+{
+    switch (o->kind) {
+    case RY_GEOM_SPHERE: return &o->u.sphere.prims;
+    case RY_GEOM_QUADRIC: return &o->u.quadric.prims;
+    default: return &o->u.mesh.prims;
+    }
+}
+
 ry_scene *ry_scene_new(void)
 {
     ry_scene *s = calloc(1, sizeof *s);
@@ -204,8 +238,7 @@ void ry_scene_free(ry_scene *s)
     free(s->lights);
     for (int k = 0; k < s->nobjects; k++) {
         ry_attrs_free(&s->objects[k].attrs);
-        if (s->objects[k].kind == RY_GEOM_MESH)
-            ry_mesh_free(&s->objects[k].u.mesh);
+        ry_geom_free(&s->objects[k]);
     }
     free(s->objects);
     for (int k = 0; k < s->ncoordsys; k++)

@@ -103,9 +103,9 @@ typedef struct ry_attrs {
 typedef enum { RY_SCHEME_CATMARK, RY_SCHEME_LOOP, RY_SCHEME_BILINEAR } ry_scheme;
 typedef enum { RY_BOUNDARY_NONE, RY_BOUNDARY_EDGE_ONLY, RY_BOUNDARY_EDGE_AND_CORNER } ry_boundary;
 
-/* A face-vertex mesh: SubdivisionMesh, PointsPolygons, PointsGeneralPolygons
- * (holes in general polygons are not supported: loops after the first are
- * dropped with a warning) and OBJ files.  Indices are validated by the
+/* A face-vertex mesh: SubdivisionMesh, PointsPolygons, Polygon,
+ * GeneralPolygon, PointsGeneralPolygons (a polygon with holes arrives cut
+ * into triangles, polytri.c) and OBJ files.  Indices are validated by the
  * reader: every vertex index is in [0, npoints), every face has >= 3
  * vertices. */
 typedef struct ry_mesh {
@@ -131,8 +131,13 @@ typedef struct ry_mesh {
     ry_paramlist prims;      /* all primitive variables other than P */
 } ry_mesh;
 
+/* A quadric's primitive variables hold what their class asks for on a
+ * surface with one face and four corners: constant and uniform 1 value,
+ * varying, vertex, facevarying and facevertex 4, at (u, v) = (0, 0),
+ * (1, 0), (0, 1), (1, 1) in that order (the RenderMan specification's). */
 typedef struct ry_sphere {
     float radius, zmin, zmax, thetamax; /* degrees */
+    ry_paramlist prims;
 } ry_sphere;
 
 /* The other quadrics of the RenderMan specification, each swept through
@@ -148,6 +153,7 @@ typedef struct ry_quadric {
     ry_quadric_kind kind;
     float p[6];
     float thetamax; /* degrees */
+    ry_paramlist prims;      /* as a sphere's */
 } ry_quadric;
 
 typedef enum { RY_GEOM_MESH, RY_GEOM_SPHERE, RY_GEOM_QUADRIC } ry_geom_kind;
@@ -199,6 +205,12 @@ void ry_options_free(ry_options *o);
 void ry_mesh_free(ry_mesh *m);
 /* A deep copy of src into dst; 0, or -1 on OOM with dst left empty. */
 int ry_mesh_copy(ry_mesh *dst, const ry_mesh *src);
+/* The geometry of an object of any kind (o->u), freed or deep-copied in
+ * the same way; attributes are not touched. */
+void ry_geom_free(ry_object *o);
+int ry_geom_copy(ry_object *dst, const ry_object *src);
+/* An object's primitive variables other than P. */
+const ry_paramlist *ry_object_prims(const ry_object *o);
 void ry_shader_ref_free(ry_shader_ref *r);
 int ry_shader_ref_copy(ry_shader_ref *dst, const ry_shader_ref *src);
 

@@ -849,10 +849,10 @@ Test(dice, eye_splits_terminate)
 Test(dice, quadric_hulls_hold_the_surface)
 {
     static const ry_quadric qs[] = {
-        {RY_Q_CYLINDER, {1.5f, -1, 2}, 300},    {RY_Q_CONE, {2, 1}, 360},
-        {RY_Q_DISK, {0.5f, 2}, -270},           {RY_Q_PARABOLOID, {1, 0, 2}, 360},
-        {RY_Q_HYPERBOLOID, {1, -1, -1, 0.5f, 1, 1}, 360},
-        {RY_Q_TORUS, {2, 0.5f, -90, 270}, 180},
+        {RY_Q_CYLINDER, {1.5f, -1, 2}, 300, {0}},    {RY_Q_CONE, {2, 1}, 360, {0}},
+        {RY_Q_DISK, {0.5f, 2}, -270, {0}},           {RY_Q_PARABOLOID, {1, 0, 2}, 360, {0}},
+        {RY_Q_HYPERBOLOID, {1, -1, -1, 0.5f, 1, 1}, 360, {0}},
+        {RY_Q_TORUS, {2, 0.5f, -90, 270}, 180, {0}},
     };
     uint64_t seed = 12345;
     for (size_t k = 0; k < sizeof qs / sizeof *qs; k++) {

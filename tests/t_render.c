@@ -3038,3 +3038,98 @@ Test(render, quadrics_cover_their_projected_areas)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* A quadric's varying and vertex values sit at the corners of its
+ * parameter square, (u, v) = (0, 0), (1, 0), (0, 1), (1, 1), and are
+ * bilinear between them.  A disk of radius 1 seen head-on, with s given
+ * as [1 0 1 0] and t as [1 1 0 0], shows s = 1 - u and t = 1 - v (not
+ * the defaults, u and v), which the disk's own parameterisation (the
+ * RenderMan specification's: angle u times 360 degrees from +x, radius
+ * 1 - v) gives at every pixel centre: s = 1 - atan2(y, x) / 2 pi and
+ * t = r.  Samples at the strata's centres
+ * (no jitter) under a 1-pixel box average to the pixel's centre, so the
+ * check is tight away from the seam at +x, the centre and the rim.  In
+ * front of it, a sphere's constant "Cs" and a half-turn cylinder's
+ * uniform "Os" colour every pixel they cover, and the instanced copy of a
+ * sphere keeps its own. */
+Test(render, quadric_primvars_are_bilinear_over_the_parameter_square)
+{
+    char *dir = tu_tmpdir("qpv");
+    char rib[4096];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/a.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/s.exr\" \"openexr\" \"s\"\n"
+             "Display \"+%s/t.exr\" \"openexr\" \"t\"\nFormat 64 64 1\nScreenWindow -1.25 1.25 "
+             "-1.25 1.25\nProjection \"orthographic\"\nPixelSamples 3 3\nPixelFilter \"box\" 1 1\n"
+             "Hider \"hidden\" \"jitter\" [0]\nWorldBegin\nSurface \"constant\"\n"
+             "Translate 0 0 5\nDisk 0 1 360 \"varying float s\" [1 0 1 0] \"vertex float t\" [1 1 0 0]\n"
+             "WorldEnd\n",
+             dir, dir, dir);
+    char *path = put(dir, "d.rib", rib);
+    RENDER("-q %s", path);
+    static const char *files[3] = {"a.exr", "s.exr", "t.exr"};
+    img im[3];
+    for (int k = 0; k < 3; k++) {
+        char *p = cat(dir, files[k]);
+        img_load(&im[k], p);
+        free(p);
+    }
+    int checked = 0;
+    for (int y = 0; y < 64; y++)
+        for (int x = 0; x < 64; x++) {
+            double px = -1.25 + (x + 0.5) * 2.5 / 64, py = 1.25 - (y + 0.5) * 2.5 / 64;
+            double r = hypot(px, py), th = atan2(py, px);
+            if (r < 0.25 || r > 0.9 || fabs(py) < 0.1 * r + 0.05)
+                continue; /* the centre, the rim, the seam (and its mirror) */
+            double s = 1 - (th < 0 ? th / (2 * M_PI) + 1 : th / (2 * M_PI)), t = r;
+            cr_assert_float_eq(at(&im[0], x, y, 3), 1, 1e-5, "alpha at %d %d", x, y);
+            cr_assert_float_eq(at(&im[1], x, y, 0), s, 2e-3, "s at %d %d: %g, expected %g", x, y,
+                               at(&im[1], x, y, 0), s);
+            cr_assert_float_eq(at(&im[2], x, y, 0), t, 2e-3, "t at %d %d: %g, expected %g", x, y,
+                               at(&im[2], x, y, 0), t);
+            checked++;
+        }
+    cr_expect_gt(checked, 1000, "only %d pixels checked", checked);
+    for (int k = 0; k < 3; k++)
+        free(im[k].px);
+    free(path);
+
+    /* constant Cs on a sphere (and on its instance, moved right), uniform
+     * Os on a cylinder seen from the side, left: each pixel wholly inside
+     * one of them has its colour, and the cylinder's alpha is 0.5 */
+    snprintf(rib, sizeof rib,
+             "Display \"%s/b.exr\" \"openexr\" \"rgba\"\nFormat 96 32 1\nScreenWindow -3 3 -1 1\n"
+             "Projection \"orthographic\"\nPixelSamples 3 3\nWorldBegin\nSurface \"constant\"\n"
+             "Translate 0 0 5\nObjectBegin \"ball\"\nSphere 0.9 -0.9 0.9 360 \"constant color Cs\" "
+             "[0 1 0]\nObjectEnd\nObjectInstance \"ball\"\nAttributeBegin\nTranslate 2 0 0\n"
+             "ObjectInstance \"ball\"\nAttributeEnd\nAttributeBegin\nTranslate -2 0 0\n"
+             "Rotate -90 1 0 0\nCylinder 0.9 -0.9 0.9 180 \"uniform color Os\" [0.5 0.5 0.5]\n"
+             "AttributeEnd\nWorldEnd\n",
+             dir);
+    img b;
+    render_and_load(dir, "b.rib", rib, "b.exr", &b);
+    int n[3] = {0, 0, 0};
+    for (int y = 0; y < 32; y++)
+        for (int x = 0; x < 96; x++) {
+            double px = -3 + (x + 0.5) / 16, py = 1 - (y + 0.5) / 16;
+            for (int obj = 0; obj < 3; obj++) {
+                double cx = obj == 0 ? -2 : obj == 1 ? 0 : 2;
+                int inside = obj == 0 ? fabs(px - cx) < 0.75 && fabs(py) < 0.75
+                                      : hypot(px - cx, py) < 0.75;
+                if (!inside)
+                    continue;
+                /* the cylinder: white, half opaque, premultiplied */
+                double want[4] = {obj == 0 ? 0.5 : 0, obj == 0 ? 0.5 : 1, obj == 0 ? 0.5 : 0,
+                                  obj == 0 ? 0.5 : 1};
+                for (int c = 0; c < 4; c++)
+                    cr_assert_float_eq(at(&b, x, y, c), want[c], 1e-4,
+                                       "object %d, pixel %d %d channel %d: %g, expected %g", obj,
+                                       x, y, c, at(&b, x, y, c), want[c]);
+                n[obj]++;
+            }
+        }
+    for (int obj = 0; obj < 3; obj++)
+        cr_expect_gt(n[obj], 100, "object %d: only %d pixels checked", obj, n[obj]);
+    free(b.px);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

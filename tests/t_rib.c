@@ -1243,6 +1243,59 @@ Test(rib_mesh, bad_meshes)
     }
 }
 
+/* A quadric's primitive variables are counted as on one face with four
+ * corners (scene.h): 1 value constant or uniform, 4 for the other
+ * classes; a wrong count is an error naming the variable, and the values
+ * are kept in order, through an object instance's copy too.  "N" is
+ * said to be ignored (the quadric's own normal shades it). */
+Test(rib_geom, quadric_primitive_variables_are_kept_and_counted)
+{
+    run r = {0};
+    read_text(&r, "WorldBegin\nObjectBegin 1\n"
+                  "Sphere 1 -1 1 360 \"varying color Cs\" [0 0 0  1 0 0  0 1 0  1 1 0]\n"
+                  "ObjectEnd\nObjectInstance 1\n"
+                  "Torus 1 0.25 0 360 360 \"uniform float s\" [0.5] \"N\" [0 0 1 0 0 1 0 0 1 0 0 1]\n"
+                  "WorldEnd\n");
+    cr_assert_eq(r.rc, 0, "%s", r.err.msg);
+    cr_assert_eq(r.n, 1);
+    cr_assert_eq(r.s[0]->nobjects, 2);
+    const ry_object *sp = &r.s[0]->objects[0], *to = &r.s[0]->objects[1];
+    cr_assert_eq(sp->kind, RY_GEOM_SPHERE);
+    const ry_param *cs = ry_paramlist_find(&sp->u.sphere.prims, "Cs");
+    cr_assert_not_null(cs);
+    cr_expect_eq(cs->decl.klass, RY_PC_VARYING);
+    cr_assert_eq(cs->count, 12);
+    cr_expect_float_eq(cs->f[3], 1.0f, 0);
+    cr_expect_float_eq(cs->f[7], 1.0f, 0);
+    cr_assert_eq(to->kind, RY_GEOM_QUADRIC);
+    const ry_param *s = ry_paramlist_find(&to->u.quadric.prims, "s");
+    cr_assert_not_null(s);
+    cr_expect_float_eq(s->f[0], 0.5f, 0);
+    cr_expect(strstr(r.log, "\"N\" is ignored on a quadric"), "%s", r.log);
+    run_free(&r);
+
+    static const char *bad[] = {
+        "Sphere 1 -1 1 360 \"Cs\" [1 0 0]",
+        "Cylinder 1 -1 1 360 \"uniform float s\" [1 2 3 4]",
+        "Disk 0 1 360 \"facevarying float t\" [1 2 3]",
+    };
+    static const char *what[] = {
+        "\"Cs\" (varying color) needs 4 x 3 = 12 values, got 3",
+        "\"s\" (uniform float) needs 1 x 1 = 1 values, got 4",
+        "\"t\" (facevarying float) needs 4 x 1 = 4 values, got 3",
+    };
+    for (int k = 0; k < 3; k++) {
+        char text[256];
+        snprintf(text, sizeof text, "WorldBegin\n%s\nWorldEnd\n", bad[k]);
+        run b = {0};
+        read_text(&b, text);
+        cr_expect_lt(b.rc, 0, "%s", text);
+        cr_expect(strstr(b.err.msg, what[k]), "%d: %s", k, b.err.msg);
+        cr_expect(strstr(b.err.msg, "t.rib:2:"), "%d: %s", k, b.err.msg);
+        run_free(&b);
+    }
+}
+
 /* A polygon with a hole is cut into triangles (polytri.c): its
  * facevarying values go with their corners (strings copied, which
  * LeakSanitizer checks under make SAN=1 test) and its uniform ones with
