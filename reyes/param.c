@@ -21,6 +21,13 @@ const char *ry_ptype_name(ry_ptype t)
     return (unsigned)t < sizeof names / sizeof *names ? names[t] : "?";
 }
 
+const char *ry_pclass_name(ry_pclass c)
+{
+    static const char *names[] = {"constant", "uniform", "varying", "vertex", "facevarying",
+                                  "facevertex"};
+    return (unsigned)c < sizeof names / sizeof *names ? names[c] : "?";
+}
+
 static const char *skip_ws(const char *s)
 {
     while (*s == ' ' || *s == '\t')

@@ -43,6 +43,7 @@ typedef struct ry_paramlist {
  * 4 hpoint, 16 matrix, 1 int/string. */
 int ry_ptype_size(ry_ptype t);
 const char *ry_ptype_name(ry_ptype t);
+const char *ry_pclass_name(ry_pclass c);
 
 /* Parses "[class] type[ '[' n ']' ]" (e.g. "constant float[2]", "color").
  * Returns 0, or -1 if the text is not a declaration. */

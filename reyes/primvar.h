@@ -65,6 +65,20 @@ static inline int ry_pvar_which(const ry_param *p)
     return -1;
 }
 
+/* Whether p is for shader parameters rather than a grid variable: any
+ * name but the standard ones above, "P", "Pw" and the face numbering
+ * "__faceindex" and "faceid".  The binding sets a parameter of that name
+ * from it (shade.c). */
+static inline int ry_primvar_for_shaders(const ry_param *p)
+{
+    static const char *const grid[] = {"st", "s", "t", "Cs", "Os", "N", "P", "Pw",
+                                       "__faceindex", "faceid"};
+    for (size_t k = 0; k < sizeof grid / sizeof *grid; k++)
+        if (!strcmp(p->name, grid[k]))
+            return 0;
+    return 1;
+}
+
 /* Collects the variables of obj that ry_pvar_which knows ("N" only on a
  * bilinear mesh; the reader has checked their counts).  osd is a mesh's
  * surface (NULL for a quadric).  Returns 0, RY_ENOMEM or an error from

@@ -948,12 +948,13 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
     for (int k = 0; k < sc->nlights; k++) {
         const ry_light *l = &sc->lights[k];
         ry_mat4 to_cam = ry_mat_mul(&l->light_to_world, &f->opt.world_to_camera);
-        if (ry_shader_bind(ctx, &l->shader, RY_SHADER_LIGHT, &to_cam, shader_path, &f->lights[k]))
+        if (ry_shader_bind(ctx, &l->shader, RY_SHADER_LIGHT, &to_cam, shader_path, NULL,
+                           &f->lights[k]))
             f->lights[k] = NULL;
     }
     ry_mat4 id = ry_mat_identity();
     ry_shader_ref dflt = {"defaultsurface", {0}, {NULL, 0}};
-    if (ry_shader_bind(ctx, &dflt, RY_SHADER_SURFACE, &id, NULL, &f->default_surface))
+    if (ry_shader_bind(ctx, &dflt, RY_SHADER_SURFACE, &id, NULL, NULL, &f->default_surface))
         return ry_errf(err, RY_EINTERNAL, "the default surface shader is missing");
     for (int k = 0; k < sc->nobjects; k++) {
         const ry_object *ob = &sc->objects[k];
@@ -979,11 +980,13 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
         }
 
         if (a->surface.name)
-            ry_shader_bind(ctx, &a->surface, RY_SHADER_SURFACE, &o->to_camera, shader_path,
+            ry_shader_bind(ctx, &a->surface, RY_SHADER_SURFACE, &o->to_camera, shader_path, ob,
                            &o->surface);
         if (a->displacement.name)
             ry_shader_bind(ctx, &a->displacement, RY_SHADER_DISPLACEMENT, &o->to_camera,
-                           shader_path, &o->displacement);
+                           shader_path, ob, &o->displacement);
+        const ry_shader_inst *bound[2] = {o->surface, o->displacement};
+        ry_shader_warn_unused(ctx, ob, bound, 2);
         /* The bound only matters when something displaces: RIB exports set
          * it on everything. */
         o->dbound = o->displacement && a->displacement_bound > 0

@@ -38,13 +38,6 @@ static int take_param(ry_paramlist *pl, const char *name, ry_param *out)
     return 0;
 }
 
-static const char *class_name(ry_pclass c)
-{
-    static const char *n[] = {"constant", "uniform", "varying", "vertex", "facevarying",
-                              "facevertex"};
-    return (unsigned)c < 6 ? n[c] : "?";
-}
-
 /* Takes "P" (or "Pw", divided through) out of pl into m->P / m->npoints. */
 static int take_points(ryi_req *q, ry_paramlist *pl, ry_mesh *m)
 {
@@ -162,17 +155,18 @@ static int check_counts(ryi_req *q, const ry_paramlist *pl, int nfaces, int npoi
         if ((long long)p->count != per * elem)
             return ryi_req_fail(q, NULL, RY_EINVAL,
                                 "\"%s\" (%s %s%s) needs %lld x %lld = %lld values, got %d", p->name,
-                                class_name(p->decl.klass), ry_ptype_name(p->decl.type), arr, per,
+                                ry_pclass_name(p->decl.klass), ry_ptype_name(p->decl.type), arr, per,
                                 elem, per * elem, p->count);
     }
     return RY_OK;
 }
 
 /* Shaders see "Cs", "Os", "s", "t", "st" and, where n_ignored is NULL,
- * "N" (primvar.c), and nothing else of a primitive's variables: say so,
- * once a name, rather than drop a Maya export's data unseen.  n_ignored
- * says why "N" is not read; the face numbering ones are read
- * (map_faceindex). */
+ * "N" (primvar.c) as grid variables: say so, once a name, when one of
+ * these is given but not read, rather than drop a Maya export's data
+ * unseen.  n_ignored says why "N" is not read; the face numbering ones
+ * are read (map_faceindex).  Any other name is for a shader parameter,
+ * which only the binding knows (ry_shader_warn_unused). */
 static void warn_unread(ryi_req *q, const ry_paramlist *pl, const char *n_ignored)
 {
     for (int k = 0; k < pl->n; k++) {
@@ -180,7 +174,7 @@ static void warn_unread(ryi_req *q, const ry_paramlist *pl, const char *n_ignore
         const char *name = p->name;
         int which = ry_pvar_which(p);
         if (!strcmp(name, "__faceindex") || !strcmp(name, "faceid") ||
-            (which >= 0 && (which != RY_PV_N || !n_ignored)))
+            ry_primvar_for_shaders(p) || (which >= 0 && (which != RY_PV_N || !n_ignored)))
             continue;
         char detail[96];
         snprintf(detail, sizeof detail, "primvar:%.64s", name);

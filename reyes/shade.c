@@ -13,6 +13,7 @@
 
 #include "builtin.h"
 #include "err.h"
+#include "primvar.h"
 
 typedef struct ry_chunk {
     struct ry_chunk *next;
@@ -316,9 +317,82 @@ static int set_value(const ry_sparam_decl *d, const ry_param *p, ry_sval *v)
     return -1;
 }
 
+/* The parameter of cls called name, or -1. */
+static int param_index(const ry_shader_class *cls, const char *name)
+{
+    for (int k = 0; k < cls->nparams; k++)
+        if (strcmp(cls->params[k].name, name) == 0)
+            return k;
+    return -1;
+}
+
+/* Whether a primitive variable of obj can set a shader parameter: one
+ * value for the whole object (constant, or uniform on an object of one
+ * face), since a parameter here takes one value per binding. */
+static int one_value(const ry_object *obj, const ry_param *p)
+{
+    if (p->decl.klass == RY_PC_CONSTANT)
+        return 1;
+    if (p->decl.klass != RY_PC_UNIFORM)
+        return 0;
+    return obj->kind != RY_GEOM_MESH || obj->u.mesh.nfaces == 1;
+}
+
+/* Sets the parameters of inst that obj's primitive variables name (the
+ * RenderMan rule: a primitive variable overrides the shader parameter of
+ * its name), after the request's own values. */
+static void set_primvars(ry_shade_ctx *ctx, const ry_shader_ref *ref, const ry_object *obj,
+                         ry_shader_inst *inst)
+{
+    const ry_paramlist *pl = ry_object_prims(obj);
+    for (int j = 0; j < pl->n; j++) {
+        const ry_param *p = &pl->p[j];
+        int k = param_index(inst->cls, p->name);
+        if (k < 0 || !one_value(obj, p))
+            continue; /* ry_shader_warn_unused says so */
+        if (set_value(&inst->cls->params[k], p, &inst->val[k]) != 0) {
+            char key[512];
+            snprintf(key, sizeof key, "pvtype:%s:%s", ref->name, p->name);
+            ry_log_warn_once(ctx->frame->log, key, obj->loc.file, obj->loc.line, 0,
+                             "primitive variable \"%s\" (%d value%s) does not fit shader \"%s\"'s "
+                             "parameter of that name (%s%s); ignored",
+                             p->name, p->count, p->count == 1 ? "" : "s", ref->name,
+                             inst->cls->params[k].arraylen > 1 ? "an array of " : "",
+                             ry_ptype_name(inst->cls->params[k].type));
+        }
+    }
+}
+
+void ry_shader_warn_unused(ry_shade_ctx *ctx, const ry_object *obj,
+                           const ry_shader_inst *const *insts, int n)
+{
+    const ry_paramlist *pl = ry_object_prims(obj);
+    for (int j = 0; j < pl->n; j++) {
+        const ry_param *p = &pl->p[j];
+        if (!ry_primvar_for_shaders(p))
+            continue;
+        int named = 0;
+        for (int i = 0; i < n; i++)
+            named |= insts[i] && param_index(insts[i]->cls, p->name) >= 0;
+        if (named && one_value(obj, p))
+            continue;
+        char key[512];
+        snprintf(key, sizeof key, "pvunused:%s", p->name);
+        if (named)
+            ry_log_warn_once(ctx->frame->log, key, obj->loc.file, obj->loc.line, 0,
+                             "primitive variable \"%s\" is %s and takes a value per face or "
+                             "point; a shader parameter takes one value per object, so it is "
+                             "ignored", p->name, ry_pclass_name(p->decl.klass));
+        else
+            ry_log_warn_once(ctx->frame->log, key, obj->loc.file, obj->loc.line, 0,
+                             "primitive variable \"%s\" is not a parameter of the object's "
+                             "shaders and is ignored", p->name);
+    }
+}
+
 int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind kind,
                    const ry_mat4 *shader_to_camera, const char *shader_path,
-                   ry_shader_inst **out)
+                   const ry_object *obj, ry_shader_inst **out)
 {
     const ry_shade_frame *f = ctx->frame;
     const char *file = ref->loc.file;
@@ -392,8 +466,10 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
                              p->count, p->s ? "string" : "number", p->count == 1 ? "" : "s");
         }
     }
-    /* Strings point into ref, which outlives the binding (the scene is
-     * frozen for the frame). */
+    if (obj)
+        set_primvars(ctx, ref, obj, inst);
+    /* Strings point into ref and obj, which outlive the binding (the
+     * scene is frozen for the frame). */
     if (cls->init) {
         ctx->current = inst;
         int rc = cls->init(inst, ctx);

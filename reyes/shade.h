@@ -84,14 +84,21 @@ void ry_shader_lib_free(ry_shader_lib *lib);
  * then the built-ins.  NULL if neither has it. */
 const ry_shader_class *ry_shader_lib_find(ry_shader_lib *lib, const char *name, const char *path);
 
-/* Binds a shader reference to a class and resolves its parameter values.
- * On an unknown name, a kind mismatch or a failed init it warns once and
+/* Binds a shader reference to a class and resolves its parameter values:
+ * the class's defaults, then the request's values, then those of obj's
+ * primitive variables named like a parameter that have one value for the
+ * object (constant, or uniform on one face); obj may be NULL.  On an
+ * unknown name, a kind mismatch or a failed init it warns once and
  * returns RY_EINVAL; the caller then uses its default.  With the frame's
- * strict set it records the problem with ry_shade_fail instead.  shader_to_camera
- * is the transform in force at the request. */
+ * strict set it records the problem with ry_shade_fail instead.
+ * shader_to_camera is the transform in force at the request. */
 int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind kind,
                    const ry_mat4 *shader_to_camera, const char *shader_path,
-                   ry_shader_inst **out);
+                   const ry_object *obj, ry_shader_inst **out);
+/* Warns, once a name, about obj's primitive variables meant for shader
+ * parameters (ry_primvar_for_shaders) that none of the n bindings took. */
+void ry_shader_warn_unused(ry_shade_ctx *ctx, const ry_object *obj,
+                           const ry_shader_inst *const *insts, int n);
 void ry_shader_inst_free(ry_shader_inst *inst);
 
 /* Runs a surface or displacement shader over the grid of an object; a NULL

@@ -3,8 +3,10 @@
  * A shader is a class (name, kind, declared parameters with defaults, the
  * grid variables it reads and writes) plus a function that runs over a
  * whole grid at once.  The renderer binds a class to an object with the
- * parameter values of a RIB Surface/Displacement/LightSource request; the
- * values of one binding are a ry_shader_inst.
+ * parameter values of a RIB Surface/Displacement/LightSource request,
+ * then those of the object's primitive variables named like a parameter
+ * that have one value for the object; the values of one binding are a
+ * ry_shader_inst.
  *
  * Built-in classes are registered in registry.c.  User shaders are shared
  * objects named NAME.so on the shader search path that export

@@ -3133,3 +3133,54 @@ Test(render, quadric_primvars_are_bilinear_over_the_parameter_square)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* A primitive variable named like a parameter of the object's shader sets
+ * that parameter for the object (the RenderMan rule), when it has one
+ * value for the object: constant, or uniform on an object of one face.
+ * Under an ambient light of intensity 1, matte with Kd 0 gives Ci = Cs
+ * Ka exactly, so each object's grey is the Ka it ended with: 0.25 from a
+ * sphere's constant "Ka", 1 (the Surface request's) on the sphere beside
+ * it, 0.5 from a one-face square's uniform "Ka", and 1 on a two-face
+ * mesh, whose uniform "Ka" takes a value per face and is ignored with a
+ * warning.  A name no shader has is a warning naming it. */
+Test(render, primitive_variables_set_the_shader_parameters_they_name)
+{
+    char *dir = tu_tmpdir("pvparam");
+    char rib[4096];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/p.exr\" \"openexr\" \"rgba\"\nFormat 128 32 1\nScreenWindow -4 4 -1 1\n"
+             "Projection \"orthographic\"\nPixelSamples 2 2\nWorldBegin\n"
+             "LightSource \"ambientlight\" 1 \"intensity\" [1]\n"
+             "Surface \"matte\" \"Ka\" [1] \"Kd\" [0]\nTranslate 0 0 5\n"
+             "AttributeBegin\nTranslate -3 0 0\nSphere 0.9 -0.9 0.9 360 \"constant float Ka\" [0.25] "
+             "\"constant float nosuchparam\" [1]\nAttributeEnd\n"
+             "AttributeBegin\nTranslate -1 0 0\nSphere 0.9 -0.9 0.9 360\nAttributeEnd\n"
+             "AttributeBegin\nTranslate 1 0 0\nPolygon \"P\" [-0.9 -0.9 0  0.9 -0.9 0  0.9 0.9 0  "
+             "-0.9 0.9 0] \"uniform float Ka\" [0.5]\nAttributeEnd\n"
+             "AttributeBegin\nTranslate 3 0 0\nPointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" "
+             "[-0.9 -0.9 0  0 -0.9 0  0.9 -0.9 0  -0.9 0.9 0  0 0.9 0  0.9 0.9 0] "
+             "\"uniform float Ka\" [0.5 0.75]\nAttributeEnd\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "p.rib", rib), *err = NULL;
+    int rc = reyes(&err, "%s", path);
+    cr_assert_eq(rc, 0, "%s", err);
+    cr_expect(strstr(err, "\"nosuchparam\" is not a parameter of the object's shaders"), "%s", err);
+    cr_expect(strstr(err, "\"Ka\" is uniform and takes a value per face"), "%s", err);
+    free(err);
+    char *out = cat(dir, "p.exr");
+    img im;
+    img_load(&im, out);
+    static const double want[4] = {0.25, 1, 0.5, 1};
+    for (int obj = 0; obj < 4; obj++) {
+        /* the object's centre pixel: x = 16 + 32 obj at 16 pixels a unit */
+        int x = 16 + 32 * obj, y = 16;
+        for (int c = 0; c < 3; c++)
+            cr_expect_float_eq(at(&im, x, y, c), want[obj], 1e-5, "object %d channel %d: %g, expected %g",
+                               obj, c, at(&im, x, y, c), want[obj]);
+    }
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

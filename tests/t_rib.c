@@ -1418,7 +1418,9 @@ Test(rib_mesh, polygons)
 
 /* "Cs", "Os", "s", "t" and "st" of their own types reach the grids
  * (primvar.c; rendered in t_render.c); one of those names with another
- * type, and any other name, is a warning, once. */
+ * type is a warning, once.  Any other name is kept for the shader
+ * parameter of that name, which only the binding knows, so the reader
+ * says nothing of it (the binding's warning is checked in t_render.c). */
 Test(rib_mesh, standard_primvars_are_read_and_others_warned)
 {
     run r = {0};
@@ -1428,11 +1430,10 @@ Test(rib_mesh, standard_primvars_are_read_and_others_warned)
                   "PointsPolygons [4] [0 1 2 3] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0] \"uniform float Os\" [1]\n"
                   "WorldEnd\n");
     assert_ok(&r);
-    cr_expect_eq(r.warnings, 2, "%s", r.log);
+    cr_expect_eq(r.warnings, 1, "%s", r.log);
     cr_expect(strstr(r.log, "t.rib:2: warning: primitive variable \"Os\" is declared float, not "
                             "color, and is ignored"), "%s", r.log);
-    cr_expect(strstr(r.log, "t.rib:2: warning: primitive variable \"bump\" is not used"), "%s",
-              r.log);
+    cr_expect(must_find(&mesh(&r, 0)->prims, "bump")->count == 4);
     cr_expect(!strstr(r.log, "\"Cs\"") && !strstr(r.log, "\"st\""), "%s", r.log);
     run_free(&r);
 }
