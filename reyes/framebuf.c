@@ -20,7 +20,7 @@ static const struct { const char *name; ry_aov_source src; int n; int nearest; }
     {"u", RY_AOV_U, 1, 0},         {"v", RY_AOV_V, 1, 0},     {"s", RY_AOV_S, 1, 0},
     {"t", RY_AOV_T, 1, 0},         {"faceid", RY_AOV_FACEID, 1, 1},
     {"Cs", RY_AOV_CS, 3, 0},       {"Os", RY_AOV_OS, 3, 0},   {"dPdu", RY_AOV_DPDU, 3, 0},
-    {"dPdv", RY_AOV_DPDV, 3, 0},
+    {"dPdv", RY_AOV_DPDV, 3, 0},   {"Oi", RY_AOV_OI, 3, 0},
 };
 
 /* A mode is colour/depth if it is made of the letters r g b a z only. */
@@ -297,7 +297,7 @@ static int part_channels(const ry_framebuf *fb, const char *mode, chan *ch, int 
         if (strcmp(s->name, name) != 0)
             continue;
         static const char *xyz[] = {"x", "y", "z"}, *rgb[] = {"R", "G", "B"};
-        int colour = s->source == RY_AOV_CS || s->source == RY_AOV_OS ||
+        int colour = s->source == RY_AOV_CS || s->source == RY_AOV_OS || s->source == RY_AOV_OI ||
                      (s->source == RY_AOV_SHADER && strstr(mode, "color"));
         for (int c = 0; c < s->nfloats && n < max; c++) {
             chan *h = &ch[n++];

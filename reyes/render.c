@@ -317,6 +317,7 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
             case RY_AOV_P: vsrc = g->P; break;
             case RY_AOV_CS: vsrc = g->Cs; break;
             case RY_AOV_OS: vsrc = g->Os; break;
+            case RY_AOV_OI: vsrc = g->Oi; break;
             case RY_AOV_DPDU: vsrc = g->dPdu; break;
             case RY_AOV_DPDV: vsrc = g->dPdv; break;
             case RY_AOV_U: fsrc = g->u; break;
@@ -1010,9 +1011,13 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
         for (int j = 0; j < nl; j++)
             o->vars |= ls[j]->cls->reads;
         for (int s = 0; s < f->fb.nslots; s++) {
-            static const uint32_t need[] = {RY_VAR_N, RY_VAR_NG, RY_VAR_P, RY_VAR_UV, RY_VAR_UV,
-                                            RY_VAR_ST, RY_VAR_ST, 0, RY_VAR_CS, RY_VAR_OS,
-                                            RY_VAR_DPDU, RY_VAR_DPDV, 0};
+            /* faceid, Oi and shader outputs are always there */
+            static const uint32_t need[RY_AOV_SHADER + 1] = {
+                [RY_AOV_N] = RY_VAR_N,       [RY_AOV_NG] = RY_VAR_NG,     [RY_AOV_P] = RY_VAR_P,
+                [RY_AOV_U] = RY_VAR_UV,      [RY_AOV_V] = RY_VAR_UV,      [RY_AOV_S] = RY_VAR_ST,
+                [RY_AOV_T] = RY_VAR_ST,      [RY_AOV_CS] = RY_VAR_CS,     [RY_AOV_OS] = RY_VAR_OS,
+                [RY_AOV_DPDU] = RY_VAR_DPDU, [RY_AOV_DPDV] = RY_VAR_DPDV,
+            };
             o->vars |= need[f->fb.slot[s].source];
         }
     }

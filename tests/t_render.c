@@ -2927,7 +2927,7 @@ Test(render, a_general_polygon_with_a_hole_leaves_it_empty)
  * A sphere's derivatives are not zero where it is seen. */
 Test(render, every_display_variable_renders_alone)
 {
-    static const char *vars[] = {"N", "Ng", "P", "u", "v", "s", "t", "faceid", "Cs", "Os", "dPdu", "dPdv"};
+    static const char *vars[] = {"N", "Ng", "P", "u", "v", "s", "t", "faceid", "Cs", "Os", "Oi", "dPdu", "dPdv"};
     char *dir = tu_tmpdir("aovalone");
     for (size_t k = 0; k < sizeof vars / sizeof *vars; k++) {
         char rib[1024];
@@ -3178,6 +3178,44 @@ Test(render, primitive_variables_set_the_shader_parameters_they_name)
             cr_expect_float_eq(at(&im, x, y, c), want[obj], 1e-5, "object %d channel %d: %g, expected %g",
                                obj, c, at(&im, x, y, c), want[obj]);
     }
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
+/* Display "Oi" is the nearest surface's output opacity, channel by
+ * channel: a square of Opacity [0.2 0.4 0.6] over an opaque one shows
+ * its own, not the composite (which would be 1), and the opaque square
+ * beside it shows 1; the channels are named Oi.R, Oi.G, Oi.B. */
+Test(render, display_oi_is_the_nearest_surfaces_opacity)
+{
+    char *dir = tu_tmpdir("oi");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/o.exr\" \"openexr\" \"Oi\"\nFormat 32 16 1\nScreenWindow -2 2 -1 1\n"
+             "Projection \"orthographic\"\nWorldBegin\nSurface \"constant\"\nTranslate 0 0 5\n"
+             "Polygon \"P\" [-2 -1 1  2 -1 1  2 1 1  -2 1 1]\n"
+             "AttributeBegin\nOpacity [0.2 0.4 0.6]\n"
+             "Polygon \"P\" [-2 -1 0  0 -1 0  0 1 0  -2 1 0]\nAttributeEnd\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "o.rib", rib), *out = cat(dir, "o.exr");
+    RENDER("-q %s", path);
+    img im;
+    img_load(&im, out);
+    cr_assert_eq(im.nch, 3);
+    static const double front[3] = {0.2, 0.4, 0.6};
+    for (int c = 0; c < 3; c++) {
+        cr_expect_float_eq(at(&im, 7, 8, c), front[c], 1e-5, "front, channel %d: %g", c,
+                           at(&im, 7, 8, c));
+        cr_expect_float_eq(at(&im, 24, 8, c), 1, 1e-5, "back, channel %d: %g", c,
+                           at(&im, 24, 8, c));
+    }
+    char *info = NULL;
+    tu_run(&info, NULL, "oiiotool --info -v '%s'", out);
+    cr_expect(info && strstr(info, "Oi.R") && strstr(info, "Oi.B"), "%s", info ? info : "");
+    free(info);
     free(im.px);
     free(out);
     free(path);
