@@ -442,11 +442,8 @@ int ry_shader_bind(ry_shade_ctx *ctx, const ry_shader_ref *ref, ry_shader_kind k
     }
     for (int j = 0; j < ref->params.n; j++) {
         const ry_param *p = &ref->params.p[j];
-        int k;
-        for (k = 0; k < cls->nparams; k++)
-            if (strcmp(cls->params[k].name, p->name) == 0)
-                break;
-        if (k == cls->nparams) {
+        int k = param_index(cls, p->name);
+        if (k < 0) {
             snprintf(key, sizeof key, "param:%s:%s", ref->name, p->name);
             ry_log_warn_once(f->log, key, file, line, 0,
                              "shader \"%s\" has no parameter \"%s\"; ignored", ref->name, p->name);
