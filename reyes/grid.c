@@ -119,18 +119,38 @@ size_t ry_grid_bytes(const ry_grid *g)
     return (size_t)g->npts * (nvec * sizeof(ry_vec3) + nflt * sizeof(float)) + sizeof *g;
 }
 
-void ry_grid_normals_from_P(ry_grid *g, int flip)
+/* A difference d along one lattice direction that is next to nothing
+ * beside the other, e (a row or column collapsed to a point: a sphere's
+ * pole, a disk's centre, once displaced), carries no direction, only
+ * rounding noise. */
+static int collapsed(ry_vec3 d, ry_vec3 e) { return ry_dot(d, d) <= 1e-8f * ry_dot(e, e); }
+
+void ry_grid_lattice_normals(const ry_vec3 *P, int nu, int nv, int flip, ry_vec3 *out)
 {
-    int nu = g->nu, nv = g->nv, w = nu + 1;
-    const ry_vec3 *P = g->P;
+    int w = nu + 1;
     for (int j = 0; j <= nv; j++) {
         int j0 = j > 0 ? j - 1 : 0, j1 = j < nv ? j + 1 : nv;
         for (int i = 0; i <= nu; i++) {
             int i0 = i > 0 ? i - 1 : 0, i1 = i < nu ? i + 1 : nu;
             ry_vec3 a = ry_sub(P[j * w + i1], P[j * w + i0]);
             ry_vec3 b = ry_sub(P[j1 * w + i], P[j0 * w + i]);
+            /* a collapsed row or column takes its direction from the next
+             * one inward, the limit of the surface's own as it nears the
+             * point (else the normal there is noise, or zero) */
+            if (collapsed(a, b) && nv > 0) {
+                int jn = j < nv ? j + 1 : j - 1;
+                a = ry_sub(P[jn * w + i1], P[jn * w + i0]);
+            } else if (collapsed(b, a) && nu > 0) {
+                int in = i < nu ? i + 1 : i - 1;
+                b = ry_sub(P[j1 * w + in], P[j0 * w + in]);
+            }
             ry_vec3 n = ry_cross(a, b);
-            g->Ng[j * w + i] = flip ? ry_scale(n, -1) : n;
+            out[j * w + i] = flip ? ry_scale(n, -1) : n;
         }
     }
+}
+
+void ry_grid_normals_from_P(ry_grid *g, int flip)
+{
+    ry_grid_lattice_normals(g->P, g->nu, g->nv, flip, g->Ng);
 }

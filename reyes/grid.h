@@ -68,9 +68,13 @@ void ry_grid_free(ry_grid *g);
 /* Bytes held by the grid's arrays (statistics, memory bounds). */
 size_t ry_grid_bytes(const ry_grid *g);
 
-/* Geometric normals from the grid's P by differences along the lattice,
- * oriented as dPdu x dPdv (flipped when `flip`): the normal of displaced
- * or otherwise moved points.  Requires P; fills Ng. */
+/* Geometric normals from the grid's P by differences along the lattice
+ * (central inside, one-sided on the border; a row or column collapsed to
+ * a point takes its direction from the next one inward), oriented as
+ * dPdu x dPdv (flipped when `flip`): the normal of displaced or otherwise
+ * moved points.  Requires P; fills Ng.  Not normalised. */
 void ry_grid_normals_from_P(ry_grid *g, int flip);
+/* The same for the (nu+1) x (nv+1) points P, into out. */
+void ry_grid_lattice_normals(const ry_vec3 *P, int nu, int nv, int flip, ry_vec3 *out);
 
 #endif

@@ -127,8 +127,13 @@ static int sphere_eval(const ry_robj *o, int face, int n, const float *u, const 
         float th = u[i] * f.thetamax, ph = f.phimin + v[i] * dphi;
         float ct = cosf(th), st = sinf(th), cp = cosf(ph), sp = sinf(ph);
         P[i] = ry_v3(f.r * ct * cp, f.r * st * cp, f.r * sp);
+        /* At a pole the sweep stands still: cos phi is 0 there (or, in
+         * float, a tiny number of either sign), and dPdu would be zero or
+         * point the wrong way.  Held at a tiny positive value, it keeps
+         * the direction it has just inside, so the normal is the pole's. */
+        float cpu = fmaxf(cp, 1e-6f);
         if (dPdu)
-            dPdu[i] = ry_v3(-f.thetamax * f.r * st * cp, f.thetamax * f.r * ct * cp, 0);
+            dPdu[i] = ry_v3(-f.thetamax * f.r * st * cpu, f.thetamax * f.r * ct * cpu, 0);
         if (dPdv)
             dPdv[i] = ry_v3(-dphi * f.r * ct * sp, -dphi * f.r * st * sp, dphi * f.r * cp);
     }

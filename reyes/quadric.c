@@ -83,8 +83,19 @@ static int quadric_eval(const ry_robj *o, int face, int n, const float *u, const
         profile(&f, v[i], &x, &y, &z, &dx, &dy, &dz);
         float th = u[i] * f.tm, c = cosf(th), s = sinf(th);
         P[i] = ry_v3(x * c - y * s, x * s + y * c, z);
-        if (dPdu)
-            dPdu[i] = ry_v3(-f.tm * (x * s + y * c), f.tm * (x * c - y * s), 0);
+        if (dPdu) {
+            /* On the axis (a disk's centre, a paraboloid's apex) the sweep
+             * stands still and dPdu is zero, and so would the normal be.
+             * The profile point just inside gives dPdu its limiting
+             * direction; only the direction is used there. */
+            float xu = x, yu = y;
+            if (x == 0 && y == 0) {
+                float zz, ddx, ddy, ddz;
+                profile(&f, v[i] < 0.5f ? v[i] + 1e-3f : v[i] - 1e-3f, &xu, &yu, &zz, &ddx, &ddy,
+                        &ddz);
+            }
+            dPdu[i] = ry_v3(-f.tm * (xu * s + yu * c), f.tm * (xu * c - yu * s), 0);
+        }
         if (dPdv)
             dPdv[i] = ry_v3(dx * c - dy * s, dx * s + dy * c, dz);
     }

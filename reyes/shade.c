@@ -179,19 +179,9 @@ void ry_shade_calculatenormal(const ry_grid *g, ry_vec3 *out)
                 break;
             }
         }
-    /* the same differences as ry_grid_normals_from_P, so a shader sees the
+    /* the differences of ry_grid_normals_from_P, so a shader sees the
      * normal the renderer will compute */
-    int nu = g->nu, nv = g->nv, w = nu + 1;
-    const ry_vec3 *P = g->P;
-    for (int j = 0; j <= nv; j++) {
-        int j0 = j > 0 ? j - 1 : 0, j1 = j < nv ? j + 1 : nv;
-        for (int i = 0; i <= nu; i++) {
-            int i0 = i > 0 ? i - 1 : 0, i1 = i < nu ? i + 1 : nu;
-            ry_vec3 n = ry_cross(ry_sub(P[j * w + i1], P[j * w + i0]),
-                                 ry_sub(P[j1 * w + i], P[j0 * w + i]));
-            out[j * w + i] = flip ? ry_scale(n, -1) : n;
-        }
-    }
+    ry_grid_lattice_normals(g->P, g->nu, g->nv, flip, out);
 }
 
 int ry_shade_space(ry_shade_ctx *ctx, const ry_shader_inst *inst, const char *space,

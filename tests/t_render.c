@@ -3222,3 +3222,97 @@ Test(render, display_oi_is_the_nearest_surfaces_opacity)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* Where a quadric's sweep stands still (a disk's centre, a sphere's
+ * pole) dPdu is zero and its lattice row collapses to one point; the
+ * normal there must still be the surface's.  Undisplaced: a disk facing
+ * the camera under matte lit along the view is 1 at every pixel it
+ * covers, and its N is (0, 0, -1), even diced coarsely (ShadingRate 16)
+ * so the centre's micropolygons are large.  Displaced: a unit sphere
+ * pushed out by 0.5 everywhere (ptexdisp of a constant texture) is a
+ * sphere of radius 1.5; seen pole-on, its depth (the average of the
+ * pixel's samples, at their strata's centres) and N at each pixel are
+ * that sphere's, the pole included (its normal used to point inward). */
+Test(render, quadric_poles_and_centres_have_the_surfaces_normal)
+{
+    char *dir = tu_tmpdir("qpole");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/d.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/dN.exr\" \"openexr\" \"N\"\n"
+             "Format 64 64 1\nScreenWindow -1.25 1.25 -1.25 1.25\nProjection \"orthographic\"\n"
+             "ShadingRate 16\nWorldBegin\nLightSource \"distantlight\" 1 \"from\" [0 0 0] \"to\" [0 0 1]\n"
+             "Surface \"matte\" \"Ka\" [0]\nTranslate 0 0 5\nDisk 0 1 360\nWorldEnd\n",
+             dir, dir);
+    img d, dn;
+    render_and_load(dir, "d.rib", rib, "d.exr", &d);
+    char *p = cat(dir, "dN.exr");
+    img_load(&dn, p);
+    free(p);
+    int n = 0;
+    for (int y = 0; y < 64; y++)
+        for (int x = 0; x < 64; x++) {
+            if (hypot(-1.25 + (x + 0.5) / 25.6, 1.25 - (y + 0.5) / 25.6) > 0.95)
+                continue;
+            cr_assert_float_eq(at(&d, x, y, 0), 1, 1e-4, "disk at %d %d: %g", x, y, at(&d, x, y, 0));
+            /* the disk's own normal, +z (RenderMan's), away from the camera */
+            cr_assert_float_eq(at(&dn, x, y, 2), 1, 1e-4, "disk N.z at %d %d: %g", x, y,
+                               at(&dn, x, y, 2));
+            n++;
+        }
+    cr_expect_gt(n, 1500); /* of pi 0.95^2 25.6^2 = 1863 */
+    free(d.px);
+    free(dn.px);
+
+    char quad[256], tex[256];
+    snprintf(quad, sizeof quad, "%s/quad.obj", dir);
+    snprintf(tex, sizeof tex, "%s/one.ptx", dir);
+    static const char quad_obj[] = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+    cr_assert_eq(tu_write_file(quad, quad_obj, strlen(quad_obj)), 0);
+    char *err = NULL;
+    int rc = tu_run(NULL, &err, "%s bake -q %s --pattern constant --channels 1 --color 1 -o %s",
+                    tu_bin("reyes"), quad, tex);
+    cr_assert_eq(rc, 0, "bake: %s", err);
+    free(err);
+    snprintf(rib, sizeof rib,
+             "Display \"%s/s.exr\" \"openexr\" \"z\"\nDisplay \"+%s/sN.exr\" \"openexr\" \"N\"\n"
+             "Format 64 64 1\nScreenWindow -1.6 1.6 -1.6 1.6\nProjection \"orthographic\"\n"
+             "ShadingRate 4\nPixelFilter \"box\" 1 1\n"
+             "Hider \"hidden\" \"jitter\" [0] \"depthfilter\" \"average\"\nWorldBegin\n"
+             "Surface \"constant\"\nAttribute \"displacementbound\" \"float sphere\" [0.6]\n"
+             "Displacement \"ptexdisp\" \"string mapname\" [\"%s\"] \"float scale\" [0.5]\n"
+             "Translate 0 0 5\nRotate 180 1 0 0\nSphere 1 -1 1 360\nWorldEnd\n",
+             dir, dir, tex);
+    img s, sn;
+    render_and_load(dir, "s.rib", rib, "s.exr", &s);
+    p = cat(dir, "sN.exr");
+    img_load(&sn, p);
+    free(p);
+    n = 0;
+    for (int y = 0; y < 64; y++)
+        for (int x = 0; x < 64; x++) {
+            double px = -1.6 + (x + 0.5) / 20, py = 1.6 - (y + 0.5) / 20, r = hypot(px, py);
+            if (r > 0.9) /* nearer the rim, depth is too steep for a pixel's average */
+                continue;
+            double h = sqrt(1.5 * 1.5 - r * r);
+            /* micropolygons are flat: diced for the unit sphere, then grown
+             * 1.5 times, ShadingRate 4 makes them up to ~0.2 long near the
+             * rim, whose chords sit up to 0.2^2 / (8 1.5) = 0.0033 inside */
+            cr_assert_float_eq(at(&s, x, y, 0), 5 - h, 4e-3, "depth at %d %d: %g, expected %g", x,
+                               y, at(&s, x, y, 0), 5 - h);
+            /* around the pole, the outward normal of the radius-1.5 sphere,
+             * toward the camera, to within the one-sided differences the
+             * pole's row and the grids' borders take: off by up to half a
+             * micropolygon's turn, 0.2 / (2 1.5) */
+            double want[3] = {px / 1.5, py / 1.5, -h / 1.5};
+            for (int c = 0; c < 3 && r < 0.3; c++)
+                cr_assert_float_eq(at(&sn, x, y, c), want[c], 7e-2,
+                                   "N at %d %d channel %d: %g, expected %g", x, y, c,
+                                   at(&sn, x, y, c), want[c]);
+            n++;
+        }
+    cr_expect_gt(n, 800); /* of pi 0.9^2 20^2 = 1018 */
+    free(s.px);
+    free(sn.px);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
