@@ -90,7 +90,9 @@ int ry_framebuf_mode_has(const char *mode, const char *name)
     return 0;
 }
 
-static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
+/* Adds the variable a mode part names, once; -1 when RY_MAX_AOV are
+ * taken already. */
+static int add_slot(ry_framebuf *fb, const char *mode)
 {
     char name[32];
     int n;
@@ -98,10 +100,8 @@ static int add_slot(ry_framebuf *fb, const char *mode, ry_log *log)
     for (int k = 0; k < fb->nslots; k++)
         if (strcmp(fb->slot[k].name, name) == 0)
             return 0;
-    if (fb->nslots == RY_MAX_AOV) {
-        ry_log_warn(log, NULL, 0, 0, "more than %d AOVs; \"%s\" is dropped", RY_MAX_AOV, name);
-        return 0;
-    }
+    if (fb->nslots == RY_MAX_AOV)
+        return -1;
     ry_aov_slot *s = &fb->slot[fb->nslots];
     memset(s, 0, sizeof *s);
     snprintf(s->name, sizeof s->name, "%s", name);
@@ -138,15 +138,23 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
     fb->h = cam->y1 - cam->y0;
     fb->xres = cam->xres;
     fb->yres = cam->yres;
+    (void)log;
     for (int d = 0; d < opt->ndisplays; d++) {
-        const char *mode = opt->displays[d].mode ? opt->displays[d].mode : "rgba";
+        const ry_display *disp = &opt->displays[d];
+        const char *mode = disp->mode ? disp->mode : "rgba";
         char part[64];
         for (const char *p = mode; next_part(&p, part, sizeof part);) {
             const char *letters = beauty_letters(part);
-            if (!letters)
-                add_slot(fb, part, log);
-            else
+            if (letters) {
                 fb->has_z |= strchr(letters, 'z') != NULL;
+            } else if (add_slot(fb, part) != 0) {
+                char where[1100] = "";
+                if (disp->loc.file)
+                    snprintf(where, sizeof where, "%.1000s:%d: ", disp->loc.file, disp->loc.line);
+                return ry_errf(err, RY_EINVAL, "%sDisplay \"%s\": \"%s\" is one output "
+                               "variable too many: the displays of a frame may ask for %d",
+                               where, disp->name ? disp->name : "", part, RY_MAX_AOV);
+            }
         }
     }
     fb->bw = bw > 0 ? bw : 16;
@@ -269,6 +277,9 @@ static const char *format_of(const ry_display *d, const char *name)
     return f ? f : "tiff";
 }
 
+/* the most channels a display can have: every variable and r g b a z */
+#define MAX_CHANNELS (RY_MAX_AOV * 3 + 5)
+
 typedef struct chan {
     char name[40];
     int kind;     /* 0 colour (exposed), 1 alpha, 2 depth, 3 aov */
@@ -320,8 +331,8 @@ static int channels_of(const ry_framebuf *fb, const char *mode, chan *ch, int ma
     char part[64];
     *dup = 0;
     for (const char *p = mode; next_part(&p, part, sizeof part);) {
-        chan tmp[64];
-        int m = part_channels(fb, part, tmp, 64);
+        chan tmp[MAX_CHANNELS];
+        int m = part_channels(fb, part, tmp, MAX_CHANNELS);
         for (int k = 0; k < m && n < max; k++) {
             int seen = 0;
             for (int j = 0; j < n && !seen; j++)
@@ -422,9 +433,9 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
                          ry_log *log, ry_err *err)
 {
     const char *mode = d->mode ? d->mode : "rgba";
-    chan ch[64];
+    chan ch[MAX_CHANNELS];
     int dup;
-    int nch = channels_of(fb, mode, ch, 64, &dup);
+    int nch = channels_of(fb, mode, ch, MAX_CHANNELS, &dup);
     if (nch == 0)
         return ry_errf(err, RY_EINVAL, "display \"%s\": mode \"%s\" has no channels", name, mode);
     if (dup)
@@ -439,15 +450,22 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
                     "\"%s\" is not an image extension this renderer knows; writing TIFF (as "
                     "Display type \"file\" does)", ext);
     int is_float_fmt = !strcmp(fmt, "openexr");
-    int depth_only = 1, has_depth = 0;
+    int depth_only = 1, has_depth = 0, first_var = -1;
     for (int c = 0; c < nch; c++) {
         depth_only &= ch[c].kind >= 2;
         has_depth |= ch[c].kind == 2;
+        if (ch[c].kind == 3 && first_var < 0)
+            first_var = c;
     }
     ry_quantize q = depth_only ? opt->quant_depth : opt->quant_color;
     if (has_depth && !depth_only && !is_float_fmt && q.one != 0)
         ry_log_warn(log, name, 0, 0, "its z is quantized as colour is, which clamps depth to "
                     "[0, 1]; give z a Display of its own (OpenEXR, or TIFF, which keeps it float)");
+    if (first_var >= 0 && !depth_only && !is_float_fmt && q.one != 0)
+        ry_log_warn(log, name, 0, 0, "its variables (%.*s, ...) are quantized as colour is, "
+                    "which clamps them to [0, 1]; give them a Display of their own (OpenEXR, or "
+                    "TIFF, which keeps them float)",
+                    (int)strcspn(ch[first_var].name, "."), ch[first_var].name);
     ry_pixtype type;
     if (is_float_fmt) {
         const char *pt = ry_param_string(&d->params, "exrpixeltype", NULL);
@@ -473,7 +491,7 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         if (!strcmp(fmt, "jpeg"))
             type = RY_PIX_UINT8;
     }
-    const char *names[64];
+    const char *names[MAX_CHANNELS];
     int alpha = -1, zc = -1;
     for (int c = 0; c < nch; c++) {
         names[c] = ch[c].name;
@@ -527,8 +545,8 @@ int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_o
     return 0;
 }
 
-int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override,
-                               ry_log *log, ry_err *err)
+int ry_framebuf_check_displays(const ry_framebuf *fb, const ry_options *opt,
+                               const char *primary_override, ry_log *log, ry_err *err)
 {
     for (int d = 0; d < opt->ndisplays; d++) {
         const ry_display *disp = &opt->displays[d];
@@ -561,7 +579,25 @@ int ry_framebuf_check_displays(const ry_options *opt, const char *primary_overri
                              : !strcmp(byext, "jpeg")  ? "JPEG"
                                                        : "TIFF");
         }
-        int rc = ry_img_check_compression(name, format_of(disp, name),
+        const char *fmt = format_of(disp, name), *mode = disp->mode ? disp->mode : "rgba";
+        chan ch[MAX_CHANNELS];
+        int dup, nch = channels_of(fb, mode, ch, MAX_CHANNELS, &dup), rc = 0;
+        /* what OpenImageIO would refuse only once the frame is rendered (PNG)
+         * or cut without a word (JPEG keeps the first three) */
+        if (!strcmp(fmt, "png") && nch > 4) {
+            rc = ry_errf(err, RY_EINVAL, "Display \"%s\": mode \"%s\" makes %d channels, and "
+                         "PNG holds at most 4; write the variables to an OpenEXR or TIFF "
+                         "Display of their own", name, mode, nch);
+        } else if (!strcmp(fmt, "jpeg") && nch > 3) {
+            char key[1100];
+            snprintf(key, sizeof key, "jpegchan:%s", name);
+            ry_log_warn_once(log, key, disp->loc.file, disp->loc.line, 0,
+                             "Display \"%s\": mode \"%s\" makes %d channels, and JPEG holds 3: "
+                             "only the first three (%s %s %s) are written", name, mode, nch,
+                             ch[0].name, ch[1].name, ch[2].name);
+        }
+        if (!rc)
+            rc = ry_img_check_compression(name, fmt,
                                           ry_param_string(&disp->params, "compression", NULL), err);
         if (!rc)
             rc = ry_img_check_destination(name, err);

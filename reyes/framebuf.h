@@ -18,7 +18,7 @@
 #include "log.h"
 #include "scene.h"
 
-#define RY_MAX_AOV 16
+#define RY_MAX_AOV 32
 
 typedef enum {
     RY_AOV_N, RY_AOV_NG, RY_AOV_P, RY_AOV_U, RY_AOV_V, RY_AOV_S, RY_AOV_T,
@@ -55,11 +55,13 @@ typedef struct ry_framebuf {
     uint8_t nearest[RY_MAX_AOV * 4]; /* per AOV float: from the slots */
 } ry_framebuf;
 
-/* Lays out the AOVs the displays need and allocates the pixels.  A display
- * mode that names an unknown variable becomes a 3-float shader output slot
- * (filled by shaders that write an AOV of that name, zero otherwise). */
 /* 1 if the Display mode (a comma-separated list) has a part named name. */
 int ry_framebuf_mode_has(const char *mode, const char *name);
+/* Lays out the AOVs the displays need and allocates the pixels.  A display
+ * mode that names an unknown variable becomes a 3-float shader output slot
+ * (filled by shaders that write an AOV of that name, zero otherwise).
+ * More than RY_MAX_AOV variables across the displays is an error naming
+ * the Display that asks for one too many. */
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
                      ry_log *log, ry_err *err);
 void ry_framebuf_free(ry_framebuf *fb);
@@ -79,10 +81,12 @@ int ry_framebuf_put(ry_framebuf *fb, const ry_pixels *px);
 int ry_framebuf_needs_image_library(const ry_options *opt, const char *primary_override);
 
 /* What can be known wrong about the displays before the frame renders
- * (an unknown compression, a directory that is not there), so a typo does
- * not cost a render; two displays of one file are a warning. */
-int ry_framebuf_check_displays(const ry_options *opt, const char *primary_override,
-                               ry_log *log, ry_err *err);
+ * (an unknown compression, a directory that is not there, more channels
+ * than PNG or JPEG hold), so a typo does not cost a render; two displays
+ * of one file, and variables quantized as colour is, are warnings.  fb is
+ * the frame's, laid out by ry_framebuf_init. */
+int ry_framebuf_check_displays(const ry_framebuf *fb, const ry_options *opt,
+                               const char *primary_override, ry_log *log, ry_err *err);
 
 int ry_framebuf_write(const ry_framebuf *fb, const ry_options *opt, const char *primary_override,
                       const ry_img_meta *meta, int nmeta, int threads, ry_log *log, ry_err *err);

@@ -1253,7 +1253,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
      * of a second, which the shaders' dlopen above would otherwise have
      * waited for. */
     if (!rc)
-        rc = ry_framebuf_check_displays(&f->opt, ro->output, env->log, err);
+        rc = ry_framebuf_check_displays(&f->fb, &f->opt, ro->output, env->log, err);
     if (!rc && ry_framebuf_needs_image_library(&f->opt, ro->output))
         ry_img_preload();
     size_t tsize = 1u << 18; /* nodes stay for the frame */

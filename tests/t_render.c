@@ -3316,3 +3316,61 @@ Test(render, quadric_poles_and_centres_have_the_surfaces_normal)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* What a format cannot hold is said before the frame renders: a PNG of
+ * more than 4 channels is an error naming the Display (nothing is
+ * written, not even the frame's other displays); a JPEG keeps 3 channels
+ * and says which; an integer TIFF of colour and variables says it clamps
+ * them.  Asking for more variables than the frame buffer holds is an
+ * error naming the limit, whether one Display lists them or many do. */
+Test(failure, what_an_image_format_cannot_hold_is_said_before_rendering)
+{
+    char *dir = tu_tmpdir("fmtchan");
+    char rib[8192];
+    snprintf(rib, sizeof rib,
+             "Format 8 8 1\nDisplay \"%s/a.exr\" \"file\" \"rgba\"\n"
+             "Display \"+%s/p.png\" \"file\" \"rgba,N\"\nWorldBegin\nTranslate 0 0 5\n"
+             "Sphere 1 -1 1 360\nWorldEnd\n",
+             dir, dir);
+    char *path = put(dir, "p.rib", rib), *err = NULL;
+    cr_expect_neq(reyes(&err, "%s", path), 0);
+    cr_expect(strstr(err, "p.rib:3: Display \"") && strstr(err, "PNG holds at most 4"), "%s", err);
+    free(err);
+    char *a = cat(dir, "a.exr");
+    cr_expect_neq(access(a, F_OK), 0, "the frame rendered and wrote %s", a);
+    free(a);
+    free(path);
+
+    snprintf(rib, sizeof rib,
+             "Format 8 8 1\nDisplay \"%s/j.jpg\" \"file\" \"rgba\"\n"
+             "Display \"+%s/t.tif\" \"file\" \"rgba,N\"\nWorldBegin\nTranslate 0 0 5\n"
+             "Sphere 1 -1 1 360\nWorldEnd\n",
+             dir, dir);
+    path = put(dir, "j.rib", rib);
+    cr_expect_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect(strstr(err, "JPEG holds 3: only the first three (R G B)"), "%s", err);
+    cr_expect(strstr(err, "t.tif: warning: its variables (N, ...) are quantized as colour is"),
+              "%s", err);
+    free(err);
+    free(path);
+
+    /* 33 shader outputs, in one Display's list and in 33 Displays */
+    for (int many = 0; many < 2; many++) {
+        int n = snprintf(rib, sizeof rib, "Format 8 8 1\nDisplay \"%s/m.exr\" \"file\" \"%s", dir,
+                         many ? "rgba\"\n" : "rgba");
+        for (int k = 0; k < 33; k++)
+            n += many ? snprintf(rib + n, sizeof rib - (size_t)n,
+                                 "Display \"+%s/v%d.exr\" \"file\" \"float v%d\"\n", dir, k, k)
+                      : snprintf(rib + n, sizeof rib - (size_t)n, ",float v%d", k);
+        snprintf(rib + n, sizeof rib - (size_t)n, "%sWorldBegin\nTranslate 0 0 5\n"
+                 "Sphere 1 -1 1 360\nWorldEnd\n", many ? "" : "\"\n");
+        path = put(dir, "m.rib", rib);
+        cr_expect_neq(reyes(&err, "%s", path), 0, "%s", rib);
+        cr_expect(strstr(err, "\"float v32\" is one output variable too many") &&
+                  strstr(err, "may ask for 32"), "%d: %s", many, err);
+        free(err);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
