@@ -458,6 +458,13 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
             first_var = c;
     }
     ry_quantize q = depth_only ? opt->quant_depth : opt->quant_color;
+    /* a Display's own "quantize" and "dither" (checked by the reader) */
+    const ry_param *dq = ry_paramlist_find(&d->params, "quantize");
+    const ry_param *dd = ry_paramlist_find(&d->params, "dither");
+    if (dq && dq->f && dq->count == 4)
+        q.one = dq->f[1], q.min = dq->f[2], q.max = dq->f[3];
+    if (dd && dd->f && dd->count == 1)
+        q.dither = dd->f[0];
     if (has_depth && !depth_only && !is_float_fmt && q.one != 0)
         ry_log_warn(log, name, 0, 0, "its z is quantized as colour is, which clamps depth to "
                     "[0, 1]; give z a Display of its own (OpenEXR, or TIFF, which keeps it float)");

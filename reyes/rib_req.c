@@ -483,6 +483,48 @@ static int r_quantize(ryi_req *q)
     return RY_OK;
 }
 
+/* A Display's own "quantize" [zero one min max] and "dither" [d]
+ * (PRMan's, which RenderMan for Maya writes), checked as Quantize is: an
+ * unusable one is dropped with a warning, so the frame's Quantize holds.
+ * A zero other than 0 is not supported. */
+static void display_quantize(ryi_req *q, ry_paramlist *pl)
+{
+    for (int k = pl->n - 1; k >= 0; k--) {
+        ry_param *p = &pl->p[k];
+        int quant = !strcmp(p->name, "quantize"), dith = !strcmp(p->name, "dither");
+        if (!quant && !dith)
+            continue;
+        if (p->i && !p->f && p->count <= 4) { /* "integer[4] quantize": kept as floats */
+            float *f = malloc(4 * sizeof *f);
+            if (f) {
+                for (int j = 0; j < p->count; j++)
+                    f[j] = (float)p->i[j];
+                free(p->i);
+                p->i = NULL;
+                p->f = f;
+            }
+        }
+        const float *v = p->f;
+        int ok = v && p->count == (quant ? 4 : 1);
+        if (ok && quant)
+            ok = v[1] >= 0 && (v[1] == 0 || (v[2] <= v[3] && v[3] >= 0));
+        if (ok && dith)
+            ok = v[0] >= 0;
+        if (ok && quant && v[0] != 0)
+            ryi_req_warn_once(q, "dquantzero", "Display \"quantize\" zero value %g is not "
+                              "supported; taken as 0", v[0]);
+        if (ok)
+            continue;
+        ryi_req_warn_once(q, quant ? "dquant" : "ddither",
+                          quant ? "Display \"quantize\" wants 4 numbers, zero one min max, with "
+                                  "one >= 0, min <= max and max >= 0; ignored"
+                                : "Display \"dither\" wants one number >= 0; ignored");
+        ry_param_free(p);
+        memmove(p, p + 1, (size_t)(pl->n - k - 1) * sizeof *p);
+        pl->n--;
+    }
+}
+
 static int r_display(ryi_req *q)
 {
     const char *name, *type, *mode;
@@ -515,7 +557,8 @@ static int r_display(ryi_req *q)
     /* the parameters the writers read; others (a typo) would do nothing
      * in silence.  A viewer's own ("it": dspyParams, merge) are covered by
      * the warning about its type. */
-    static const char *const used[] = {"compression", "exrpixeltype", "pixeltype"};
+    static const char *const used[] = {"compression", "exrpixeltype", "pixeltype", "quantize",
+                                       "dither"};
     for (int k = 0; known && k < pl.n; k++) {
         int is_used = 0;
         for (size_t u = 0; u < sizeof used / sizeof *used; u++)
@@ -524,11 +567,12 @@ static int r_display(ryi_req *q)
             char detail[160];
             snprintf(detail, sizeof detail, "param:%.100s", pl.p[k].name);
             ryi_req_warn_once(q, detail, "Display parameter \"%s\" is not one this renderer "
-                              "reads (it reads \"compression\" and \"exrpixeltype\" or \"pixeltype\"); "
-                              "ignored",
+                              "reads (it reads \"compression\", \"exrpixeltype\" or "
+                              "\"pixeltype\", \"quantize\" and \"dither\"); ignored",
                               pl.p[k].name);
         }
     }
+    display_quantize(q, &pl);
     int extra = name[0] == '+';
     if (!name[extra] || !*mode) {
         ry_paramlist_free(&pl);

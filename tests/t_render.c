@@ -3374,3 +3374,52 @@ Test(failure, what_an_image_format_cannot_hold_is_said_before_rendering)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* A Display's own "quantize" [zero one min max] and "dither", as PRMan
+ * and RenderMan for Maya write them, override Quantize for that file: a
+ * full-frame grey of 0.5 is 500 of 65535 in every pixel of a display
+ * quantized [0 1000 0 1000] without dither (a 16-bit TIFF), exactly 0.5
+ * in one quantized [0 0 0 0] (float), and the frame's own Quantize
+ * (8 bits, dithered: 127 or 128) elsewhere.  A malformed one is dropped
+ * with a warning. */
+Test(render, display_quantize_and_dither_override_quantize)
+{
+    char *dir = tu_tmpdir("dquant");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Format 16 16 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\n"
+             "Display \"%s/q8.tif\" \"tiff\" \"rgba\"\n"
+             "Display \"+%s/q16.tif\" \"tiff\" \"rgba\" \"float[4] quantize\" [0 1000 0 1000] "
+             "\"float dither\" [0]\n"
+             "Display \"+%s/qf.tif\" \"tiff\" \"rgba\" \"quantize\" [0 0 0 0]\n"
+             "Display \"+%s/qb.tif\" \"tiff\" \"rgba\" \"quantize\" [0 -1 2 3]\n"
+             "WorldBegin\nSurface \"constant\"\nColor [0.5 0.5 0.5]\nTranslate 0 0 5\n"
+             "Polygon \"P\" [-2 -2 0  2 -2 0  2 2 0  -2 2 0]\nWorldEnd\n",
+             dir, dir, dir, dir);
+    char *path = put(dir, "q.rib", rib), *err = NULL;
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect(strstr(err, "q.rib:7: warning: Display \"quantize\" wants 4 numbers"), "%s", err);
+    free(err);
+    static const char *files[] = {"q8.tif", "q16.tif", "qf.tif", "qb.tif"};
+    for (int k = 0; k < 4; k++) {
+        char *p = cat(dir, files[k]);
+        img im;
+        img_load(&im, p);
+        for (int y = 0; y < 16; y++)
+            for (int x = 0; x < 16; x++) {
+                float v = at(&im, x, y, 0);
+                if (k == 1)
+                    cr_assert_float_eq(v * 65535, 500, 1e-3, "%s at %d %d: %g", files[k], x, y, v * 65535);
+                else if (k == 2)
+                    cr_assert_float_eq(v, 0.5f, 1e-6, "%s at %d %d: %g", files[k], x, y, v);
+                else
+                    cr_assert(fabsf(v * 255 - 127) < 1e-3 || fabsf(v * 255 - 128) < 1e-3,
+                              "%s at %d %d: %g", files[k], x, y, v * 255);
+            }
+        free(im.px);
+        free(p);
+    }
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
