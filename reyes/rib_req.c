@@ -1133,6 +1133,42 @@ static int r_read_archive(ryi_req *q)
     return ryi_parse_archive(q->parser, &q->loc, name, q->err);
 }
 
+/* Procedural "DelayedReadArchive" ["file.rib"] [bound]: how RenderMan
+ * for Maya writes geometry.  Read in place, as ReadArchive, inside an
+ * attribute block of its own (a procedural's contents inherit the state
+ * at the request and change nothing after it); the bound only lets a
+ * renderer put the reading off, so it is checked and not used.  The
+ * other procedurals run programs or load plug-ins, which this renderer
+ * does not do. */
+static int r_procedural(ryi_req *q)
+{
+    const char *kind;
+    const char *const *args = NULL;
+    int nargs = 0, rc;
+    float bound[6];
+    if ((rc = ryi_req_string(q, "procedural name", &kind)) ||
+        (rc = ryi_req_str_array(q, "arguments", &args, &nargs)) ||
+        (rc = ryi_req_floats(q, "bound (xmin xmax ymin ymax zmin zmax)", 6, bound)) ||
+        (rc = ryi_req_done(q)))
+        return rc;
+    if (strcmp(kind, "DelayedReadArchive") != 0) {
+        char detail[160];
+        snprintf(detail, sizeof detail, "procedural:%.100s", kind);
+        ryi_req_warn_once(q, detail, "Procedural \"%s\" is not supported (only "
+                          "\"DelayedReadArchive\" is); ignored", kind);
+        return RY_OK;
+    }
+    if (nargs < 1 || !args[0][0])
+        return ryi_req_fail(q, NULL, RY_EINVAL, "\"DelayedReadArchive\" needs the archive's "
+                            "name as its first argument");
+    if ((rc = ryi_ri_begin(q->ri, &q->loc, RYI_BLK_ATTR, 0, q->err)) != 0)
+        return rc;
+    rc = ryi_parse_archive(q->parser, &q->loc, args[0], q->err);
+    if (rc)
+        return rc;
+    return ryi_ri_end(q->ri, &q->loc, RYI_BLK_ATTR, q->err);
+}
+
 static int r_resource(ryi_req *q)
 {
     const char *name, *type;
@@ -1262,7 +1298,7 @@ static const struct {
     {"PointsGeneralPolygons", ryi_geom_points_general_polygons},
     {"PointsPolygons", ryi_geom_points_polygons},
     {"Polygon", ryi_geom_polygon},
-    {"Procedural", r_ignored},
+    {"Procedural", r_procedural},
     {"Projection", r_projection},
     {"Quantize", r_quantize},
     {"ReadArchive", r_read_archive},

@@ -1492,6 +1492,46 @@ Test(rib_archive, include_loop)
     free(dir);
 }
 
+/* Procedural "DelayedReadArchive" (RenderMan for Maya's geometry) reads
+ * its archive in place, inside an attribute block of its own: the
+ * archive's transform and colour apply to its sphere and not to the
+ * polygon after it.  Other procedurals are a warning; a missing name is
+ * an error at the request. */
+Test(rib_archive, delayed_read_archive_reads_in_an_attribute_block)
+{
+    char *dir = tu_tmpdir("rib_dra");
+    free(write_tmp(dir, "geo.rib", "Translate 0 0 5\nColor [0 1 0]\nSphere 1 -1 1 360\n"));
+    char *a = write_tmp(dir, "a.rib",
+                        "WorldBegin\nColor [1 0 0]\n"
+                        "Procedural \"DelayedReadArchive\" [\"geo.rib\"] [-1 1 -1 1 4 6]\n"
+                        "Procedural \"RunProgram\" [\"prog\" \"\"] [-1 1 -1 1 -1 1]\n"
+                        "Polygon \"P\" [0 0 0  1 0 0  1 1 0]\nWorldEnd\n");
+    run r = {0};
+    read_file(&r, a);
+    cr_assert_eq(r.rc, 0, "%s", r.err.msg);
+    cr_assert_eq(r.s[0]->nobjects, 2);
+    const ry_object *sp = &r.s[0]->objects[0], *pg = &r.s[0]->objects[1];
+    cr_expect_eq(sp->kind, RY_GEOM_SPHERE);
+    cr_expect_float_eq(sp->attrs.object_to_world.m[3][2], 5, 0);
+    cr_expect_float_eq(sp->attrs.color[1], 1, 0);
+    cr_expect_float_eq(pg->attrs.object_to_world.m[3][2], 0, 0);
+    cr_expect_float_eq(pg->attrs.color[0], 1, 0);
+    cr_expect_float_eq(pg->attrs.color[1], 0, 0);
+    cr_expect(strstr(r.log, "a.rib:4: warning: Procedural \"RunProgram\" is not supported"), "%s",
+              r.log);
+    run_free(&r);
+    free(a);
+
+    run b = {0};
+    read_text(&b, "WorldBegin\nProcedural \"DelayedReadArchive\" [] [0 1 0 1 0 1]\nWorldEnd\n");
+    cr_expect_lt(b.rc, 0);
+    cr_expect(strstr(b.err.msg, "t.rib:2:1: Procedural: \"DelayedReadArchive\" needs the "
+                                "archive's name"), "%s", b.err.msg);
+    run_free(&b);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 Test(rib_archive, archives_read_in_all_are_capped)
 {
     /* f0 reads f1 ten times, f1 reads f2 ten times: 10 + 100 reads; f2
