@@ -20,7 +20,7 @@ static const struct { const char *name; ry_aov_source src; int n; int nearest; }
     {"u", RY_AOV_U, 1, 0},         {"v", RY_AOV_V, 1, 0},     {"s", RY_AOV_S, 1, 0},
     {"t", RY_AOV_T, 1, 0},         {"faceid", RY_AOV_FACEID, 1, 1},
     {"Cs", RY_AOV_CS, 3, 0},       {"Os", RY_AOV_OS, 3, 0},   {"dPdu", RY_AOV_DPDU, 3, 0},
-    {"dPdv", RY_AOV_DPDV, 3, 0},   {"Oi", RY_AOV_OI, 3, 0},
+    {"dPdv", RY_AOV_DPDV, 3, 0},   {"Oi", RY_AOV_OI, 3, 0},   {"st", RY_AOV_ST, 2, 0},
 };
 
 /* A mode is colour/depth if it is made of the letters r g b a z only. */
@@ -486,6 +486,12 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     } else if (q.one == 0) {
         if (!strcmp(fmt, "tiff")) {
             type = RY_PIX_FLOAT;
+        } else if (!strcmp(fmt, "jpeg")) {
+            ry_log_warn(log, name, 0, 0, "JPEG files hold 8-bit integers only; writing them%s",
+                        has_depth ? ", which clamps depth to [0, 1] (OpenEXR or TIFF keep it "
+                                    "float)" : "");
+            q = (ry_quantize){255, 0, 255, 0.5f};
+            type = RY_PIX_UINT8;
         } else {
             ry_log_warn(log, name, 0, 0, "%s files cannot hold floats; writing 16-bit integers%s",
                         fmt, has_depth ? ", which clamps depth to [0, 1] (OpenEXR or TIFF keep "
@@ -495,8 +501,14 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         }
     } else {
         type = q.max > 255 || q.one > 255 ? RY_PIX_UINT16 : RY_PIX_UINT8;
-        if (!strcmp(fmt, "jpeg"))
+        if (!strcmp(fmt, "jpeg") && type == RY_PIX_UINT16) {
+            /* what the quantization asks, rescaled to the 8 bits JPEG has */
+            ry_log_warn(log, name, 0, 0, "JPEG files hold 8-bit integers only; the quantization "
+                        "to %g is written scaled to 255", q.max > q.one ? q.max : q.one);
+            float k = 255 / (q.max > q.one ? q.max : q.one);
+            q = (ry_quantize){q.one * k, q.min * k, q.max * k, q.dither};
             type = RY_PIX_UINT8;
+        }
     }
     const char *names[MAX_CHANNELS];
     int alpha = -1, zc = -1;
@@ -522,6 +534,7 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
         spec.y_origin = fb->y0;
     }
     spec.channel_names = names;
+    spec.pixel_aspect = opt->pixel_aspect;
     spec.alpha_channel = alpha;
     spec.z_channel = zc;
     spec.type = type;

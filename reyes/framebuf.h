@@ -24,6 +24,7 @@ typedef enum {
     RY_AOV_N, RY_AOV_NG, RY_AOV_P, RY_AOV_U, RY_AOV_V, RY_AOV_S, RY_AOV_T,
     RY_AOV_FACEID, RY_AOV_CS, RY_AOV_OS, RY_AOV_DPDU, RY_AOV_DPDV,
     RY_AOV_OI,     /* the nearest surface's output opacity, not composited */
+    RY_AOV_ST,     /* s and t, two floats */
     RY_AOV_SHADER  /* a shader output of that name */
 } ry_aov_source;
 

@@ -49,6 +49,7 @@ typedef struct ry_img_spec {
      * divided by it, or composited over an Imager background), so the
      * writer must not divide them. */
     int unassociated;
+    float pixel_aspect;               /* width / height of a pixel (Format's); 0 = 1 */
 } ry_img_spec;
 
 /* Writes pixels (interleaved, rows top to bottom, nchannels each).  The

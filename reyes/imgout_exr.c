@@ -328,7 +328,8 @@ static exr_result_t define_part(exr_context_t ctx, const ry_img_spec *s, exr_pix
     int comp = s->compression ? ry_exr_compression(s->compression) : EXR_COMPRESSION_ZIP;
     if (comp < 0)
         return EXR_ERR_INVALID_ARGUMENT; /* ry_img_check_compression said so before the render */
-    rc = exr_initialize_required_attr(ctx, part, &display, &data, 1.f, &center, 1.f,
+    float par = s->pixel_aspect > 0 ? s->pixel_aspect : 1.f;
+    rc = exr_initialize_required_attr(ctx, part, &display, &data, par, &center, 1.f,
                                       EXR_LINEORDER_INCREASING_Y, (exr_compression_t)comp);
     for (int c = 0; rc == EXR_ERR_SUCCESS && c < s->nchannels; c++)
         rc = exr_add_channel(ctx, part, channel_name(s, c), pt, EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1);

@@ -72,6 +72,8 @@ static int write_image(const char *path, const char *tmp, const ry_img_spec *spe
     // colour by 255/one, and low-alpha edges lost most of their bits.
     if (spec->unassociated)
         s.attribute("oiio:UnassociatedAlpha", 1);
+    if (spec->pixel_aspect > 0 && spec->pixel_aspect != 1)
+        s.attribute("PixelAspectRatio", spec->pixel_aspect);
     if (!out->open(tmp, s))
         return ry_errf(err, RY_EIO, "%s: cannot open for writing: %s", path,
                        out->geterror().c_str());

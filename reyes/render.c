@@ -325,6 +325,7 @@ static int keep_grid(worker *w, const ry_robj *o, const ry_prim *p, const ry_gri
             case RY_AOV_S: fsrc = g->s; break;
             case RY_AOV_T: fsrc = g->t; break;
             case RY_AOV_FACEID: d[0] = (float)g->faceid; continue;
+            case RY_AOV_ST: d[0] = g->s[i]; d[1] = g->t[i]; continue;
             case RY_AOV_SHADER:
                 for (int c = 0; c < sl->nfloats; c++)
                     d[c] = a && c < a->nfloats ? a->data[(size_t)i * a->nfloats + c] : 0;
@@ -1016,7 +1017,7 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
                 [RY_AOV_N] = RY_VAR_N,       [RY_AOV_NG] = RY_VAR_NG,     [RY_AOV_P] = RY_VAR_P,
                 [RY_AOV_U] = RY_VAR_UV,      [RY_AOV_V] = RY_VAR_UV,      [RY_AOV_S] = RY_VAR_ST,
                 [RY_AOV_T] = RY_VAR_ST,      [RY_AOV_CS] = RY_VAR_CS,     [RY_AOV_OS] = RY_VAR_OS,
-                [RY_AOV_DPDU] = RY_VAR_DPDU, [RY_AOV_DPDV] = RY_VAR_DPDV,
+                [RY_AOV_DPDU] = RY_VAR_DPDU, [RY_AOV_DPDV] = RY_VAR_DPDV, [RY_AOV_ST] = RY_VAR_ST,
             };
             o->vars |= need[f->fb.slot[s].source];
         }

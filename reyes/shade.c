@@ -281,7 +281,8 @@ static const char *kind_name(ry_shader_kind k)
 static int set_value(const ry_sparam_decl *d, const ry_param *p, ry_sval *v)
 {
     if (d->type == RY_PT_STRING) {
-        if (!p->s || p->count < 1)
+        /* one: ["a.ptx" "b.ptx"] for a texture name is a mistake too */
+        if (!p->s || p->count != 1)
             return -1;
         v->s = p->s[0];
         return 0;

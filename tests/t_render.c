@@ -2669,7 +2669,7 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
     char rib[4096];
     snprintf(rib, sizeof rib,
              "Display \"%s/a.exr\" \"openexr\" \"rgba\"\nDisplay \"+%s/s.exr\" \"openexr\" \"s\"\n"
-             "Display \"+%s/t.exr\" \"openexr\" \"t\"\n"
+             "Display \"+%s/t.exr\" \"openexr\" \"t\"\nDisplay \"+%s/st.exr\" \"openexr\" \"st\"\n"
              "Format 64 32 1\nScreenWindow -2 2 -1 1\nProjection \"orthographic\"\nPixelSamples 3 3\n"
              "PixelFilter \"box\" 1 1\nHider \"hidden\" \"jitter\" [0]\nWorldBegin\nSurface \"constant\"\n"
              "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-2 -1 1  0 -1 1  2 -1 1  -2 1 1  0 1 1  2 1 1]\n"
@@ -2678,12 +2678,12 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
              "PointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" [-2 -1 2  0 -1 2  2 -1 2  -2 1 2  0 1 2  2 1 2]\n"
              "  \"facevarying color Cs\" [0 0 0  1 0 0  1 0 0  0 0 0   0 0 1  0 0 1  0 0 1  0 0 1]\n"
              "WorldEnd\n",
-             dir, dir, dir);
+             dir, dir, dir, dir);
     char *path = put(dir, "f.rib", rib);
     RENDER("-q %s", path);
-    static const char *files[3] = {"a.exr", "s.exr", "t.exr"};
-    img im[3];
-    for (int k = 0; k < 3; k++) {
+    static const char *files[4] = {"a.exr", "s.exr", "t.exr", "st.exr"};
+    img im[4];
+    for (int k = 0; k < 4; k++) {
         char *p = cat(dir, files[k]);
         img_load(&im[k], p);
         free(p);
@@ -2707,8 +2707,12 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
                                at(&im[1], x, y, 0));
             cr_assert_float_eq(at(&im[2], x, y, 0), 1 - (y + 0.5) / 32, 1e-4, "t at %d %d: %g", x, y,
                                at(&im[2], x, y, 0));
+            /* "st": the same two, in one display */
+            cr_assert_eq(im[3].nch, 2);
+            cr_assert_float_eq(at(&im[3], x, y, 0), at(&im[1], x, y, 0), 1e-7, "st.s at %d %d", x, y);
+            cr_assert_float_eq(at(&im[3], x, y, 1), at(&im[2], x, y, 0), 1e-7, "st.t at %d %d", x, y);
         }
-    for (int k = 0; k < 3; k++)
+    for (int k = 0; k < 4; k++)
         free(im[k].px);
     free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
@@ -2927,7 +2931,8 @@ Test(render, a_general_polygon_with_a_hole_leaves_it_empty)
  * A sphere's derivatives are not zero where it is seen. */
 Test(render, every_display_variable_renders_alone)
 {
-    static const char *vars[] = {"N", "Ng", "P", "u", "v", "s", "t", "faceid", "Cs", "Os", "Oi", "dPdu", "dPdv"};
+    static const char *vars[] = {"N",  "Ng", "P",  "u",  "v",    "s",   "t",
+                                 "st", "faceid", "Cs", "Os", "Oi", "dPdu", "dPdv"};
     char *dir = tu_tmpdir("aovalone");
     for (size_t k = 0; k < sizeof vars / sizeof *vars; k++) {
         char rib[1024];
@@ -3419,6 +3424,84 @@ Test(render, display_quantize_and_dither_override_quantize)
         free(im.px);
         free(p);
     }
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
+/* Format's pixel aspect ratio is written into the image's header (EXR
+ * through OpenEXRCore, TIFF through OpenImageIO), so a viewer shows the
+ * frame in its shape. */
+Test(render, the_pixel_aspect_ratio_reaches_the_image_header)
+{
+    char *dir = tu_tmpdir("paspect");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/p.exr\" \"file\" \"rgba\"\nDisplay \"+%s/p.tif\" \"file\" \"rgba\"\n"
+             "Format 16 8 2\nWorldBegin\nTranslate 0 0 5\nSphere 1 -1 1 360\nWorldEnd\n",
+             dir, dir);
+    char *path = put(dir, "p.rib", rib);
+    RENDER("-q %s", path);
+    static const char *files[] = {"p.exr", "p.tif"};
+    for (int k = 0; k < 2; k++) {
+        char *info = NULL, *p = cat(dir, files[k]);
+        tu_run(&info, NULL, "oiiotool --info -v '%s'", p);
+        cr_expect(info && strstr(info, "PixelAspectRatio: 2"), "%s: %s", files[k], info ? info : "");
+        free(info);
+        free(p);
+    }
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
+/* JPEG holds 8 bits: a 16-bit Quantize is written rescaled to 255, with
+ * a warning (it used to be clamped, so a grey of 0.5 came out white),
+ * and a float display ("N") is written as 8 bits with a warning that
+ * says so (it used to promise 16).  A string parameter given two strings
+ * is a warning, not its first string taken in silence. */
+Test(failure, jpeg_is_8_bits_whatever_the_quantization)
+{
+    char *dir = tu_tmpdir("jpeg8");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/g.jpg\" \"file\" \"rgb\"\nDisplay \"+%s/n.jpg\" \"file\" \"N\"\n"
+             "Quantize \"rgba\" 65535 0 65535 0.5\nFormat 16 16 1\nScreenWindow -1 1 -1 1\n"
+             "Projection \"orthographic\"\nWorldBegin\n"
+             "Surface \"constant\"\n"
+             "Color [0.5 0.5 0.5]\nTranslate 0 0 5\nPolygon \"P\" [-2 -2 0  2 -2 0  2 2 0  -2 2 0]\n"
+             "WorldEnd\n",
+             dir, dir);
+    char *path = put(dir, "g.rib", rib), *err = NULL;
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect(strstr(err, "g.jpg: warning: JPEG files hold 8-bit integers only; the quantization "
+                          "to 65535 is written scaled to 255"), "%s", err);
+    cr_expect(strstr(err, "n.jpg: warning: JPEG files hold 8-bit integers only; writing them"),
+              "%s", err);
+    free(err);
+    char *p = cat(dir, "g.jpg");
+    img im;
+    img_load(&im, p);
+    /* 0.5 of 255, dithered by half a step, and JPEG's own loss */
+    for (int y = 0; y < 16; y++)
+        for (int x = 0; x < 16; x++)
+            cr_assert_float_eq(at(&im, x, y, 0) * 255, 127.5, 2, "at %d %d: %g", x, y,
+                               at(&im, x, y, 0) * 255);
+    free(im.px);
+    free(p);
+    free(path);
+
+    /* the two strings: a shader binding is made in a render */
+    snprintf(rib, sizeof rib,
+             "Display \"%s/s.exr\" \"file\" \"rgba\"\nFormat 8 8 1\nWorldBegin\n"
+             "Surface \"ptexcolor\" \"string mapname\" [\"a.ptx\" \"b.ptx\"]\nTranslate 0 0 5\n"
+             "Sphere 1 -1 1 360\nWorldEnd\n",
+             dir);
+    path = put(dir, "s.rib", rib);
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect(strstr(err, "parameter \"mapname\" wants a string (1 string), got 2 strings"), "%s",
+              err);
+    free(err);
     free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
