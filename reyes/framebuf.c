@@ -129,7 +129,7 @@ static float *block_alloc(ry_framebuf *fb)
 }
 
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
-                     ry_log *log, ry_err *err)
+                     ry_err *err)
 {
     memset(fb, 0, sizeof *fb);
     fb->x0 = cam->x0;
@@ -138,7 +138,6 @@ int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *op
     fb->h = cam->y1 - cam->y0;
     fb->xres = cam->xres;
     fb->yres = cam->yres;
-    (void)log;
     for (int d = 0; d < opt->ndisplays; d++) {
         const ry_display *disp = &opt->displays[d];
         const char *mode = disp->mode ? disp->mode : "rgba";
@@ -468,7 +467,9 @@ static int write_display(const ry_framebuf *fb, const ry_options *opt, const ry_
     if (has_depth && !depth_only && !is_float_fmt && q.one != 0)
         ry_log_warn(log, name, 0, 0, "its z is quantized as colour is, which clamps depth to "
                     "[0, 1]; give z a Display of its own (OpenEXR, or TIFF, which keeps it float)");
-    if (first_var >= 0 && !depth_only && !is_float_fmt && q.one != 0)
+    /* (a JPEG keeps three channels, and says so before the render) */
+    if (first_var >= 0 && !depth_only && !is_float_fmt && q.one != 0 &&
+        !(!strcmp(fmt, "jpeg") && first_var >= 3))
         ry_log_warn(log, name, 0, 0, "its variables (%.*s, ...) are quantized as colour is, "
                     "which clamps them to [0, 1]; give them a Display of their own (OpenEXR, or "
                     "TIFF, which keeps them float)",

@@ -64,7 +64,7 @@ int ry_framebuf_mode_has(const char *mode, const char *name);
  * More than RY_MAX_AOV variables across the displays is an error naming
  * the Display that asks for one too many. */
 int ry_framebuf_init(ry_framebuf *fb, const ry_camera *cam, const ry_options *opt, int bw, int bh,
-                     ry_log *log, ry_err *err);
+                     ry_err *err);
 void ry_framebuf_free(ry_framebuf *fb);
 
 /* Copies a finished bucket in: px is one bucket of the bw x bh grid over

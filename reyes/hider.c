@@ -48,6 +48,7 @@ struct ry_samples {
     uint8_t *matte;
     float *aov;           /* naov per sample, of the nearest hit */
     float *aovz;          /* depth of the hit whose AOVs are held */
+    float *acc_aov;       /* [naov]: one pixel's filtered AOVs */
     int32_t *head;        /* transparent fragments in front, -1 = none */
     /* per region pixel, the farthest depth among its samples, for
      * ry_samples_occluded; recomputed when stale (a grid was hidden over
@@ -199,7 +200,8 @@ ry_samples *ry_samples_new(const ry_hider_cfg *cfg)
     if (!(s->cfg.ywidth > 0)) s->cfg.ywidth = 1;
     s->mx = (int)ceilf(0.5f * s->cfg.xwidth);
     s->my = (int)ceilf(0.5f * s->cfg.ywidth);
-    if (make_taps(s) != 0) {
+    if (make_taps(s) != 0 ||
+        (s->cfg.naov > 0 && !(s->acc_aov = malloc((size_t)s->cfg.naov * sizeof *s->acc_aov)))) {
         ry_samples_free(s);
         return NULL;
     }
@@ -211,7 +213,7 @@ void ry_samples_free(ry_samples *s)
     if (!s)
         return;
     free(s->sx); free(s->sy); free(s->z); free(s->z2); free(s->C); free(s->A);
-    free(s->matte); free(s->aov); free(s->aovz); free(s->head); free(s->pool);
+    free(s->matte); free(s->aov); free(s->aovz); free(s->acc_aov); free(s->head); free(s->pool);
     free(s->res); free(s->pzmax); free(s->pstale); free(s->bzmax); free(s->bstale);
     free(s->tap_dx); free(s->tap_dy); free(s->tap_off); free(s->tap_w);
     free(s->wx); free(s->wy); free(s->hrow);
@@ -1109,7 +1111,7 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
         tap[t] = s->tap_dy[t] * s->sw + s->tap_dx[t];
     v4 *row = (v4 *)(void *)s->res;
     float inv = s->tap_sum != 0 ? 1.0f / s->tap_sum : 0;
-    float acc_aov[64];
+    float *acc_aov = s->acc_aov;
     /* Colour and alpha in two passes, the weights being a product: along
      * x for every sample row the pixels reach, then along y. */
     int W = out->w, rx0 = out->x0 - s->x0, ry0 = out->y0 - s->y0;
@@ -1151,7 +1153,7 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
         for (int px = 0; px < out->w; px++) {
             int X = out->x0 + px, rx = X - s->x0;
             int own0 = ry * ys * s->sw + rx * xs;
-            for (int c = 0; c < na && c < 64; c++) {
+            for (int c = 0; c < na; c++) {
                 float a = 0;
                 for (int t = 0; t < s->ntaps; t++)
                     a += s->tap_w[t] * s->aov[(size_t)(own0 + tap[t]) * na + c];
@@ -1183,7 +1185,7 @@ int ry_samples_filter(ry_samples *s, const uint8_t *aov_nearest, ry_pixels *out)
                 float *da = &out->aov[(size_t)(py * out->w + px) * na];
                 for (int c = 0; c < na; c++)
                     da[c] = aov_nearest && aov_nearest[c] ? s->aov[(size_t)nearest * na + c]
-                                                          : (c < 64 ? acc_aov[c] * inv : 0);
+                                                          : acc_aov[c] * inv;
             }
         }
     }

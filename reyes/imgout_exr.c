@@ -381,8 +381,12 @@ static int write_exr(const char *path, const char *out_path, const ry_img_spec *
     int chunk_rows = 16;
     if (rc == EXR_ERR_SUCCESS)
         rc = exr_get_scanlines_per_chunk(ctx, 0, &chunk_rows);
-    int chan_of[64];
-    if (rc == EXR_ERR_SUCCESS && (spec->nchannels > 64 || map_channels(ctx, spec, chan_of))) {
+    int *chan_of = malloc((size_t)(spec->nchannels > 0 ? spec->nchannels : 1) * sizeof *chan_of);
+    if (rc == EXR_ERR_SUCCESS && !chan_of) {
+        snprintf(eb.msg, sizeof eb.msg, "out of memory");
+        rc = EXR_ERR_OUT_OF_MEMORY;
+    }
+    if (rc == EXR_ERR_SUCCESS && map_channels(ctx, spec, chan_of)) {
         snprintf(eb.msg, sizeof eb.msg, "channel names must be distinct");
         rc = EXR_ERR_INVALID_ARGUMENT;
     }
@@ -420,6 +424,7 @@ static int write_exr(const char *path, const char *out_path, const ry_img_spec *
         free(j.kept[k].bytes); /* chunks encoded but not written after a failure */
     free(j.info);
     free(j.kept);
+    free(chan_of);
     exr_result_t frc = exr_finish(&ctx);
     if (rc == EXR_ERR_SUCCESS)
         rc = frc;

@@ -1,4 +1,4 @@
-/* primvar.c: a mesh's primitive variables at grid points (see primvar.h). */
+/* primvar.c: a primitive's variables at grid points (see primvar.h). */
 #include "primvar.h"
 
 #include <stdlib.h>

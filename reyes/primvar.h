@@ -13,8 +13,8 @@
  *     OpenSubdiv), which for polygons is the bilinear rule above.
  * A quadric is one face: its varying, vertex and facevarying values are
  * its four corners' (scene.h), interpolated bilinearly in (u, v); "N" is
- * not read on it.  Anything else a primitive carries stays unread, with
- * the reader's warning. */
+ * not read on it.  Other names are for shader parameters
+ * (ry_primvar_for_shaders, shade.c). */
 #ifndef RY_PRIMVAR_H
 #define RY_PRIMVAR_H
 

@@ -1198,7 +1198,7 @@ int ry_render_frame(const ry_scene *scene, const ry_render_opts *ro, const ry_re
     f->bh = f->opt.bucket_h >= 1 && f->opt.bucket_h <= 1024 ? f->opt.bucket_h : 16;
     f->nbx = (f->cam.x1 - f->cam.x0 + f->bw - 1) / f->bw;
     f->nby = (f->cam.y1 - f->cam.y0 + f->bh - 1) / f->bh;
-    if ((rc = ry_framebuf_init(&f->fb, &f->cam, &f->opt, f->bw, f->bh, env->log, err)))
+    if ((rc = ry_framebuf_init(&f->fb, &f->cam, &f->opt, f->bw, f->bh, err)))
         goto done;
     f->hcfg.xs = f->opt.xsamples > 0 ? f->opt.xsamples : 1;
     f->hcfg.ys = f->opt.ysamples > 0 ? f->opt.ysamples : 1;

@@ -159,6 +159,7 @@ ry_log *ryi_ri_log(ryi_ri *ri) { return ri->log; }
 int ryi_ri_stop(const ryi_ri *ri) { return ri->stop; }
 int ryi_ri_in_world(const ryi_ri *ri) { return ri->in_world; }
 int ryi_ri_frame(const ryi_ri *ri) { return ri->frame; }
+int ryi_ri_depth(const ryi_ri *ri) { return ri->nstack; }
 const char *ryi_ri_archive_path(const ryi_ri *ri) { return ri->opt.archive_path; }
 ry_attrs *ryi_ri_attrs(ryi_ri *ri)
 {

@@ -177,7 +177,7 @@ static void warn_unread(ryi_req *q, const ry_paramlist *pl, const char *n_ignore
             ry_primvar_for_shaders(p) || (which >= 0 && (which != RY_PV_N || !n_ignored)))
             continue;
         char detail[96];
-        snprintf(detail, sizeof detail, "primvar:%.64s", name);
+        snprintf(detail, sizeof detail, "primvar:%.64s:%.12s", name, n_ignored ? n_ignored : "");
         if (which == RY_PV_N) {
             ryi_req_warn_once(q, detail, "primitive variable \"N\" is ignored %s", n_ignored);
             continue;
@@ -194,9 +194,8 @@ static void warn_unread(ryi_req *q, const ry_paramlist *pl, const char *n_ignore
                               "and is ignored", name, ry_ptype_name(p->decl.type),
                               p->decl.arraylen > 1 ? "[]" : "", want);
         else
-            ryi_req_warn_once(q, detail, "primitive variable \"%s\" is not used by this renderer "
-                              "and is ignored (shaders see Cs, Os, s, t and st, and on polygons "
-                              "N)", name);
+            ryi_req_warn_once(q, detail, "primitive variable \"%s\" is not used on this "
+                              "primitive and is ignored", name);
     }
 }
 

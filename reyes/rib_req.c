@@ -450,6 +450,13 @@ static int r_exposure(ryi_req *q)
     return RY_OK;
 }
 
+/* one 0 asks for floats; otherwise a negative one or an empty range
+ * would write every pixel as the same value */
+static int quantize_ok(float one, float min, float max, float dither)
+{
+    return one >= 0 && (one == 0 || (min <= max && max >= 0)) && dither >= 0;
+}
+
 static int r_quantize(ryi_req *q)
 {
     const char *type;
@@ -462,9 +469,7 @@ static int r_quantize(ryi_req *q)
     if (!o)
         return RY_OK;
     ry_quantize qz = {v[0], v[1], v[2], v[3]};
-    /* one 0 asks for floats; otherwise a negative one or an empty range
-     * would write every pixel as the same value */
-    if (v[0] < 0 || (v[0] != 0 && (v[1] > v[2] || v[2] < 0)) || !(v[3] >= 0)) {
+    if (!quantize_ok(v[0], v[1], v[2], v[3])) {
         ryi_req_warn_once(q, "quantize", "Quantize \"%s\" %g %g %g %g is not a usable "
                           "quantization (one >= 0, min <= max, max >= 0, dither >= 0); ignored",
                           type, v[0], v[1], v[2], v[3]);
@@ -506,10 +511,8 @@ static void display_quantize(ryi_req *q, ry_paramlist *pl)
         }
         const float *v = p->f;
         int ok = v && p->count == (quant ? 4 : 1);
-        if (ok && quant)
-            ok = v[1] >= 0 && (v[1] == 0 || (v[2] <= v[3] && v[3] >= 0));
-        if (ok && dith)
-            ok = v[0] >= 0;
+        if (ok)
+            ok = quant ? quantize_ok(v[1], v[2], v[3], 0) : quantize_ok(0, 0, 0, v[0]);
         if (ok && quant && v[0] != 0)
             ryi_req_warn_once(q, "dquantzero", "Display \"quantize\" zero value %g is not "
                               "supported; taken as 0", v[0]);
@@ -1163,9 +1166,14 @@ static int r_procedural(ryi_req *q)
                             "name as its first argument");
     if ((rc = ryi_ri_begin(q->ri, &q->loc, RYI_BLK_ATTR, 0, q->err)) != 0)
         return rc;
+    int depth = ryi_ri_depth(q->ri);
     rc = ryi_parse_archive(q->parser, &q->loc, args[0], q->err);
     if (rc)
         return rc;
+    if (ryi_ri_depth(q->ri) != depth) /* else the blame would fall on a later line */
+        return ryi_req_fail(q, NULL, RY_EPARSE, "the archive \"%s\" of this DelayedReadArchive "
+                            "%s blocks it did not open", args[0],
+                            ryi_ri_depth(q->ri) < depth ? "ends" : "leaves open");
     return ryi_ri_end(q->ri, &q->loc, RYI_BLK_ATTR, q->err);
 }
 

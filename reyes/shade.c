@@ -326,7 +326,21 @@ static int one_value(const ry_object *obj, const ry_param *p)
         return 1;
     if (p->decl.klass != RY_PC_UNIFORM)
         return 0;
-    return obj->kind != RY_GEOM_MESH || obj->u.mesh.nfaces == 1;
+    if (obj->kind != RY_GEOM_MESH || obj->u.mesh.nfaces == 1)
+        return 1;
+    /* the same value on every face is one value: a polygon with holes,
+     * cut into triangles, repeats its own on each */
+    int nf = obj->u.mesh.nfaces, w = p->count / (nf > 0 ? nf : 1);
+    for (int f = 1; f < nf; f++)
+        for (int c = 0; c < w; c++) {
+            int same = p->f   ? p->f[(size_t)f * w + c] == p->f[c]
+                       : p->i ? p->i[(size_t)f * w + c] == p->i[c]
+                       : p->s ? !strcmp(p->s[(size_t)f * w + c], p->s[c])
+                              : 0;
+            if (!same)
+                return 0;
+        }
+    return 1;
 }
 
 /* Sets the parameters of inst that obj's primitive variables name (the
@@ -341,7 +355,11 @@ static void set_primvars(ry_shade_ctx *ctx, const ry_shader_ref *ref, const ry_o
         int k = param_index(inst->cls, p->name);
         if (k < 0 || !one_value(obj, p))
             continue; /* ry_shader_warn_unused says so */
-        if (set_value(&inst->cls->params[k], p, &inst->val[k]) != 0) {
+        /* a uniform one: its first face's value (one_value found them equal) */
+        ry_param first = *p;
+        if (p->decl.klass == RY_PC_UNIFORM && obj->kind == RY_GEOM_MESH && obj->u.mesh.nfaces > 0)
+            first.count = p->count / obj->u.mesh.nfaces;
+        if (set_value(&inst->cls->params[k], &first, &inst->val[k]) != 0) {
             char key[512];
             snprintf(key, sizeof key, "pvtype:%s:%s", ref->name, p->name);
             ry_log_warn_once(ctx->frame->log, key, obj->loc.file, obj->loc.line, 0,

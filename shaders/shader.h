@@ -58,7 +58,8 @@ typedef struct ry_sparam_decl {
 /* The value of one parameter in one binding. */
 typedef struct ry_sval {
     float f[16];
-    const char *s; /* owned by the instance */
+    const char *s; /* borrowed from the request, the object or the default; lives
+                    * as long as the binding */
 } ry_sval;
 
 typedef struct ry_shader_class ry_shader_class;

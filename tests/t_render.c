@@ -3145,15 +3145,17 @@ Test(render, quadric_primvars_are_bilinear_over_the_parameter_square)
  * Under an ambient light of intensity 1, matte with Kd 0 gives Ci = Cs
  * Ka exactly, so each object's grey is the Ka it ended with: 0.25 from a
  * sphere's constant "Ka", 1 (the Surface request's) on the sphere beside
- * it, 0.5 from a one-face square's uniform "Ka", and 1 on a two-face
- * mesh, whose uniform "Ka" takes a value per face and is ignored with a
- * warning.  A name no shader has is a warning naming it. */
+ * it, 0.5 from a one-face square's uniform "Ka", 1 on a two-face mesh,
+ * whose uniform "Ka" takes a value per face and is ignored with a
+ * warning, and 0.25 from a polygon with a hole's uniform "Ka" (one value,
+ * though the cut repeats it on each triangle).  A name no shader has is a
+ * warning naming it. */
 Test(render, primitive_variables_set_the_shader_parameters_they_name)
 {
     char *dir = tu_tmpdir("pvparam");
     char rib[4096];
     snprintf(rib, sizeof rib,
-             "Display \"%s/p.exr\" \"openexr\" \"rgba\"\nFormat 128 32 1\nScreenWindow -4 4 -1 1\n"
+             "Display \"%s/p.exr\" \"openexr\" \"rgba\"\nFormat 160 32 1\nScreenWindow -4 6 -1 1\n"
              "Projection \"orthographic\"\nPixelSamples 2 2\nWorldBegin\n"
              "LightSource \"ambientlight\" 1 \"intensity\" [1]\n"
              "Surface \"matte\" \"Ka\" [1] \"Kd\" [0]\nTranslate 0 0 5\n"
@@ -3164,7 +3166,10 @@ Test(render, primitive_variables_set_the_shader_parameters_they_name)
              "-0.9 0.9 0] \"uniform float Ka\" [0.5]\nAttributeEnd\n"
              "AttributeBegin\nTranslate 3 0 0\nPointsPolygons [4 4] [0 1 4 3  1 2 5 4] \"P\" "
              "[-0.9 -0.9 0  0 -0.9 0  0.9 -0.9 0  -0.9 0.9 0  0 0.9 0  0.9 0.9 0] "
-             "\"uniform float Ka\" [0.5 0.75]\nAttributeEnd\nWorldEnd\n",
+             "\"uniform float Ka\" [0.5 0.75]\nAttributeEnd\n"
+             "AttributeBegin\nTranslate 5 0 0\nGeneralPolygon [4 4] \"P\" [-0.9 -0.9 0  0.9 -0.9 0  "
+             "0.9 0.9 0  -0.9 0.9 0  -0.3 -0.3 0  -0.3 0.3 0  0.3 0.3 0  0.3 -0.3 0] "
+             "\"uniform float Ka\" [0.25]\nAttributeEnd\nWorldEnd\n",
              dir);
     char *path = put(dir, "p.rib", rib), *err = NULL;
     int rc = reyes(&err, "%s", path);
@@ -3175,10 +3180,11 @@ Test(render, primitive_variables_set_the_shader_parameters_they_name)
     char *out = cat(dir, "p.exr");
     img im;
     img_load(&im, out);
-    static const double want[4] = {0.25, 1, 0.5, 1};
-    for (int obj = 0; obj < 4; obj++) {
-        /* the object's centre pixel: x = 16 + 32 obj at 16 pixels a unit */
-        int x = 16 + 32 * obj, y = 16;
+    static const double want[5] = {0.25, 1, 0.5, 1, 0.25};
+    for (int obj = 0; obj < 5; obj++) {
+        /* the object's centre pixel: x = 16 + 32 obj at 16 pixels a unit;
+         * the holed polygon's, off its hole */
+        int x = obj < 4 ? 16 + 32 * obj : 144 - 10, y = 16;
         for (int c = 0; c < 3; c++)
             cr_expect_float_eq(at(&im, x, y, c), want[obj], 1e-5, "object %d channel %d: %g, expected %g",
                                obj, c, at(&im, x, y, c), want[obj]);
@@ -3232,7 +3238,7 @@ Test(render, display_oi_is_the_nearest_surfaces_opacity)
  * pole) dPdu is zero and its lattice row collapses to one point; the
  * normal there must still be the surface's.  Undisplaced: a disk facing
  * the camera under matte lit along the view is 1 at every pixel it
- * covers, and its N is (0, 0, -1), even diced coarsely (ShadingRate 16)
+ * covers, and its N is (0, 0, 1), even diced coarsely (ShadingRate 16)
  * so the centre's micropolygons are large.  Displaced: a unit sphere
  * pushed out by 0.5 everywhere (ptexdisp of a constant texture) is a
  * sphere of radius 1.5; seen pole-on, its depth (the average of the
@@ -3502,6 +3508,58 @@ Test(failure, jpeg_is_8_bits_whatever_the_quantization)
     cr_expect(strstr(err, "parameter \"mapname\" wants a string (1 string), got 2 strings"), "%s",
               err);
     free(err);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
+/* The frame buffer holds 32 variables: with 31 shader outputs ahead of
+ * it, a P display is still the very P of a frame that asks for P alone,
+ * in an EXR of 100 channels (rgba and 96 floats). */
+Test(render, the_32nd_variable_is_written_like_the_first)
+{
+    char *dir = tu_tmpdir("aov32");
+    char rib[8192];
+    int n = snprintf(rib, sizeof rib, "Format 16 16 1\nDisplay \"%s/all.exr\" \"openexr\" \"rgba",
+                     dir);
+    for (int k = 0; k < 31; k++)
+        n += snprintf(rib + n, sizeof rib - (size_t)n, ",color c%d", k);
+    n += snprintf(rib + n, sizeof rib - (size_t)n, ",P\"\nDisplay \"+%s/p.exr\" \"openexr\" \"P\"\n",
+                  dir);
+    snprintf(rib + n, sizeof rib - (size_t)n,
+             "WorldBegin\nTranslate 0 0 5\nSphere 1 -1 1 360\nWorldEnd\n");
+    char *path = put(dir, "a.rib", rib);
+    RENDER("-q %s", path);
+    img all, p;
+    char *fa = cat(dir, "all.exr"), *fp = cat(dir, "p.exr");
+    img_load(&all, fa);
+    img_load(&p, fp);
+    cr_assert_eq(all.nch, 100);
+    /* EXR sorts channels by name: find P.x, P.y, P.z among them */
+    char *info = NULL;
+    tu_run(&info, NULL, "oiiotool --info -v '%s'", fa);
+    cr_assert(info && strstr(info, "P.x"), "%s", info ? info : "");
+    free(info);
+    /* channel order as read: the renderer's interleaving is lost, so
+     * compare the P display with every triple of all.exr: one matches */
+    int match = -1;
+    for (int c = 0; c + 3 <= all.nch && match < 0; c++) {
+        int same = 1;
+        double mag = 0;
+        for (int i = 0; i < 16 * 16 && same; i++)
+            for (int k = 0; k < 3; k++) {
+                float a = all.px[(size_t)i * all.nch + c + k], b = p.px[(size_t)i * 3 + k];
+                same &= a == b;
+                mag += fabsf(b);
+            }
+        if (same && mag > 0)
+            match = c;
+    }
+    cr_expect_geq(match, 0, "no three channels of all.exr hold the P display's values");
+    free(all.px);
+    free(p.px);
+    free(fa);
+    free(fp);
     free(path);
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);

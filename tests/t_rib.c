@@ -1421,7 +1421,7 @@ Test(rib_mesh, polygons)
  * type is a warning, once.  Any other name is kept for the shader
  * parameter of that name, which only the binding knows, so the reader
  * says nothing of it (the binding's warning is checked in t_render.c). */
-Test(rib_mesh, standard_primvars_are_read_and_others_warned)
+Test(rib_mesh, standard_primvars_are_read_and_wrong_types_warned)
 {
     run r = {0};
     read_text(&r, "WorldBegin\nPointsPolygons [4] [0 1 2 3] \"P\" [0 0 0 1 0 0 1 1 0 0 1 0]\n"
@@ -1495,8 +1495,9 @@ Test(rib_archive, include_loop)
 /* Procedural "DelayedReadArchive" (RenderMan for Maya's geometry) reads
  * its archive in place, inside an attribute block of its own: the
  * archive's transform and colour apply to its sphere and not to the
- * polygon after it.  Other procedurals are a warning; a missing name is
- * an error at the request. */
+ * polygon after it.  Other procedurals are a warning; a missing name,
+ * or an archive that ends blocks it did not open, is an error at the
+ * request. */
 Test(rib_archive, delayed_read_archive_reads_in_an_attribute_block)
 {
     char *dir = tu_tmpdir("rib_dra");
@@ -1521,6 +1522,20 @@ Test(rib_archive, delayed_read_archive_reads_in_an_attribute_block)
               r.log);
     run_free(&r);
     free(a);
+
+    /* an archive that ends the procedural's block is blamed, not a later line */
+    free(write_tmp(dir, "end.rib", "AttributeEnd\n"));
+    char *e = write_tmp(dir, "e.rib",
+                        "WorldBegin\nAttributeBegin\n"
+                        "Procedural \"DelayedReadArchive\" [\"end.rib\"] [-1 1 -1 1 -1 1]\n"
+                        "AttributeEnd\nWorldEnd\n");
+    run c = {0};
+    read_file(&c, e);
+    cr_expect_lt(c.rc, 0);
+    cr_expect(strstr(c.err.msg, "e.rib:3:1: Procedural: the archive \"end.rib\" of this "
+                                "DelayedReadArchive ends blocks it did not open"), "%s", c.err.msg);
+    run_free(&c);
+    free(e);
 
     run b = {0};
     read_text(&b, "WorldBegin\nProcedural \"DelayedReadArchive\" [] [0 1 0 1 0 1]\nWorldEnd\n");
