@@ -580,10 +580,51 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
     return nseg;
 }
 
-/* Makes a grid's edges watertight against coarser neighbours in the same
- * face (ry_stitch_edge): the finer side of every shared edge moves, so
- * both sides end up with the same effective rate.  Edges on the face
- * boundary meet another face and are left alone here. */
+/* The diced leaves of the face across Ptex edge pe of face `face` that
+ * touch the shared edge within [lo, hi] of this face's parameter along
+ * it, in that parameter.  Adjacent faces run a shared edge in opposite
+ * directions (ptex-format.md section 18): edges 0 and 1 run with u or v,
+ * 2 and 3 against, so the parameter maps as p' = 1 - p when both edges
+ * are of one kind and p' = p otherwise.  None for Loop triangles, for a
+ * neighbour off screen, and between a quad and an n-gon's subface (whose
+ * edge is half of the quad's). */
+static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi,
+                         ry_edge_seg *segs)
+{
+    frame *f = w->f;
+    const ry_robj *o = &f->objs[p->obj];
+    if (o->triangles || !o->osd)
+        return 0;
+    int af[4], ae[4], face0, sub0, face1, sub1;
+    ry_osd_ptex_adjacency(o->osd, p->face, af, ae);
+    int nf = af[pe], ne = ae[pe];
+    if (nf < 0 || nf >= o->nfaces || ne < 0 || ne > 3)
+        return 0;
+    ry_osd_ptex_face(o->osd, p->face, &face0, &sub0);
+    ry_osd_ptex_face(o->osd, nf, &face1, &sub1);
+    if ((sub0 < 0) != (sub1 < 0))
+        return 0;
+    int root = f->root_of[p->obj][nf];
+    gnode *rn = root >= 0 ? root_node(w, root) : NULL;
+    if (!rn)
+        return 0;
+    int flip = (pe < 2) == (ne < 2);
+    int vertical = ne == 1 || ne == 3, side = ne == 0 || ne == 3 ? +1 : -1;
+    float c = ne == 1 || ne == 2 ? 1.0f : 0.0f;
+    int ns = leaves_along(w, rn, vertical, c, side, flip ? 1 - hi : lo, flip ? 1 - lo : hi, segs, 0);
+    for (int k = 0; flip && k < ns; k++) {
+        float a = segs[k].a;
+        segs[k].a = 1 - segs[k].b;
+        segs[k].b = 1 - a;
+    }
+    return ns;
+}
+
+/* Makes a grid's edges watertight against coarser neighbours
+ * (ry_stitch_edge): the finer side of every shared edge moves, so both
+ * sides end up with the same effective rate.  Inside the face the
+ * neighbours are the face's other leaves; on its boundary, those of the
+ * face across (leaves_across), whose surface meets this one there. */
 static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
 {
     frame *f = w->f;
@@ -600,11 +641,14 @@ static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
         {1, p->u0, -1, g->nv, 0, W, p->v0, p->v1, g->dv},              /* left */
         {1, p->u1, +1, g->nv, g->nu, W, p->v0, p->v1, g->dv},          /* right */
     };
+    /* the Ptex edge each grid edge lies on when it is on the face's boundary */
+    static const int ptex_edge[4] = {0, 2, 3, 1};
     for (int k = 0; k < 4; k++) {
-        if (e[k].c <= 0.0f || e[k].c >= 1.0f)
-            continue; /* the face's own boundary */
         ry_edge_seg segs[MAX_SEGS];
-        int ns = leaves_along(w, rn, e[k].vertical, e[k].c, e[k].side, e[k].lo, e[k].hi, segs, 0);
+        int ns = e[k].c <= 0.0f || e[k].c >= 1.0f
+                     ? leaves_across(w, p, ptex_edge[k], e[k].lo, e[k].hi, segs)
+                     : leaves_along(w, rn, e[k].vertical, e[k].c, e[k].side, e[k].lo, e[k].hi,
+                                    segs, 0);
         ry_stitch_edge(R, e[k].first, e[k].stride, e[k].n, e[k].lo, e[k].step, segs, ns);
     }
 }

@@ -3564,3 +3564,40 @@ Test(render, the_32nd_variable_is_written_like_the_first)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* Neighbouring faces of a subdivision surface are diced at their own
+ * rates, so one side of a shared edge may have more points than the
+ * other; the finer side's extra points are moved onto the coarser side's
+ * edge, across faces as within one.  A thin red torus lies inside the
+ * tube of OpenSubdiv's closed catmark_torus (a ring of radius 0.88 in
+ * y = 0; the cage's tube is 0.3 across), so any red pixel is a crack.
+ * Coarse dicing (ShadingRate 16) makes the rates differ most; before the
+ * faces were stitched, two of these views showed 8 to 45 red pixels. */
+Test(render, a_closed_subdivision_surface_has_no_cracks_between_faces)
+{
+    char *dir = tu_tmpdir("cracks");
+    static const char *views[] = {"Rotate 50 1 0 0\nRotate 40 0 1 0", "Rotate 80 1 0 0",
+                                  "Rotate 20 0 1 0\nRotate 65 1 0 0"};
+    for (int k = 0; k < 3; k++)
+        for (int sr = 4; sr <= 16; sr *= 4) {
+            char rib[2048];
+            snprintf(rib, sizeof rib,
+                     "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+                     "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+                     "Translate 0 0 5\n%s\nWorldBegin\nSurface \"constant\"\n"
+                     "AttributeBegin\nColor [1 0 0]\nRotate 90 1 0 0\nTorus 0.88 0.03 0 360 360\n"
+                     "AttributeEnd\nColor [0 0 1]\nReadArchive \"%s\"\nWorldEnd\n",
+                     dir, sr, views[k], tu_shared("meshes/catmark_torus.obj"));
+            img im;
+            render_and_load(dir, "c.rib", rib, "c.exr", &im);
+            int red = 0;
+            for (long i = 0; i < (long)im.w * im.h; i++)
+                red += im.px[(size_t)i * im.nch] > 0;
+            cr_expect_eq(red, 0, "view %d, ShadingRate %d: %d pixels show the torus inside", k, sr,
+                         red);
+            cr_expect_gt(channel_sum(&im, 2), 1000, "view %d: the surface is not there", k);
+            free(im.px);
+        }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
