@@ -91,6 +91,30 @@ int ry_prim_bound(const ry_robj *o, const ry_prim *p, const ry_camera *cam, floa
     }
     float eye = cam->proj == RY_PROJ_PERSPECTIVE ? fmaxf(cam->near_clip * 0.5f, 1e-6f) : -INFINITY;
     if (b.lo.z <= eye) {
+        /* No projection for a box that reaches the eye, but the four side
+         * planes of the view pass through the eye: a box wholly outside
+         * one of them is out of view, behind the eye or not.  Without this
+         * the eye splits go on through the whole width of a ground plane,
+         * doubling the work every two, instead of only where it is seen. */
+        float k = cam->inv_tan;
+        float xl = cam->x0 - margin - cam->ox, xr = cam->x1 + margin - cam->ox;
+        float yl = cam->y0 - margin - cam->oy, yh = cam->y1 + margin - cam->oy;
+        int in[4] = {0, 0, 0, 0};
+        for (int c = 0; c < 8; c++) {
+            ry_vec3 q = ry_v3(c & 1 ? b.hi.x : b.lo.x, c & 2 ? b.hi.y : b.lo.y,
+                              c & 4 ? b.hi.z : b.lo.z);
+            /* raster x = k x sx / z + ox, so for z > 0, x0 <= raster x is
+             * k x sx >= (x0 - ox) z; the same for the other three sides */
+            float rx = k * q.x * cam->sx, ry = k * q.y * cam->sy;
+            in[0] |= rx >= xl * q.z;
+            in[1] |= rx <= xr * q.z;
+            in[2] |= ry >= yl * q.z;
+            in[3] |= ry <= yh * q.z;
+        }
+        if (!in[0] || !in[1] || !in[2] || !in[3]) {
+            out->culled = 1;
+            return 0;
+        }
         out->crosses_eye = 1;
         return 0;
     }

@@ -466,7 +466,9 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
         if (p->eyesplits >= f->opt.eyesplits)
             object_warn_once(f, "eyesplit", p->obj, "part of the object still crosses the eye "
-                             "plane after %d eye splits and is not rendered", f->opt.eyesplits);
+                             "plane after %d eye splits and is not rendered (Option \"limits\" "
+                             "\"eyesplits\" [n] splits further, up to %d)", f->opt.eyesplits,
+                             RY_MAX_EYESPLITS);
         else
             object_warn_once(f, "eyesplit", p->obj, "part of the object crosses the eye plane "
                              "and is too small in (u, v) to split further; it is not rendered");

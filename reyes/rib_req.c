@@ -751,13 +751,14 @@ static int option_limits(ryi_req *q, ry_options *o, const ry_param *p)
     } else if (strcmp(p->name, "eyesplits") == 0 && p->i) {
         if (p->i[0] < 0)
             return ryi_req_fail(q, NULL, RY_EINVAL, "eyesplits %d must not be negative", p->i[0]);
-        /* The pieces still crossing the eye plane grow about 2^(n/2) with n
-         * splits: 32 took 5 s on a ground plane through the camera, 40 a
-         * minute, 60 would take days.  A frame must end. */
+        /* Pieces out of view are culled at every split (ry_prim_bound), so
+         * what is left crossing the eye plane is only where it meets the
+         * view, near the eye: the work grows about linearly with n.  The
+         * cap is for views where it does not (a surface along the view's
+         * own edge). */
         o->eyesplits = p->i[0] > RY_MAX_EYESPLITS ? RY_MAX_EYESPLITS : p->i[0];
         if (p->i[0] > RY_MAX_EYESPLITS)
-            ryi_req_warn_once(q, "eyesplits", "eyesplits %d is more than %d; using %d (each two "
-                              "more double the work near the eye plane)", p->i[0],
+            ryi_req_warn_once(q, "eyesplits", "eyesplits %d is more than %d; using %d", p->i[0],
                               RY_MAX_EYESPLITS, RY_MAX_EYESPLITS);
     } else if (strcmp(p->name, "texturememory") == 0 && p->i) {
         if (p->i[0] < 0)

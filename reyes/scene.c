@@ -27,7 +27,11 @@ void ry_options_default(ry_options *o)
     o->othreshold[0] = o->othreshold[1] = o->othreshold[2] = 0.996f;
     o->bucket_w = o->bucket_h = 16;
     o->gridsize = 256;
-    o->eyesplits = 10;
+    /* PRMan's is 10; with out-of-view pieces culled at every split, 16
+     * costs little more and leaves far less of a ground plane undrawn
+     * near the eye (10 dropped the ground 1.7 to 3.3 units ahead of a
+     * camera 1 unit above it) */
+    o->eyesplits = 16;
     o->texture_memory = (size_t)256 << 20;
     o->world_to_camera = ry_mat_identity();
 }

@@ -67,7 +67,7 @@ typedef struct ry_options {
     float othreshold[3];     /* Option "limits" "othreshold", default 0.996 */
     int bucket_w, bucket_h;  /* Option "limits" "bucketsize", default 16 16 */
     int gridsize;            /* Option "limits" "gridsize", default 256 */
-    int eyesplits;           /* Option "limits" "eyesplits", default 10, at most RY_MAX_EYESPLITS */
+    int eyesplits;           /* Option "limits" "eyesplits", default 16, at most RY_MAX_EYESPLITS */
     size_t texture_memory;   /* Option "limits" "texturememory" in bytes (RIB gives KiB) */
     char *shader_path;       /* Option "searchpath" "shader", ':'-separated, may be NULL */
     char *texture_path;      /* Option "searchpath" "texture" */

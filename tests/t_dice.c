@@ -811,14 +811,17 @@ Test(dice, shared_edges_of_a_face_get_equal_effective_rates_by_stitching)
 
 Test(dice, eye_splits_terminate)
 {
-    /* a plane through the eye plane: the part crossing it is split at
-     * most eyesplits times and then dropped; everything kept lies in
-     * front of the eye */
+    /* a plane through the eye itself, tilted into view: the part around
+     * the eye crosses the eye plane however finely it is split, so it is
+     * split at most eyesplits times and then dropped; everything kept lies
+     * in front of the eye.  (A plane below the eye stops crossing in view
+     * after a few splits: the rest of its crossing is out of view and
+     * culled.) */
     static const char rib[] =
         "Format 64 48 1\n"
         "Projection \"perspective\" \"fov\" [60]\n"
         "Option \"limits\" \"eyesplits\" [6]\n"
-        "Translate 0 -1 0\n"
+        "Rotate 10 1 0 0\n"
         "WorldBegin\n"
         "PointsPolygons [4] [0 1 2 3] \"P\" [-5 0 -5  5 0 -5  5 0 20  -5 0 20]\n"
         "WorldEnd\n";

@@ -3601,3 +3601,36 @@ Test(render, a_closed_subdivision_surface_has_no_cracks_between_faces)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* A ground plane 1 below a camera looking level: every pixel below the
+ * horizon (row 60 of 120; fov 60 on the shorter side) sees it, the
+ * bottom row at 1 / tan 30 = 1.73 ahead, the ones near the horizon up to
+ * the plane's far edge 50 ahead (row 62 and below).  The part of the
+ * plane beside and behind the camera crosses the eye plane; it used to
+ * be split 10 times across its whole width and then dropped, taking the
+ * ground 1.7 to 3.3 ahead with it.  Out-of-view pieces are now culled as
+ * they are split, so the default splits reach what is seen. */
+Test(render, a_ground_plane_under_the_camera_is_drawn_up_to_the_frame_edge)
+{
+    char *dir = tu_tmpdir("ground");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/g.exr\" \"openexr\" \"rgba\"\nFormat 160 120 1\n"
+             "Projection \"perspective\" \"fov\" [60]\nWorldBegin\nSurface \"constant\"\n"
+             "Polygon \"P\" [-50 -1 -50  -50 -1 50  50 -1 50  50 -1 -50]\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "g.rib", rib), *err = NULL, *out = cat(dir, "g.exr");
+    cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+    cr_expect(!strstr(err, "eye plane"), "%s", err);
+    free(err);
+    img im;
+    img_load(&im, out);
+    for (int y = 64; y < 120; y++)
+        for (int x = 0; x < 160; x++)
+            cr_assert_float_eq(at(&im, x, y, 3), 1, 1e-5, "alpha at %d %d: %g", x, y, at(&im, x, y, 3));
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
