@@ -1001,7 +1001,7 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
             f->lights[k] = NULL;
     }
     ry_mat4 id = ry_mat_identity();
-    ry_shader_ref dflt = {"defaultsurface", {0}, {NULL, 0}};
+    ry_shader_ref dflt = {"defaultsurface", {0}, {NULL, 0}, {{{0}}}, 0};
     if (ry_shader_bind(ctx, &dflt, RY_SHADER_SURFACE, &id, NULL, NULL, &f->default_surface))
         return ry_errf(err, RY_EINTERNAL, "the default surface shader is missing");
     for (int k = 0; k < sc->nobjects; k++) {
@@ -1020,18 +1020,36 @@ static int setup_objects(frame *f, ry_shade_ctx *ctx, const char *shader_path, r
              * goes through unchanged, the one use of this matrix */
             o->from_camera = ry_mat_scale(1, 1, 1);
         o->flip_normals = (det3(&o->to_camera) < 0) != (a->reverse_orientation != 0);
+        /* "shader" space: the transform at the Surface or Displacement
+         * request (RenderMan's), the object's for a binding without one */
+        ry_mat4 surf_space = a->surface.has_space
+                                 ? ry_mat_mul(&a->surface.shader_to_world, &f->opt.world_to_camera)
+                                 : o->to_camera;
+        ry_mat4 disp_space = a->displacement.has_space
+                                 ? ry_mat_mul(&a->displacement.shader_to_world,
+                                              &f->opt.world_to_camera)
+                                 : o->to_camera;
         ry_mat4 dspace = o->to_camera;
         if (a->displacement_bound_space) {
             ry_mat4 m;
-            if (ry_shade_space(ctx, NULL, a->displacement_bound_space, &m) == 0)
+            const char *sp = a->displacement_bound_space;
+            if (!strcmp(sp, "shader"))
+                dspace = disp_space;
+            else if (!strcmp(sp, "object"))
+                dspace = o->to_camera;
+            else if (ry_shade_space(ctx, NULL, sp, &m) == 0)
                 dspace = m;
+            else
+                object_warn_once(f, "dboundspace", k, "displacementbound coordinate system \"%s\" "
+                                 "is not one this renderer knows; the bound is taken in object "
+                                 "space", sp);
         }
 
         if (a->surface.name)
-            ry_shader_bind(ctx, &a->surface, RY_SHADER_SURFACE, &o->to_camera, shader_path, ob,
+            ry_shader_bind(ctx, &a->surface, RY_SHADER_SURFACE, &surf_space, shader_path, ob,
                            &o->surface);
         if (a->displacement.name)
-            ry_shader_bind(ctx, &a->displacement, RY_SHADER_DISPLACEMENT, &o->to_camera,
+            ry_shader_bind(ctx, &a->displacement, RY_SHADER_DISPLACEMENT, &disp_space,
                            shader_path, ob, &o->displacement);
         const ry_shader_inst *bound[2] = {o->surface, o->displacement};
         ry_shader_warn_unused(ctx, ob, bound, 2);

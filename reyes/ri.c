@@ -160,6 +160,7 @@ int ryi_ri_stop(const ryi_ri *ri) { return ri->stop; }
 int ryi_ri_in_world(const ryi_ri *ri) { return ri->in_world; }
 int ryi_ri_frame(const ryi_ri *ri) { return ri->frame; }
 int ryi_ri_depth(const ryi_ri *ri) { return ri->nstack; }
+const ry_mat4 *ryi_ri_ctm(const ryi_ri *ri) { return &ri->ctm; }
 const char *ryi_ri_archive_path(const ryi_ri *ri) { return ri->opt.archive_path; }
 ry_attrs *ryi_ri_attrs(ryi_ri *ri)
 {

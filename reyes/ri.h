@@ -69,6 +69,7 @@ ry_options *ryi_ri_options(ryi_ri *ri, const ryi_loc *loc, const char *request);
 ry_attrs *ryi_ri_attrs(ryi_ri *ri);
 int ryi_ri_in_world(const ryi_ri *ri);
 int ryi_ri_depth(const ryi_ri *ri); /* blocks open */
+const ry_mat4 *ryi_ri_ctm(const ryi_ri *ri); /* the current transform: to world (to camera before WorldBegin) */
 /* Option "searchpath" "archive" as it stands (NULL if unset). */
 const char *ryi_ri_archive_path(const ryi_ri *ri);
 int ryi_ri_frame(const ryi_ri *ri);

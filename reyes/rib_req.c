@@ -992,6 +992,8 @@ static int shader(ryi_req *q, ry_shader_ref *slot)
     slot->params = pl;
     slot->loc.file = q->loc.file;
     slot->loc.line = q->loc.line;
+    slot->shader_to_world = *ryi_ri_ctm(q->ri);
+    slot->has_space = 1;
     return RY_OK;
 }
 

@@ -25,6 +25,10 @@ typedef struct ry_shader_ref {
     char *name;          /* NULL: none bound */
     ry_paramlist params; /* as given in the request, types resolved */
     ry_srcloc loc;
+    /* "shader" space: the current transform at the request (to world);
+     * has_space 0 for a binding made without one (then the object's) */
+    ry_mat4 shader_to_world;
+    int has_space;
 } ry_shader_ref;
 
 typedef enum { RY_PROJ_PERSPECTIVE, RY_PROJ_ORTHOGRAPHIC } ry_projection;

@@ -3634,3 +3634,59 @@ Test(render, a_ground_plane_under_the_camera_is_drawn_up_to_the_frame_edge)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* "shader" space is the current transform at the Displacement request
+ * (RenderMan's), so ptexdisp's distance is measured there: declared
+ * inside a Scale 4 it moves a unit square 4 x 0.25 = 1; declared in world
+ * space before the object's own Scale 0.5 it moves it 0.25 (the object's
+ * scale does not shrink it).  Both used to move by the amount in the
+ * object's space (0.25 and 0.125).  A displacementbound in "shader"
+ * space is that space too: 0.3 there covers the second move without the
+ * warning that the bound was exceeded. */
+Test(render, displacement_is_measured_in_the_space_of_its_request)
+{
+    char *dir = tu_tmpdir("shspace");
+    char quad[256], tex[256];
+    snprintf(quad, sizeof quad, "%s/quad.obj", dir);
+    snprintf(tex, sizeof tex, "%s/one.ptx", dir);
+    static const char quad_obj[] = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+    cr_assert_eq(tu_write_file(quad, quad_obj, strlen(quad_obj)), 0);
+    char *err = NULL;
+    int rc = tu_run(NULL, &err, "%s bake -q %s --pattern constant --channels 1 --color 1 -o %s",
+                    tu_bin("reyes"), quad, tex);
+    cr_assert_eq(rc, 0, "bake: %s", err);
+    free(err);
+    static const struct {
+        const char *before, *after, *bound;
+        double move;
+    } cases[] = {
+        {"TransformBegin\nScale 4 4 4\n", "TransformEnd\n", "\"float sphere\" [1.1]", 1.0},
+        {"", "Scale 0.5 0.5 0.5\n", "\"float sphere\" [0.3] \"string coordinatesystem\" [\"shader\"]",
+         0.25},
+    };
+    for (int k = 0; k < 2; k++) {
+        char rib[2048];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/z.exr\" \"openexr\" \"z\"\nFormat 16 16 1\nScreenWindow -1 1 -1 1\n"
+                 "Projection \"orthographic\"\nWorldBegin\nTranslate 0 0 5\n"
+                 "Attribute \"displacementbound\" %s\n%sDisplacement \"ptexdisp\" \"string mapname\" "
+                 "[\"%s\"] \"float scale\" [0.25]\n%s"
+                 "Polygon \"P\" [-4 -4 0  4 -4 0  4 4 0  -4 4 0]\nWorldEnd\n",
+                 dir, cases[k].bound, cases[k].before, tex, cases[k].after);
+        char *path = put(dir, "d.rib", rib), *out = cat(dir, "z.exr");
+        cr_assert_eq(reyes(&err, "%s", path), 0, "%s", err);
+        cr_expect(!strstr(err, "displacement bound"), "case %d: %s", k, err);
+        free(err);
+        img im;
+        img_load(&im, out);
+        for (int y = 0; y < 16; y++)
+            for (int x = 0; x < 16; x++)
+                cr_assert_float_eq(fabs(at(&im, x, y, 0) - 5), cases[k].move, 1e-4,
+                                   "case %d at %d %d: depth %g", k, x, y, at(&im, x, y, 0));
+        free(im.px);
+        free(out);
+        free(path);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
