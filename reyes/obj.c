@@ -386,9 +386,9 @@ int ry_obj_parse(const char *name, const char *data, size_t len, ry_mesh *out, r
     free(tags.corner_line.a);
     free(tags.hole_line.a);
     out->scheme = RY_SCHEME_CATMARK;
-    /* no tag: edge and corner, so a lone quad's quick look is that quad
-     * (OpenSubdiv's regression harness takes edge-only) */
-    out->boundary = tags.boundary >= 0 ? (ry_boundary)tags.boundary : RY_BOUNDARY_EDGE_AND_CORNER;
+    /* no tag: edge-only, as OpenSubdiv's regression harness (and the
+     * shared meshes' index) takes it, so its shapes render as it does */
+    out->boundary = tags.boundary >= 0 ? (ry_boundary)tags.boundary : RY_BOUNDARY_EDGE_ONLY;
     out->faceindex_base = 0;
     out->nfaces = nverts.n;
     out->nverts = nverts.a;

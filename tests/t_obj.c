@@ -30,7 +30,8 @@ Test(obj, forms_and_ignored_statements)
     ry_err e;
     cr_assert_eq(parse(text, &m, &e), 0, "%s", e.msg);
     cr_assert_eq(m.scheme, RY_SCHEME_CATMARK);
-    cr_assert_eq(m.boundary, RY_BOUNDARY_EDGE_AND_CORNER);
+    /* no interpolateboundary tag: OpenSubdiv's regression default */
+    cr_assert_eq(m.boundary, RY_BOUNDARY_EDGE_ONLY);
     cr_assert_eq(m.faceindex_base, 0);
     cr_assert_eq(m.npoints, 4);
     cr_assert_eq(m.nfaces, 3);
@@ -241,8 +242,9 @@ Test(obj, every_shared_mesh_loads_with_indexed_counts)
         cr_assert_eq(ry_obj_load(tu_shared(rel), &m, &e), 0, "%s: %s", name, e.msg);
         cr_expect_eq(m.nfaces, faces, "%s faces", name);
         cr_expect_eq(m.npoints, verts, "%s vertices", name);
-        /* the tags: crease_tags (pairs), corner_tags, hole_faces and, where
-         * the file has the tag, boundary_interp: columns 15, 19, 20, 21 */
+        /* the tags: crease_tags (pairs), corner_tags, hole_faces and
+         * boundary_interp (edge-only where the file has no tag, as the
+         * index says): columns 15, 19, 20, 21 */
         char *col[24] = {0}, *copy = strdup(line), *cs = NULL;
         int ncol = 0;
         for (char *c = strtok_r(copy, "\t", &cs); c && ncol < 24; c = strtok_r(NULL, "\t", &cs))
@@ -254,10 +256,7 @@ Test(obj, every_shared_mesh_loads_with_indexed_counts)
         ry_boundary want = !strcmp(col[20], "none")              ? RY_BOUNDARY_NONE
                            : !strcmp(col[20], "edge-and-corner") ? RY_BOUNDARY_EDGE_AND_CORNER
                                                                  : RY_BOUNDARY_EDGE_ONLY;
-        char *body = tu_read_file(tu_shared(rel), NULL);
-        if (body && strstr(body, "\nt interpolateboundary"))
-            cr_expect_eq(m.boundary, want, "%s boundary %s", name, col[20]);
-        free(body);
+        cr_expect_eq(m.boundary, want, "%s boundary %s", name, col[20]);
         free(copy);
         ry_mesh_free(&m);
         checked++;

@@ -1516,7 +1516,10 @@ static const char small_scene[] =
  * an empty image, so it is turned to face the camera.  A 2 x 2 square
  * seen square-on from 3.2 radii (radius sqrt 2) at 40 degrees covers
  * about (2 / (2 * 4.5 * tan 20))^2 = 0.37 of a square image's width
- * squared, so a third of the alpha is a safe floor; edge-on it is 0. */
+ * squared; its limit surface, with no interpolateboundary tag (edge-only,
+ * OpenSubdiv's), is bounded by the closed cubic B-spline of its corners,
+ * 0.678 of its area (integrated numerically): 0.25, so a fifth of the
+ * alpha is a safe floor; edge-on it is 0. */
 Test(cli, a_flat_obj_is_turned_to_face_the_camera_and_lit)
 {
     char *dir = tu_tmpdir("flatobj");
@@ -1535,7 +1538,7 @@ Test(cli, a_flat_obj_is_turned_to_face_the_camera_and_lit)
         img im;
         img_load(&im, out);
         double cover = alpha_sum(&im, 3) / (48.0 * 48.0);
-        cr_assert_gt(cover, 0.3, "%s: alpha covers %.3f of the image", name, cover);
+        cr_assert_gt(cover, 0.2, "%s: alpha covers %.3f of the image", name, cover);
         /* and lit: the ambient light alone gives 0.15; the distant light
          * over the camera's shoulder meets the plane at cos = 2 / sqrt 6
          * and adds 0.5 (plastic's Kd) times that */
