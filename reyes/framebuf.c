@@ -407,7 +407,11 @@ static int fill_rows(void *ud, int y0, int nrows, void *buf)
                     break;
                 case 1: v = rgba[3]; break;
                 case 2: v = p && p[4] < INFINITY ? p[4] : opt->far_clip; break;
-                default: v = p ? p[4 + fb->has_z + ch[c].index] : 0; break;
+                /* a bucket never put holds nothing: ids (faceid) are -1
+                 * there, as the hider leaves them where nothing covers */
+                default:
+                    v = p ? p[4 + fb->has_z + ch[c].index] : fb->nearest[ch[c].index] ? -1 : 0;
+                    break;
                 }
                 size_t o = ((size_t)(y - y0) * fb->w + x) * nch + c;
                 if (d->type == RY_PIX_FLOAT || d->type == RY_PIX_HALF) {

@@ -381,6 +381,12 @@ int ry_samples_begin(ry_samples *s, int x0, int y0, int w, int h)
         for (int i = 0; i < n; i++)
             s->aovz[i] = INFINITY;
         memset(s->aov, 0, (size_t)s->cfg.naov * n * sizeof *s->aov);
+        /* an id no surface covers is -1, not face 0 */
+        const uint8_t *flat = s->cfg.aov_flat;
+        for (int c = 0; flat && c < s->cfg.naov; c++)
+            if (flat[c])
+                for (int i = 0; i < n; i++)
+                    s->aov[(size_t)i * s->cfg.naov + c] = -1;
     }
     return 0;
 }

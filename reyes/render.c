@@ -861,7 +861,7 @@ static void render_bucket(worker *w, int b)
     }
     /* A bucket that nothing reaches, or where nothing hits a sample,
      * filters to exactly what a bucket never put reads as (colour,
-     * alpha and AOVs 0, depth +inf): its samples are never made, let alone
+     * alpha and AOVs 0, ids -1, depth +inf): its samples are never made, let alone
      * filtered.  On the torus most of the frame is such buckets. */
     if (w->nleaves == 0)
         goto done;

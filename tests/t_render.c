@@ -3693,3 +3693,32 @@ Test(render, displacement_is_measured_in_the_space_of_its_request)
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* faceid is -1 where no surface covers a pixel, so face 0 can be told
+ * from nothing without an alpha channel: a small sphere (one face, 0) in
+ * the middle of a frame of 8 x 8 buckets, most of which nothing reaches. */
+Test(render, faceid_is_minus_one_where_nothing_is)
+{
+    char *dir = tu_tmpdir("fidempty");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/f.exr\" \"openexr\" \"faceid\"\nFormat 64 64 1\n"
+             "Option \"limits\" \"bucketsize\" [8 8]\nScreenWindow -2 2 -2 2\n"
+             "Projection \"orthographic\"\nWorldBegin\nTranslate 0 0 5\nSphere 0.5 -0.5 0.5 360\n"
+             "WorldEnd\n",
+             dir);
+    img im;
+    render_and_load(dir, "f.rib", rib, "f.exr", &im);
+    for (int y = 0; y < 64; y++)
+        for (int x = 0; x < 64; x++) {
+            double r = hypot(-2 + (x + 0.5) / 16, 2 - (y + 0.5) / 16);
+            if (r < 0.45)
+                cr_assert_float_eq(at(&im, x, y, 0), 0, 0.5, "inside at %d %d: %g", x, y, at(&im, x, y, 0));
+            else if (r > 0.6)
+                cr_assert_float_eq(at(&im, x, y, 0), -1, 1e-6, "outside at %d %d: %g", x, y,
+                                   at(&im, x, y, 0));
+        }
+    free(im.px);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
