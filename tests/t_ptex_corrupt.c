@@ -1153,3 +1153,32 @@ Test(ptex_corrupt, the_ptex_tool_exits_1_on_damage_it_reads_around, .timeout = 6
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
 }
+
+/* `ptex info` on a file whose one large metadata value block is damaged
+ * (16 bytes flipped inside it) prints the header, the faces and every
+ * other entry, says which entry it left out, and exits 1, as its --help
+ * promises for damaged metadata. */
+Test(ptex_corrupt, info_leaves_out_a_damaged_metadata_value, .timeout = 30)
+{
+    char *dir = tu_tmpdir("ptex_infometa");
+    buf b = load_ref("cube_u8_rgb_mip.ptx");
+    layout L = parse_layout(&b);
+    cr_assert(L.lz, "the cube file has large metadata");
+    /* past the large-metadata header, inside the values: the last 1 kB */
+    size_t at = b.n - 1024;
+    for (int k = 0; k < 16; k++)
+        b.p[at + k] ^= 0xff;
+    char path[512];
+    snprintf(path, sizeof path, "%s/damaged.ptx", dir);
+    cr_assert_eq(tu_write_file(path, b.p, b.n), 0);
+    char *out = NULL, *err = NULL;
+    int st = tu_run(&out, &err, "%s info '%s'", tu_bin("ptex"), path);
+    cr_expect_eq(st, 1, "exit %d: %s", st, err);
+    cr_expect(out && strstr(out, "faces           6") && strstr(out, "metadata"), "%s", out);
+    cr_expect(err && strstr(err, "is left out"), "%s", err);
+    free(out);
+    free(err);
+    free(b.p);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}

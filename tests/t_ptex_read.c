@@ -520,6 +520,12 @@ Test(ptex_read, ptex_dump_prints_the_reference_texels, .timeout = 120)
     cr_assert_eq(st, 1, "--res 18,18: exit %d: %s", st, errs);
     cr_assert(strstr(errs, "has no resolution 18,18"), "%s", errs);
     free(errs);
+    /* a triangle's reductions are square: 2,3 is none of them */
+    st = tu_run(NULL, &errs, "%s dump '%s' --face 0 --res 2,3", tu_bin("ptex"),
+                tu_shared("ptex-reference/tetra_tri_f32_rgb_mip.ptx"));
+    cr_assert_eq(st, 1, "triangle --res 2,3: exit %d: %s", st, errs);
+    cr_assert(strstr(errs, "is a triangle, whose resolutions are square"), "%s", errs);
+    free(errs);
     tu_list_free(&files);
 }
 

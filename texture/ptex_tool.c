@@ -237,11 +237,20 @@ static int cmd_info(int argc, char **argv)
     const ptx_info *in = ptx_texture_info(t);
     int nmeta = ptx_meta_count(t);
     ptx_meta *metas = calloc((size_t)(nmeta ? nmeta : 1), sizeof *metas);
+    /* an entry whose value is damaged is left out with a warning (exit 1),
+     * as the reader leaves out a damaged metadata block: the rest is shown */
+    int kept = 0;
     for (int k = 0; k < nmeta; k++) {
         ptx_err e;
-        if (ptx_meta_get(t, k, &metas[k], &e))
-            ptool_fail("%s", e.msg);
+        if (ptx_meta_get(t, k, &metas[kept], &e) == 0) {
+            kept++;
+            continue;
+        }
+        char msg[sizeof e.msg + 64];
+        snprintf(msg, sizeof msg, "%s; metadata entry %d is left out", e.msg, k);
+        quiet_warn(NULL, msg);
     }
+    nmeta = kept;
     FILE *o = stdout;
     const char *mesh = in->meshtype == PTX_MESH_QUAD ? "quad" : "triangle";
     const char *edge = in->edgemode == PTX_EDGE_TANVEC ? "tanvec" : "none";
@@ -450,6 +459,10 @@ static int cmd_dump(int argc, char **argv)
     if (ru > fi->ulog2 || rv > fi->vlog2)
         ptool_fail("%s: face %d has no resolution %d,%d (full is %d,%d)", file, face, ru, rv,
                    fi->ulog2, fi->vlog2);
+    /* a triangle's texels fill a square; its reductions stay square */
+    if (in->meshtype == PTX_MESH_TRIANGLE && ru != rv)
+        ptool_fail("%s: face %d is a triangle, whose resolutions are square; %d,%d is not", file,
+                   face, ru, rv);
     int w = 1 << ru, h = 1 << rv, ps = ptx_dtype_size(in->datatype) * in->nchannels;
     uint8_t *buf = malloc((size_t)w * h * ps);
     ptx_err e;
