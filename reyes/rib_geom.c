@@ -443,6 +443,19 @@ static int apply_tags(ryi_req *q, ry_mesh *m, const tags *t)
 
 /* ------------------------------------------------------------- requests */
 
+/* A crease between vertices that share no edge is ignored by OpenSubdiv;
+ * said, once a request, rather than left to look like a crease that is
+ * not sharp enough. */
+static void warn_crease_gaps(ryi_req *q, const ry_mesh *m)
+{
+    int chain = 0, a = 0, b = 0, gaps = ry_mesh_crease_gaps(m, &chain, &a, &b);
+    if (gaps > 0)
+        ryi_req_warn_once(q, "creasegap", "%d crease step%s join%s vertices that share no edge "
+                          "(the first: crease %d, vertices %d and %d); %s ignored", gaps,
+                          gaps == 1 ? "" : "s", gaps == 1 ? "s" : "", chain, a, b,
+                          gaps == 1 ? "it is" : "they are");
+}
+
 int ryi_geom_subdivision_mesh(ryi_req *q)
 {
     const char *scheme;
@@ -488,6 +501,7 @@ int ryi_geom_subdivision_mesh(ryi_req *q)
             }
     if ((rc = finish_mesh(q, &m, &pl)) || (rc = apply_tags(q, &m, &t)))
         goto done;
+    warn_crease_gaps(q, &m);
     if (ryi_ri_wants_geometry(q->ri, &q->loc, q->name))
         rc = add_mesh(q, &m);
 done:
@@ -947,6 +961,13 @@ int ryi_geom_obj(ryi_ri *ri, const ryi_loc *loc, const char *path, ry_err *err)
     int rc = ry_obj_load(path, &m, &oerr);
     if (rc)
         return ry_errf(err, rc, "%s:%d: ReadArchive: %s", loc->file, loc->line, oerr.msg);
+    int chain = 0, a = 0, b = 0, gaps = ry_mesh_crease_gaps(&m, &chain, &a, &b);
+    if (gaps > 0)
+        ry_log_warn(ryi_ri_log(ri), loc->file, loc->line, 0,
+                    "ReadArchive: %s: %d crease step%s join%s vertices that share no edge (the "
+                    "first: crease %d, vertices %d and %d); %s ignored", path, gaps,
+                    gaps == 1 ? "" : "s", gaps == 1 ? "s" : "", chain, a, b,
+                    gaps == 1 ? "it is" : "they are");
     ry_object obj;
     memset(&obj, 0, sizeof obj);
     obj.kind = RY_GEOM_MESH;

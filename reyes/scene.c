@@ -1,6 +1,7 @@
 /* scene.c: defaults, deep copies and destruction of scene records. */
 #include "scene.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -186,6 +187,44 @@ int ry_mesh_copy(ry_mesh *dst, const ry_mesh *src)
         return -1;
     }
     return 0;
+}
+
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+static uint64_t edge_key(int a, int b)
+{
+    uint32_t lo = (uint32_t)(a < b ? a : b), hi = (uint32_t)(a < b ? b : a);
+    return (uint64_t)lo << 32 | hi;
+}
+
+int ry_mesh_crease_gaps(const ry_mesh *m, int *chain, int *va, int *vb)
+{
+    if (m->ncreases == 0)
+        return 0;
+    uint64_t *e = malloc((size_t)(m->nindices > 0 ? m->nindices : 1) * sizeof *e);
+    if (!e)
+        return -1;
+    int ne = 0;
+    for (int f = 0, c = 0; f < m->nfaces; c += m->nverts[f], f++)
+        for (int j = 0; j < m->nverts[f]; j++)
+            e[ne++] = edge_key(m->verts[c + j], m->verts[c + (j + 1) % m->nverts[f]]);
+    qsort(e, (size_t)ne, sizeof *e, cmp_u64);
+    int gaps = 0;
+    for (int k = 0, at = 0; k < m->ncreases; at += m->crease_nverts[k], k++)
+        for (int j = 0; j + 1 < m->crease_nverts[k]; j++) {
+            int a = m->crease_verts[at + j], b = m->crease_verts[at + j + 1];
+            uint64_t key = edge_key(a, b);
+            if (bsearch(&key, e, (size_t)ne, sizeof *e, cmp_u64))
+                continue;
+            if (!gaps++)
+                *chain = k, *va = a, *vb = b;
+        }
+    free(e);
+    return gaps;
 }
 
 void ry_geom_free(ry_object *o)

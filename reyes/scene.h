@@ -209,6 +209,10 @@ void ry_options_free(ry_options *o);
 void ry_mesh_free(ry_mesh *m);
 /* A deep copy of src into dst; 0, or -1 on OOM with dst left empty. */
 int ry_mesh_copy(ry_mesh *dst, const ry_mesh *src);
+/* The crease steps of m (consecutive vertices of a chain) that are no
+ * edge of any face, which OpenSubdiv ignores: how many, and the first
+ * (its chain and vertices); -1 when out of memory. */
+int ry_mesh_crease_gaps(const ry_mesh *m, int *chain, int *va, int *vb);
 /* The geometry of an object of any kind (o->u), freed or deep-copied in
  * the same way; attributes are not touched. */
 void ry_geom_free(ry_object *o);

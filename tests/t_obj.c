@@ -257,6 +257,10 @@ Test(obj, every_shared_mesh_loads_with_indexed_counts)
                            : !strcmp(col[20], "edge-and-corner") ? RY_BOUNDARY_EDGE_AND_CORNER
                                                                  : RY_BOUNDARY_EDGE_ONLY;
         cr_expect_eq(m.boundary, want, "%s boundary %s", name, col[20]);
+        /* OpenSubdiv's shapes crease real edges only */
+        int chain, va, vb;
+        cr_expect_eq(ry_mesh_crease_gaps(&m, &chain, &va, &vb), 0, "%s: crease %d joins %d and %d",
+                     name, chain, va, vb);
         free(copy);
         ry_mesh_free(&m);
         checked++;

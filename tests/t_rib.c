@@ -1210,6 +1210,34 @@ Test(rib_mesh, tags)
     run_free(&r);
 }
 
+/* A crease step between vertices that share no edge does nothing in
+ * OpenSubdiv: a warning says so, naming the first; a crease along real
+ * edges says nothing.  The cube's vertices 0 and 7 are opposite corners. */
+Test(rib_mesh, a_crease_between_vertices_that_share_no_edge_is_warned)
+{
+    static const char cube[] =
+        "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4] [0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  "
+        "0 4 6 2  1 3 7 5] [\"crease\"] [%s] [%s] [10] \"P\" [-1 -1 -1  1 -1 -1  -1 1 -1  1 1 -1  "
+        "-1 -1 1  1 -1 1  -1 1 1  1 1 1]\n";
+    static const struct {
+        const char *counts, *verts;
+        int warned;
+    } cases[] = {{"3 1", "0 1 3", 0}, {"2 1", "0 7", 1}, {"3 1", "0 1 6", 1}};
+    for (int k = 0; k < 3; k++) {
+        char mesh[1024], text[1200];
+        snprintf(mesh, sizeof mesh, cube, cases[k].counts, cases[k].verts);
+        snprintf(text, sizeof text, "WorldBegin\n%sWorldEnd\n", mesh);
+        run r = {0};
+        read_text(&r, text);
+        cr_assert_eq(r.rc, 0, "%s", r.err.msg);
+        const char *w = strstr(r.log, "share no edge");
+        cr_expect_eq(w != NULL, cases[k].warned, "%d: %s", k, r.log);
+        if (k == 2)
+            cr_expect(strstr(r.log, "vertices 1 and 6"), "%s", r.log);
+        run_free(&r);
+    }
+}
+
 Test(rib_mesh, bad_meshes)
 {
     struct { const char *text, *what; } cases[] = {
