@@ -3054,12 +3054,11 @@ Test(render, quadrics_cover_their_projected_areas)
  * the defaults, u and v), which the disk's own parameterisation (the
  * RenderMan specification's: angle u times 360 degrees from +x, radius
  * 1 - v) gives at every pixel centre: s = 1 - atan2(y, x) / 2 pi and
- * t = r.  Samples at the strata's centres
- * (no jitter) under a 1-pixel box average to the pixel's centre, so the
- * check is tight away from the seam at +x, the centre and the rim.  In
- * front of it, a sphere's constant "Cs" and a half-turn cylinder's
- * uniform "Os" colour every pixel they cover, and the instanced copy of a
- * sphere keeps its own. */
+ * t = r.  Samples at the strata's centres (no jitter) under a 1-pixel box
+ * average to the pixel's centre, so the check is tight away from the seam
+ * at +x, the centre and the rim.  In a second frame, a sphere's constant
+ * "Cs" and a half-turn cylinder's uniform "Os" colour every pixel they
+ * cover, and the instanced copy of a sphere keeps its own. */
 Test(render, quadric_primvars_are_bilinear_over_the_parameter_square)
 {
     char *dir = tu_tmpdir("qpv");
