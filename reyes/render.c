@@ -582,14 +582,49 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
     return nseg;
 }
 
-/* The diced leaves of the face across Ptex edge pe of face `face` that
- * touch the shared edge within [lo, hi] of this face's parameter along
- * it, in that parameter.  Adjacent faces run a shared edge in opposite
- * directions (ptex-format.md section 18): edges 0 and 1 run with u or v,
- * 2 and 3 against, so the parameter maps as p' = 1 - p when both edges
- * are of one kind and p' = p otherwise.  None for Loop triangles, for a
- * neighbour off screen, and between a quad and an n-gon's subface (whose
- * edge is half of the quad's). */
+/* The diced leaves of Ptex face `face` along its own Ptex edge `edge`
+ * within [q0, q1] of its parameter along that edge, appended to segs with
+ * the parameter mapped to the caller's by p = alpha q + beta. */
+static int leaves_on_edge(worker *w, int obj, int face, int edge, float q0, float q1, float alpha,
+                          float beta, ry_edge_seg *segs, int ns)
+{
+    frame *f = w->f;
+    int root = face >= 0 && face < f->objs[obj].nfaces ? f->root_of[obj][face] : -1;
+    gnode *rn = root >= 0 ? root_node(w, root) : NULL;
+    if (!rn || !(q1 > q0))
+        return ns;
+    int vertical = edge == 1 || edge == 3, side = edge == 0 || edge == 3 ? +1 : -1;
+    float c = edge == 1 || edge == 2 ? 1.0f : 0.0f;
+    int n = leaves_along(w, rn, vertical, c, side, q0, q1, segs, ns);
+    for (int k = ns; k < n; k++) {
+        float a = alpha * segs[k].a + beta, b = alpha * segs[k].b + beta;
+        segs[k].a = a < b ? a : b;
+        segs[k].b = a < b ? b : a;
+        segs[k].step *= fabsf(alpha);
+    }
+    return n;
+}
+
+/* The same for p in [lo, hi] of the caller: q = (p - beta) / alpha, kept
+ * within the neighbour's own [qlo, qhi] part of its edge. */
+static int leaves_mapped(worker *w, int obj, int face, int edge, float lo, float hi, float alpha,
+                         float beta, float qlo, float qhi, ry_edge_seg *segs, int ns)
+{
+    float a = (lo - beta) / alpha, b = (hi - beta) / alpha;
+    float q0 = fmaxf(fminf(a, b), qlo), q1 = fminf(fmaxf(a, b), qhi);
+    return leaves_on_edge(w, obj, face, edge, q0, q1, alpha, beta, segs, ns);
+}
+
+/* The diced leaves of the faces across Ptex edge pe of p's face that
+ * touch the shared edge within [lo, hi] of p's parameter along it, in
+ * that parameter.  Along a shared edge t runs with the face's own
+ * counter-clockwise order (edges 0 and 1 with u or v, 2 and 3 against),
+ * and adjacent faces run it in opposite directions (ptex-format.md
+ * section 18).  Between two whole faces, or two subfaces, the edges
+ * match one to one.  A whole quad's edge meets two subfaces of an n-gon:
+ * its first half (t in [0, 1/2]) the primary one's edge 3, at v = 2t, the
+ * second the secondary one's edge 0 (across the primary's edge 2), at
+ * u = 2 - 2t.  None for Loop triangles, or across a mesh's border. */
 static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi,
                          ry_edge_seg *segs)
 {
@@ -604,22 +639,36 @@ static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi
         return 0;
     ry_osd_ptex_face(o->osd, p->face, &face0, &sub0);
     ry_osd_ptex_face(o->osd, nf, &face1, &sub1);
-    if ((sub0 < 0) != (sub1 < 0))
-        return 0;
-    int root = f->root_of[p->obj][nf];
-    gnode *rn = root >= 0 ? root_node(w, root) : NULL;
-    if (!rn)
-        return 0;
-    int flip = (pe < 2) == (ne < 2);
-    int vertical = ne == 1 || ne == 3, side = ne == 0 || ne == 3 ? +1 : -1;
-    float c = ne == 1 || ne == 2 ? 1.0f : 0.0f;
-    int ns = leaves_along(w, rn, vertical, c, side, flip ? 1 - hi : lo, flip ? 1 - lo : hi, segs, 0);
-    for (int k = 0; flip && k < ns; k++) {
-        float a = segs[k].a;
-        segs[k].a = 1 - segs[k].b;
-        segs[k].b = 1 - a;
+    /* p = +-t (+ 1): the caller's parameter from t along its edge pe */
+    float sg = pe < 2 ? 1.0f : -1.0f, off = pe < 2 ? 0.0f : 1.0f;
+    if ((sub0 < 0) == (sub1 < 0)) {
+        /* t' = 1 - t, and q = +-t' (+ 1) along edge ne */
+        int flip = (pe < 2) == (ne < 2);
+        return leaves_mapped(w, p->obj, nf, ne, lo, hi, flip ? -1.0f : 1.0f, flip ? 1.0f : 0.0f,
+                             0, 1, segs, 0);
     }
-    return ns;
+    if (sub0 < 0) {
+        /* whole quad: primary subface nf (v = 2t on its edge 3, so
+         * t = q / 2), then the secondary (u = 2 - 2t on edge 0, t = 1 -
+         * q / 2) */
+        int ns = leaves_mapped(w, p->obj, nf, 3, lo, hi, sg * 0.5f, off, 0, 1, segs, 0);
+        int paf[4], pae[4];
+        ry_osd_ptex_adjacency(o->osd, nf, paf, pae);
+        return leaves_mapped(w, p->obj, paf[2], 0, lo, hi, -sg * 0.5f, off + sg, 0, 1, segs, ns);
+    }
+    /* a subface against a whole quad: primary when the quad's edge points
+     * back at it (then this is its edge 3, t = p / 2), else secondary
+     * (edge 0, t = 1 - p / 2); the quad's q = +-t (+ 1) along edge ne */
+    int qaf[4], qae[4];
+    ry_osd_ptex_adjacency(o->osd, nf, qaf, qae);
+    int primary = qaf[ne] == p->face;
+    if ((primary && pe != 3) || (!primary && pe != 0))
+        return 0; /* not the layout section 18.2 describes */
+    float qs = ne < 2 ? 1.0f : -1.0f, qo = ne < 2 ? 0.0f : 1.0f;
+    /* p = 2t (primary) or 2 - 2t, t = (q - qo) / qs */
+    float alpha = (primary ? 2.0f : -2.0f) / qs;
+    float beta = (primary ? 0.0f : 2.0f) - alpha * qo;
+    return leaves_mapped(w, p->obj, nf, ne, lo, hi, alpha, beta, 0, 1, segs, 0);
 }
 
 /* Makes a grid's edges watertight against coarser neighbours

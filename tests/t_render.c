@@ -3604,6 +3604,51 @@ Test(render, a_closed_subdivision_surface_has_no_cracks_between_faces)
     free(dir);
 }
 
+/* The same across the edges between a quad and an n-gon's subfaces,
+ * where one quad edge meets two half edges: a closed pentagonal prism
+ * (Catmull-Clark; its pentagons are five subfaces each) around a red
+ * sphere, diced coarsely.  Each of these views showed red before. */
+Test(render, no_cracks_between_quads_and_an_ngons_subfaces)
+{
+    char *dir = tu_tmpdir("ngoncracks");
+    char P[512] = "", faces[256] = "", counts[64] = "5 5 4 4 4 4 4";
+    int n = 0;
+    for (int z = -1; z <= 1; z += 2)
+        for (int k = 0; k < 5; k++)
+            n += snprintf(P + n, sizeof P - (size_t)n, "%g %g %d ", cos(2 * M_PI * k / 5),
+                          sin(2 * M_PI * k / 5), z);
+    /* the bottom reversed so both caps face out, then the sides */
+    n = snprintf(faces, sizeof faces, "4 3 2 1 0  5 6 7 8 9 ");
+    for (int k = 0; k < 5; k++)
+        n += snprintf(faces + n, sizeof faces - (size_t)n, " %d %d %d %d", k, (k + 1) % 5,
+                      5 + (k + 1) % 5, 5 + k);
+    static const struct {
+        int sr;
+        const char *view;
+    } cases[] = {{16, "Rotate 50 1 0 0"}, {64, "Rotate 50 1 0 0"}, {16, "Rotate 80 1 0 0"}};
+    for (int k = 0; k < 3; k++) {
+        char rib[4096];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+                 "Translate 0 0 5\n%s\nWorldBegin\nSurface \"constant\"\n"
+                 "AttributeBegin\nColor [1 0 0]\nSphere 0.5 -0.5 0.5 360\nAttributeEnd\n"
+                 "Color [0 0 1]\nSubdivisionMesh \"catmull-clark\" [%s] [%s] [] [] [] [] \"P\" [%s]\n"
+                 "WorldEnd\n",
+                 dir, cases[k].sr, cases[k].view, counts, faces, P);
+        img im;
+        render_and_load(dir, "c.rib", rib, "c.exr", &im);
+        int red = 0;
+        for (long i = 0; i < (long)im.w * im.h; i++)
+            red += im.px[(size_t)i * im.nch] > 0;
+        cr_expect_eq(red, 0, "case %d: %d pixels show the sphere inside", k, red);
+        cr_expect_gt(channel_sum(&im, 2), 1000, "case %d: the prism is not there", k);
+        free(im.px);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* A ground plane 1 below a camera looking level: every pixel below the
  * horizon (row 60 of 120; fov 60 on the shorter side) sees it, the
  * bottom row at 1 / tan 30 = 1.73 ahead, the ones near the horizon up to
