@@ -61,6 +61,14 @@ static char *cat(const char *dir, const char *name)
     return p;
 }
 
+/* Loads dir/name (it must read). */
+static void img_load_in(img *im, const char *dir, const char *name)
+{
+    char *p = cat(dir, name);
+    img_load(im, p);
+    free(p);
+}
+
 /* Writes text to dir/name; returns the malloc'd path. */
 static char *put(const char *dir, const char *name, const char *text)
 {
@@ -2687,9 +2695,7 @@ Test(render, primvar_uniform_facevarying_st_and_constant_os)
     static const char *files[4] = {"a.exr", "s.exr", "t.exr", "st.exr"};
     img im[4];
     for (int k = 0; k < 4; k++) {
-        char *p = cat(dir, files[k]);
-        img_load(&im[k], p);
-        free(p);
+        img_load_in(&im[k], dir, files[k]);
     }
     /* the front pair, half opaque, over the back pair (ramp, then blue) */
     for (int y = 1; y < 31; y++)
@@ -3076,9 +3082,7 @@ Test(render, quadric_primvars_are_bilinear_over_the_parameter_square)
     static const char *files[3] = {"a.exr", "s.exr", "t.exr"};
     img im[3];
     for (int k = 0; k < 3; k++) {
-        char *p = cat(dir, files[k]);
-        img_load(&im[k], p);
-        free(p);
+        img_load_in(&im[k], dir, files[k]);
     }
     int checked = 0;
     for (int y = 0; y < 64; y++)
@@ -3258,9 +3262,7 @@ Test(render, quadric_poles_and_centres_have_the_surfaces_normal)
              dir, dir);
     img d, dn;
     render_and_load(dir, "d.rib", rib, "d.exr", &d);
-    char *p = cat(dir, "dN.exr");
-    img_load(&dn, p);
-    free(p);
+    img_load_in(&dn, dir, "dN.exr");
     int n = 0;
     for (int y = 0; y < 64; y++)
         for (int x = 0; x < 64; x++) {
@@ -3297,9 +3299,7 @@ Test(render, quadric_poles_and_centres_have_the_surfaces_normal)
              dir, dir, tex);
     img s, sn;
     render_and_load(dir, "s.rib", rib, "s.exr", &s);
-    p = cat(dir, "sN.exr");
-    img_load(&sn, p);
-    free(p);
+    img_load_in(&sn, dir, "sN.exr");
     n = 0;
     for (int y = 0; y < 64; y++)
         for (int x = 0; x < 64; x++) {
