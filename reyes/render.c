@@ -624,14 +624,18 @@ static int leaves_mapped(worker *w, int obj, int face, int edge, float lo, float
  * match one to one.  A whole quad's edge meets two subfaces of an n-gon:
  * its first half (t in [0, 1/2]) the primary one's edge 3, at v = 2t, the
  * second the secondary one's edge 0 (across the primary's edge 2), at
- * u = 2 - 2t.  None for Loop triangles, or across a mesh's border. */
+ * u = 2 - 2t.  None across a mesh's border. */
+static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, float hi,
+                             ry_edge_seg *segs);
 static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi,
                          ry_edge_seg *segs)
 {
     frame *f = w->f;
     const ry_robj *o = &f->objs[p->obj];
-    if (o->triangles || !o->osd)
+    if (!o->osd)
         return 0;
+    if (o->triangles)
+        return leaves_across_tri(w, p, pe, lo, hi, segs);
     int af[4], ae[4], face0, sub0, face1, sub1;
     ry_osd_ptex_adjacency(o->osd, p->face, af, ae);
     int nf = af[pe], ne = ae[pe];
@@ -669,6 +673,37 @@ static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi
     float alpha = (primary ? 2.0f : -2.0f) / qs;
     float beta = (primary ? 0.0f : 2.0f) - alpha * qo;
     return leaves_mapped(w, p->obj, nf, ne, lo, hi, alpha, beta, 0, 1, segs, 0);
+}
+
+/* The same for a Loop triangle's sub-quad (prim.c: corner c's quad runs
+ * from vertex c through the midpoint of edge c, the centroid and the
+ * midpoint of edge c-1).  Its edge 1 (s = 1) is edge 2 (t = 1) of the
+ * next corner's quad and its edge 2 is edge 1 of the previous one, with
+ * the same parameter.  Its edge 0 is the first half of triangle edge c
+ * and its edge 3 the second half of edge c-1, both with the parameter
+ * running away from vertex c.  Across a triangle edge the edge runs the
+ * other way (section 18.3), so the first half of one side is the second
+ * half of the other: edge 0 meets edge 3 of the quad at corner e'+1 of
+ * the face across (e' its id for the edge), edge 3 meets edge 0 of the
+ * quad at corner e', and on both sides the parameter runs away from the
+ * same mesh vertex, so it is the same. */
+static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, float hi,
+                             ry_edge_seg *segs)
+{
+    const ry_robj *o = &w->f->objs[p->obj];
+    int tri = p->face / 3, c = p->face % 3, nface, nedge;
+    if (pe == 1 || pe == 2) {
+        nface = 3 * tri + (pe == 1 ? (c + 1) % 3 : (c + 2) % 3);
+        nedge = pe == 1 ? 2 : 1;
+    } else {
+        int af[4], ae[4], te = pe == 0 ? c : (c + 2) % 3;
+        ry_osd_ptex_adjacency(o->osd, tri, af, ae);
+        if (af[te] < 0 || ae[te] < 0 || ae[te] > 2)
+            return 0;
+        nface = 3 * af[te] + (pe == 0 ? (ae[te] + 1) % 3 : ae[te]);
+        nedge = pe == 0 ? 3 : 0;
+    }
+    return leaves_mapped(w, p->obj, nface, nedge, lo, hi, 1.0f, 0.0f, 0, 1, segs, 0);
 }
 
 /* Makes a grid's edges watertight against coarser neighbours

@@ -3649,6 +3649,46 @@ Test(render, no_cracks_between_quads_and_an_ngons_subfaces)
     free(dir);
 }
 
+/* The same on a Loop surface, whose triangles are diced as three quads
+ * each: between a triangle's quads and across its edges, where the first
+ * half of one side meets the second half of the other.  A closed
+ * octahedron around a red sphere; each case showed 1 to 17 red pixels
+ * before the triangles were stitched. */
+Test(render, no_cracks_on_a_loop_subdivision_surface)
+{
+    char *dir = tu_tmpdir("loopcracks");
+    static const struct {
+        float dist;
+        int sr;
+        const char *view;
+    } cases[] = {{4, 16, "Rotate 20 0 1 0\nRotate 65 1 0 0"},
+                 {4, 64, "Rotate 20 0 1 0\nRotate 65 1 0 0"},
+                 {2.5f, 64, "Rotate 20 0 1 0\nRotate 65 1 0 0"},
+                 {2.5f, 4, "Rotate 80 1 0 0"}};
+    for (int k = 0; k < 4; k++) {
+        char rib[2048];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+                 "Translate 0 0 %g\n%s\nWorldBegin\nSurface \"constant\"\n"
+                 "AttributeBegin\nColor [1 0 0]\nSphere 0.3 -0.3 0.3 360\nAttributeEnd\n"
+                 "Color [0 0 1]\nSubdivisionMesh \"loop\" [3 3 3 3 3 3 3 3]\n"
+                 "[0 2 4  2 1 4  1 3 4  3 0 4  2 0 5  1 2 5  3 1 5  0 3 5] [] [] [] []\n"
+                 "\"P\" [1 0 0  -1 0 0  0 1 0  0 -1 0  0 0 1  0 0 -1]\nWorldEnd\n",
+                 dir, cases[k].sr, cases[k].dist, cases[k].view);
+        img im;
+        render_and_load(dir, "c.rib", rib, "c.exr", &im);
+        int red = 0;
+        for (long i = 0; i < (long)im.w * im.h; i++)
+            red += im.px[(size_t)i * im.nch] > 0;
+        cr_expect_eq(red, 0, "case %d: %d pixels show the sphere inside", k, red);
+        cr_expect_gt(channel_sum(&im, 2), 1000, "case %d: the octahedron is not there", k);
+        free(im.px);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* A ground plane 1 below a camera looking level: every pixel below the
  * horizon (row 60 of 120; fov 60 on the shorter side) sees it, the
  * bottom row at 1 / tan 30 = 1.73 ahead, the ones near the horizon up to
