@@ -125,24 +125,45 @@ size_t ry_grid_bytes(const ry_grid *g)
  * rounding noise. */
 static int collapsed(ry_vec3 d, ry_vec3 e) { return ry_dot(d, d) <= 1e-8f * ry_dot(e, e); }
 
+/* The derivative along a row or column of n+1 points P[0], P[s], ...,
+ * P[n*s] at point i, times twice the step: central inside; on the border
+ * the one-sided difference of second order, (-3 P0 + 4 P1 - P2), as
+ * accurate as the central one.  The first-order P1 - P0 is off by half a
+ * step times the curvature, with the opposite sign on the grid across the
+ * edge, so two grids of a displaced surface differed in normal along
+ * every edge they share: a lighting seam (t_dice.c: 7 degrees between
+ * two 8 x 8 grids of a sine height field where it curves most, now 0.5;
+ * their inside points are within 1.5 of the truth).  Both sides now
+ * agree to second order, from their own points only. */
+static ry_vec3 lattice_diff(const ry_vec3 *P, int s, int n, int i)
+{
+    if (n <= 0)
+        return (ry_vec3){0, 0, 0};
+    if (n == 1)
+        return ry_scale(ry_sub(P[s], P[0]), 2);
+    if (i > 0 && i < n)
+        return ry_sub(P[(i + 1) * s], P[(i - 1) * s]);
+    int e = i == 0 ? 0 : n, d = i == 0 ? s : -s; /* the border point, inward */
+    ry_vec3 r = ry_sub(ry_scale(ry_sub(P[e * s + d], P[e * s]), 4), ry_sub(P[e * s + 2 * d], P[e * s]));
+    return i == 0 ? r : ry_scale(r, -1);
+}
+
 void ry_grid_lattice_normals(const ry_vec3 *P, int nu, int nv, int flip, ry_vec3 *out)
 {
     int w = nu + 1;
     for (int j = 0; j <= nv; j++) {
-        int j0 = j > 0 ? j - 1 : 0, j1 = j < nv ? j + 1 : nv;
         for (int i = 0; i <= nu; i++) {
-            int i0 = i > 0 ? i - 1 : 0, i1 = i < nu ? i + 1 : nu;
-            ry_vec3 a = ry_sub(P[j * w + i1], P[j * w + i0]);
-            ry_vec3 b = ry_sub(P[j1 * w + i], P[j0 * w + i]);
+            ry_vec3 a = lattice_diff(P + j * w, 1, nu, i);
+            ry_vec3 b = lattice_diff(P + i, w, nv, j);
             /* a collapsed row or column takes its direction from the next
              * one inward, the limit of the surface's own as it nears the
              * point (else the normal there is noise, or zero) */
             if (collapsed(a, b) && nv > 0) {
                 int jn = j < nv ? j + 1 : j - 1;
-                a = ry_sub(P[jn * w + i1], P[jn * w + i0]);
+                a = lattice_diff(P + jn * w, 1, nu, i);
             } else if (collapsed(b, a) && nu > 0) {
                 int in = i < nu ? i + 1 : i - 1;
-                b = ry_sub(P[j1 * w + in], P[j0 * w + in]);
+                b = lattice_diff(P + in, w, nv, j);
             }
             ry_vec3 n = ry_cross(a, b);
             out[j * w + i] = flip ? ry_scale(n, -1) : n;

@@ -69,7 +69,8 @@ void ry_grid_free(ry_grid *g);
 size_t ry_grid_bytes(const ry_grid *g);
 
 /* Geometric normals from the grid's P by differences along the lattice
- * (central inside, one-sided on the border; a row or column collapsed to
+ * (central inside, one-sided of second order on the border, so grids
+ * that share an edge agree there; a row or column collapsed to
  * a point takes its direction from the next one inward), oriented as
  * dPdu x dPdv (flipped when `flip`): the normal of displaced or otherwise
  * moved points.  Requires P; fills Ng.  Not normalised. */

@@ -121,8 +121,9 @@ void ry_light_ambient(ry_shade_ctx *ctx);
 void ry_shade_faceforward(const ry_grid *g, ry_vec3 *Nf); /* unit N facing -I */
 void ry_shade_view(const ry_grid *g, ry_vec3 *V);          /* -normalize(I) */
 /* calculatenormal(P): normals of the grid's current P by differences along
- * the lattice (central inside, one-sided on the border), oriented like the
- * grid's undisplaced normal: the direction of Ng at the first point whose
+ * the lattice (central inside, one-sided of second order on the border),
+ * oriented like the grid's undisplaced normal: the direction of Ng at the
+ * first point whose
  * dPdu x dPdv is not degenerate decides the sign for the whole grid
  * (needs P, and Ng, dPdu, dPdv for the orientation; without them the
  * result is oriented as dPdu x dPdv).  Not normalised.  The renderer

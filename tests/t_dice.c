@@ -903,3 +903,67 @@ Test(dice, quadric_hulls_hold_the_surface)
         ry_robj_release(&o);
     }
 }
+
+/* --- normals of moved points ------------------------------------------------------ */
+
+/* The height field z = A sin(2 pi x) sin(2 pi y), sampled on the lattices
+ * of two grids side by side, x in [1/4, 3/4] and [3/4, 5/4] (8 x 8 each,
+ * as a displaced face split in two; they meet where the field curves
+ * most): the normals the renderer makes from the points after
+ * displacement.  Its true normal is (-dz/dx, -dz/dy, 1).
+ * Where the grids meet, each differences from its own side; a lighting
+ * seam is the two disagreeing there.  Both grids' normals at each point
+ * of the shared column must be as close to each other as the inside
+ * points are to the truth (both are second-order differences); one-sided
+ * first-order ones were off by half a step times the curvature, in
+ * opposite directions on the two sides. */
+static double angle_deg(ry_vec3 a, ry_vec3 b)
+{
+    double c = ry_dot(ry_norm(a), ry_norm(b));
+    return acos(c > 1 ? 1 : c < -1 ? -1 : c) * 180 / M_PI;
+}
+
+static ry_vec3 height_normal(double A, double x, double y)
+{
+    double k = 2 * M_PI;
+    return (ry_vec3){(float)(-A * k * cos(k * x) * sin(k * y)),
+                     (float)(-A * k * sin(k * x) * cos(k * y)), 1};
+}
+
+Test(dice, grids_meeting_at_an_edge_make_the_same_normal_there)
+{
+    enum { N = 8 };
+    const double A = 0.05, h = 0.5 / N;
+    ry_vec3 P[2][(N + 1) * (N + 1)], Nn[2][(N + 1) * (N + 1)];
+    for (int g = 0; g < 2; g++) {
+        for (int j = 0; j <= N; j++)
+            for (int i = 0; i <= N; i++) {
+                double x = 0.25 + 0.5 * g + i * h, y = j * 2 * h;
+                P[g][j * (N + 1) + i] = (ry_vec3){(float)x, (float)y,
+                                                  (float)(A * sin(2 * M_PI * x) * sin(2 * M_PI * y))};
+            }
+        ry_grid_lattice_normals(P[g], N, N, 0, Nn[g]);
+    }
+    double inside = 0, border = 0, seam = 0;
+    for (int g = 0; g < 2; g++)
+        for (int j = 0; j <= N; j++)
+            for (int i = 0; i <= N; i++) {
+                double x = 0.25 + 0.5 * g + i * h, y = j * 2 * h;
+                double e = angle_deg(Nn[g][j * (N + 1) + i], height_normal(A, x, y));
+                int on_border = i == 0 || i == N || j == 0 || j == N;
+                if (on_border && e > border)
+                    border = e;
+                if (!on_border && e > inside)
+                    inside = e;
+            }
+    for (int j = 0; j <= N; j++) {
+        double e = angle_deg(Nn[0][j * (N + 1) + N], Nn[1][j * (N + 1)]);
+        if (e > seam)
+            seam = e;
+    }
+    cr_expect_gt(inside, 0, "the lattice is coarse enough to differ from the truth");
+    cr_expect_leq(seam, inside, "the grids' normals differ by %g degrees along their shared "
+                  "edge; the inside is within %g of the truth", seam, inside);
+    cr_expect_leq(border, 2 * inside, "the border is %g degrees off the truth, the inside %g",
+                  border, inside);
+}
