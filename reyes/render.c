@@ -54,6 +54,7 @@ typedef struct gnode {
     ry_rbound bound;
     atomic_int refs;    /* buckets still to visit; the grid goes at 0 */
     ry_plan plan;
+    atomic_int rates;   /* diced nodes: nu << 16 | nv as diced (node_rates), 0 until known */
     ry_prim kid[2];     /* split nodes: the halves and their bounds */
     ry_rbound kidb[2];
     int kidr[2][4];     /* the buckets each half's bound reaches (bucket_range), kept */
@@ -430,6 +431,7 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     atomic_init(&n->refs, bucket_count(f, b));
     atomic_init(&n->kidn[0], NULL);
     atomic_init(&n->kidn[1], NULL);
+    atomic_init(&n->rates, 0);
     double t0 = ry_now();
     int rc = ry_prim_plan(o, p, &f->cam, b, shading_rate_of(f, o), f->opt.gridsize,
                           f->opt.eyesplits, &n->plan);
@@ -554,8 +556,10 @@ static gnode *root_node(worker *w, int r)
  * vertical, else v = c) on its `side` (+1: beyond c, -1: before c) within
  * [lo, hi] along it.  Nodes are pure functions of their rectangle, so the
  * walk may make nodes no bucket has reached yet. */
+static void node_rates(worker *w, gnode *n, int *nu, int *nv);
+
 static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, float lo, float hi,
-                        ry_edge_seg *segs, int nseg)
+                        int steps, ry_edge_seg *segs, int nseg)
 {
     const ry_prim *r = &n->key;
     float a0 = vertical ? r->u0 : r->v0, a1 = vertical ? r->u1 : r->v1;
@@ -564,7 +568,11 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
     if (!covers || b1 <= lo || b0 >= hi || nseg >= MAX_SEGS)
         return nseg;
     if (n->plan.kind == RY_PLAN_DICE) {
-        int k = vertical ? n->plan.nv : n->plan.nu;
+        int k = 0, nu, nv;
+        if (steps) {
+            node_rates(w, n, &nu, &nv);
+            k = vertical ? nv : nu;
+        }
         segs[nseg].a = b0;
         segs[nseg].b = b1;
         segs[nseg].step = (b1 - b0) / (float)(k > 0 ? k : 1);
@@ -577,7 +585,7 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
             continue;
         gnode *kid = kid_node(w, n, k);
         if (kid)
-            nseg = leaves_along(w, kid, vertical, c, side, lo, hi, segs, nseg);
+            nseg = leaves_along(w, kid, vertical, c, side, lo, hi, steps, segs, nseg);
     }
     return nseg;
 }
@@ -586,7 +594,7 @@ static int leaves_along(worker *w, gnode *n, int vertical, float c, int side, fl
  * within [q0, q1] of its parameter along that edge, appended to segs with
  * the parameter mapped to the caller's by p = alpha q + beta. */
 static int leaves_on_edge(worker *w, int obj, int face, int edge, float q0, float q1, float alpha,
-                          float beta, ry_edge_seg *segs, int ns)
+                          float beta, int steps, ry_edge_seg *segs, int ns)
 {
     frame *f = w->f;
     int root = face >= 0 && face < f->objs[obj].nfaces ? f->root_of[obj][face] : -1;
@@ -595,7 +603,7 @@ static int leaves_on_edge(worker *w, int obj, int face, int edge, float q0, floa
         return ns;
     int vertical = edge == 1 || edge == 3, side = edge == 0 || edge == 3 ? +1 : -1;
     float c = edge == 1 || edge == 2 ? 1.0f : 0.0f;
-    int n = leaves_along(w, rn, vertical, c, side, q0, q1, segs, ns);
+    int n = leaves_along(w, rn, vertical, c, side, q0, q1, steps, segs, ns);
     for (int k = ns; k < n; k++) {
         float a = alpha * segs[k].a + beta, b = alpha * segs[k].b + beta;
         segs[k].a = a < b ? a : b;
@@ -608,11 +616,11 @@ static int leaves_on_edge(worker *w, int obj, int face, int edge, float q0, floa
 /* The same for p in [lo, hi] of the caller: q = (p - beta) / alpha, kept
  * within the neighbour's own [qlo, qhi] part of its edge. */
 static int leaves_mapped(worker *w, int obj, int face, int edge, float lo, float hi, float alpha,
-                         float beta, float qlo, float qhi, ry_edge_seg *segs, int ns)
+                         float beta, float qlo, float qhi, int steps, ry_edge_seg *segs, int ns)
 {
     float a = (lo - beta) / alpha, b = (hi - beta) / alpha;
     float q0 = fmaxf(fminf(a, b), qlo), q1 = fminf(fmaxf(a, b), qhi);
-    return leaves_on_edge(w, obj, face, edge, q0, q1, alpha, beta, segs, ns);
+    return leaves_on_edge(w, obj, face, edge, q0, q1, alpha, beta, steps, segs, ns);
 }
 
 /* The diced leaves of the faces across Ptex edge pe of p's face that
@@ -625,9 +633,9 @@ static int leaves_mapped(worker *w, int obj, int face, int edge, float lo, float
  * its first half (t in [0, 1/2]) the primary one's edge 3, at v = 2t, the
  * second the secondary one's edge 0 (across the primary's edge 2), at
  * u = 2 - 2t.  None across a mesh's border. */
-static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, float hi,
+static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, float hi, int steps,
                              ry_edge_seg *segs);
-static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi,
+static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi, int steps,
                          ry_edge_seg *segs)
 {
     frame *f = w->f;
@@ -635,7 +643,7 @@ static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi
     if (!o->osd)
         return 0;
     if (o->triangles)
-        return leaves_across_tri(w, p, pe, lo, hi, segs);
+        return leaves_across_tri(w, p, pe, lo, hi, steps, segs);
     int af[4], ae[4], face0, sub0, face1, sub1;
     ry_osd_ptex_adjacency(o->osd, p->face, af, ae);
     int nf = af[pe], ne = ae[pe];
@@ -649,16 +657,17 @@ static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi
         /* t' = 1 - t, and q = +-t' (+ 1) along edge ne */
         int flip = (pe < 2) == (ne < 2);
         return leaves_mapped(w, p->obj, nf, ne, lo, hi, flip ? -1.0f : 1.0f, flip ? 1.0f : 0.0f,
-                             0, 1, segs, 0);
+                             0, 1, steps, segs, 0);
     }
     if (sub0 < 0) {
         /* whole quad: primary subface nf (v = 2t on its edge 3, so
          * t = q / 2), then the secondary (u = 2 - 2t on edge 0, t = 1 -
          * q / 2) */
-        int ns = leaves_mapped(w, p->obj, nf, 3, lo, hi, sg * 0.5f, off, 0, 1, segs, 0);
+        int ns = leaves_mapped(w, p->obj, nf, 3, lo, hi, sg * 0.5f, off, 0, 1, steps, segs, 0);
         int paf[4], pae[4];
         ry_osd_ptex_adjacency(o->osd, nf, paf, pae);
-        return leaves_mapped(w, p->obj, paf[2], 0, lo, hi, -sg * 0.5f, off + sg, 0, 1, segs, ns);
+        return leaves_mapped(w, p->obj, paf[2], 0, lo, hi, -sg * 0.5f, off + sg, 0, 1, steps, segs,
+                             ns);
     }
     /* a subface against a whole quad: primary when the quad's edge points
      * back at it (then this is its edge 3, t = p / 2), else secondary
@@ -672,7 +681,7 @@ static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi
     /* p = 2t (primary) or 2 - 2t, t = (q - qo) / qs */
     float alpha = (primary ? 2.0f : -2.0f) / qs;
     float beta = (primary ? 0.0f : 2.0f) - alpha * qo;
-    return leaves_mapped(w, p->obj, nf, ne, lo, hi, alpha, beta, 0, 1, segs, 0);
+    return leaves_mapped(w, p->obj, nf, ne, lo, hi, alpha, beta, 0, 1, steps, segs, 0);
 }
 
 /* The same for a Loop triangle's sub-quad (prim.c: corner c's quad runs
@@ -687,7 +696,7 @@ static int leaves_across(worker *w, const ry_prim *p, int pe, float lo, float hi
  * the face across (e' its id for the edge), edge 3 meets edge 0 of the
  * quad at corner e', and on both sides the parameter runs away from the
  * same mesh vertex, so it is the same. */
-static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, float hi,
+static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, float hi, int steps,
                              ry_edge_seg *segs)
 {
     const ry_robj *o = &w->f->objs[p->obj];
@@ -703,38 +712,91 @@ static int leaves_across_tri(worker *w, const ry_prim *p, int pe, float lo, floa
         nface = 3 * af[te] + (pe == 0 ? (ae[te] + 1) % 3 : ae[te]);
         nedge = pe == 0 ? 3 : 0;
     }
-    return leaves_mapped(w, p->obj, nface, nedge, lo, hi, 1.0f, 0.0f, 0, 1, segs, 0);
+    return leaves_mapped(w, p->obj, nface, nedge, lo, hi, 1.0f, 0.0f, 0, 1, steps, segs, 0);
+}
+
+/* The leaves along edge k of p's rectangle (0 bottom, 1 top, 2 left, 3
+ * right), in p's parameter along it (u, or v for 2 and 3): inside the
+ * face the face's other leaves, on its boundary those of the face across
+ * (leaves_across), whose surface meets this one there.  With `steps` each
+ * comes with its rate along the edge, else only its extent. */
+static int edge_leaves(worker *w, const ry_prim *p, int k, int steps, ry_edge_seg *segs)
+{
+    frame *f = w->f;
+    int root = f->root_of[p->obj][p->face];
+    gnode *rn = root >= 0 ? root_node(w, root) : NULL;
+    if (!rn)
+        return 0;
+    int vertical = k >= 2;
+    float c = k == 0 ? p->v0 : k == 1 ? p->v1 : k == 2 ? p->u0 : p->u1;
+    float lo = vertical ? p->v0 : p->u0, hi = vertical ? p->v1 : p->u1;
+    /* the Ptex edge each grid edge lies on when it is on the face's boundary */
+    static const int ptex_edge[4] = {0, 2, 3, 1};
+    if (c <= 0.0f || c >= 1.0f)
+        return leaves_across(w, p, ptex_edge[k], lo, hi, steps, segs);
+    return leaves_along(w, rn, vertical, c, k == 1 || k == 3 ? +1 : -1, lo, hi, steps, segs, 0);
+}
+
+/* A diced node's rates as it is diced: its plan's, doubled along u (v)
+ * until every corner of a neighbouring leaf inside its bottom or top
+ * (left or right) edge is one of its lattice points.  ry_stitch_edge
+ * moves the finer side's points of a shared edge onto the coarser side's
+ * chords, but never a grid's corners: a neighbour's corner inside one of
+ * this grid's segments stayed off its chord, a crack as wide as the
+ * surface sags over the segment (a sliver 24 pixels long at ShadingRate
+ * 64 on OpenSubdiv's smoothtris0, single samples at ShadingRate 1).  With
+ * the corners on the lattice, every T-junction is inside the finer
+ * side's edge, where stitching closes it.  A function of which leaves
+ * there are, not of their rates, so any thread may work it out; it is
+ * kept in the node.  At most 16 times the plan's rate (a neighbour split
+ * that much deeper keeps its crack). */
+static int on_lattice(float x, float lo, float hi, int n)
+{
+    float t = (x - lo) / (hi - lo) * (float)n;
+    return fabsf(t - roundf(t)) < 1e-3f;
+}
+
+static void node_rates(worker *w, gnode *n, int *nu, int *nv)
+{
+    int packed = atomic_load_explicit(&n->rates, memory_order_relaxed);
+    if (!packed) {
+        const ry_prim *p = &n->key;
+        int r[2] = {n->plan.nu, n->plan.nv};
+        for (int k = 0; k < 4; k++) {
+            ry_edge_seg segs[MAX_SEGS];
+            int ns = edge_leaves(w, p, k, 0, segs), axis = k >= 2;
+            float lo = axis ? p->v0 : p->u0, hi = axis ? p->v1 : p->u1;
+            int cap = 16 * (axis ? n->plan.nv : n->plan.nu);
+            for (int s = 0; s < ns; s++)
+                for (int e = 0; e < 2; e++) {
+                    float x = e ? segs[s].b : segs[s].a;
+                    if (x > lo && x < hi)
+                        while (r[axis] < cap && !on_lattice(x, lo, hi, r[axis]))
+                            r[axis] *= 2;
+                }
+        }
+        packed = r[0] << 16 | r[1];
+        atomic_store_explicit(&n->rates, packed, memory_order_relaxed);
+    }
+    *nu = packed >> 16;
+    *nv = packed & 0xffff;
 }
 
 /* Makes a grid's edges watertight against coarser neighbours
  * (ry_stitch_edge): the finer side of every shared edge moves, so both
- * sides end up with the same effective rate.  Inside the face the
- * neighbours are the face's other leaves; on its boundary, those of the
- * face across (leaves_across), whose surface meets this one there. */
+ * sides end up with the same effective rate. */
 static void stitch(worker *w, const ry_prim *p, const ry_grid *g, ry_vec3 *R)
 {
-    frame *f = w->f;
-    int root = f->root_of[p->obj][p->face];
-    if (root < 0)
-        return;
-    gnode *rn = root_node(w, root);
-    if (!rn)
-        return;
     int W = g->nu + 1;
-    struct { int vertical; float c; int side, n, first, stride; float lo, hi, step; } e[4] = {
-        {0, p->v0, -1, g->nu, 0, 1, p->u0, p->u1, g->du},              /* bottom */
-        {0, p->v1, +1, g->nu, g->nv * W, 1, p->u0, p->u1, g->du},      /* top */
-        {1, p->u0, -1, g->nv, 0, W, p->v0, p->v1, g->dv},              /* left */
-        {1, p->u1, +1, g->nv, g->nu, W, p->v0, p->v1, g->dv},          /* right */
+    struct { int n, first, stride; float lo, step; } e[4] = {
+        {g->nu, 0, 1, p->u0, g->du},              /* bottom */
+        {g->nu, g->nv * W, 1, p->u0, g->du},      /* top */
+        {g->nv, 0, W, p->v0, g->dv},              /* left */
+        {g->nv, g->nu, W, p->v0, g->dv},          /* right */
     };
-    /* the Ptex edge each grid edge lies on when it is on the face's boundary */
-    static const int ptex_edge[4] = {0, 2, 3, 1};
     for (int k = 0; k < 4; k++) {
         ry_edge_seg segs[MAX_SEGS];
-        int ns = e[k].c <= 0.0f || e[k].c >= 1.0f
-                     ? leaves_across(w, p, ptex_edge[k], e[k].lo, e[k].hi, segs)
-                     : leaves_along(w, rn, e[k].vertical, e[k].c, e[k].side, e[k].lo, e[k].hi,
-                                    segs, 0);
+        int ns = edge_leaves(w, p, k, 1, segs);
         ry_stitch_edge(R, e[k].first, e[k].stride, e[k].n, e[k].lo, e[k].step, segs, ns);
     }
 }
@@ -757,8 +819,9 @@ static int make_grid(worker *w, gnode *n)
     memset(&tmp, 0, sizeof tmp);
     tmp.key = n->key;
     tmp.plan = n->plan;
+    node_rates(w, n, &tmp.plan.nu, &tmp.plan.nv);
     const ry_robj *o = &f->objs[n->key.obj];
-    int rc = dice_and_shade(w, o, &n->key, &n->plan, &tmp);
+    int rc = dice_and_shade(w, o, &n->key, &tmp.plan, &tmp);
     if (rc) {
         char msg[256];
         snprintf(msg, sizeof msg, "cannot dice and shade face %d of object %d (%s)", n->key.face,

@@ -3689,6 +3689,42 @@ Test(render, no_cracks_on_a_loop_subdivision_surface)
     free(dir);
 }
 
+/* Stitching moves the points of the finer side of an edge onto the
+ * coarser side's chords, never a grid's corners; where a neighbour's
+ * corner fell inside one of a grid's segments it stayed off that chord.
+ * Diced coarsely (ShadingRate 64), close up, OpenSubdiv's smoothtris0
+ * (triangles, so every face is three subfaces) showed its red copy,
+ * scaled by 0.97 inside it, through a sliver of 24 pixels near the
+ * frame's corner.  Grids now dice finer along an edge until their
+ * neighbours' corners are lattice points.  ShadingRate 1 is the control:
+ * the copy is inside the surface in this view. */
+Test(render, no_crack_where_a_neighbours_grid_corner_meets_a_coarser_edge)
+{
+    char *dir = tu_tmpdir("cornercrack");
+    const char *mesh = tu_shared("meshes/catmark_smoothtris0.obj");
+    for (int sr = 1; sr <= 64; sr *= 64) {
+        char rib[2048];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+                 "Translate 0 0 2.5\nRotate 10 0 0 1\nRotate 200 0 1 0\nRotate -60 1 0 0\n"
+                 "WorldBegin\nSurface \"constant\"\nSides 2\n"
+                 "AttributeBegin\nColor [1 0 0]\nScale 0.97 0.97 0.97\nReadArchive \"%s\"\n"
+                 "AttributeEnd\nColor [0 0 1]\nReadArchive \"%s\"\nWorldEnd\n",
+                 dir, sr, mesh, mesh);
+        img im;
+        render_and_load(dir, "c.rib", rib, "c.exr", &im);
+        int red = 0;
+        for (long i = 0; i < (long)im.w * im.h; i++)
+            red += im.px[(size_t)i * im.nch] > 0;
+        cr_expect_eq(red, 0, "ShadingRate %d: %d pixels show the copy inside", sr, red);
+        cr_expect_gt(channel_sum(&im, 2), 40000, "ShadingRate %d: the surface is not there", sr);
+        free(im.px);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* A ground plane 1 below a camera looking level: every pixel below the
  * horizon (row 60 of 120; fov 60 on the shorter side) sees it, the
  * bottom row at 1 / tan 30 = 1.73 ahead, the ones near the horizon up to
