@@ -527,19 +527,34 @@ static inline void edges01(const tri_setup *t, float x, float y, float e[3])
     e[2] = 0;
 }
 
+/* (thr holds the top-left rule, and the reach of border edges: widen) */
 static inline int inside(const tri_setup *t, float x, float y, float e[3])
 {
     edges(t, x, y, e);
-    float m = ry_minf(e[0], ry_minf(e[1], e[2]));
-    if (m < 0)
-        return 0;
-    if (!(m > 0)) {
-        /* on an edge (or NaN): the top-left rule decides */
-        for (int k = 0; k < 3; k++)
-            if (!(e[k] > 0 || (e[k] == 0 && t->tie[k])))
-                return 0;
+    return e[0] > t->thr[0] && e[1] > t->thr[1] && e[2] > t->thr[2];
+}
+
+/* Grids meet along edges whose points each grid evaluates for itself,
+ * equal only to rounding, and a stitched point lies on its neighbour's
+ * chord only to rounding: a sample in the sliver between two grids is
+ * inside neither, a pinhole (single samples on OpenSubdiv's cube at
+ * ShadingRate 1, on Loop surfaces, on displaced ones).  So the edge of
+ * t from point p to point q, on the grid's border, reaches eps pixels
+ * beyond the line (e is the distance times the edge's length).  A sample
+ * that close to a border may then be hit by both grids, and the nearer
+ * wins.  Only where the micropolygon is opaque: a translucent one would
+ * be composited twice there (a few samples a frame on a half-transparent
+ * cylinder, as many as the pinholes it closes). */
+static void widen(tri_setup *t, int p, int q, const ry_vec3 *R, float eps)
+{
+    for (int k = 0; k < 3; k++) {
+        int a = t->v[(k + 1) % 3], b = t->v[(k + 2) % 3];
+        if ((a == p && b == q) || (a == q && b == p)) {
+            float dx = R[q].x - R[p].x, dy = R[q].y - R[p].y;
+            t->thr[k] = -eps * sqrtf(dx * dx + dy * dy);
+            t->thr4[k] = (v4){t->thr[k], t->thr[k], t->thr[k], t->thr[k]};
+        }
     }
-    return 1;
 }
 
 /* The common case of hit(): an opaque micropolygon, smooth shading, no
@@ -789,10 +804,14 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
     int unit_opaque = !g->matte && 1.0f >= thr; /* the opaque test when g->O is NULL */
     const ry_vec3 *R = g->R;
     int tx0 = sw, tx1 = -1, ty0 = s->sh, ty1 = -1; /* lattice cells tested */
+    /* widen()'s reach: a few float steps of the raster coordinates, and
+     * not less than 1/1024 pixel */
+    float far = ry_maxf(ry_maxf(fabsf(g->x0), fabsf(g->x1)), ry_maxf(fabsf(g->y0), fabsf(g->y1)));
+    float eps = ry_maxf(0x1p-10f, far * 0x1p-20f);
 
     for (int j = 0; j < g->nv; j++) {
         /* skip rows of micropolygons wholly above or below the region */
-        if (g->row_y && (g->row_y[2 * j + 1] < by0 || g->row_y[2 * j] >= by1))
+        if (g->row_y && (g->row_y[2 * j + 1] + eps < by0 || g->row_y[2 * j] - eps >= by1))
             continue;
         for (int i = 0; i < g->nu; i++) {
             int ia = j * w + i, ib = ia + 1, ic = ia + w + 1, id = ia + w;
@@ -801,6 +820,11 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
             float xmax = ry_maxf(ry_maxf(a.x, b.x), ry_maxf(c.x, d.x));
             float ymin = ry_minf(ry_minf(a.y, b.y), ry_minf(c.y, d.y));
             float ymax = ry_maxf(ry_maxf(a.y, b.y), ry_maxf(c.y, d.y));
+            int border = i == 0 || i == g->nu - 1 || j == 0 || j == g->nv - 1;
+            if (border) {
+                xmin -= eps; xmax += eps;
+                ymin -= eps; ymax += eps;
+            }
             if (!(xmax >= bx0 && xmin < bx1 && ymax >= by0 && ymin < by1))
                 continue;
             float zmin = ry_minf(ry_minf(a.z, b.z), ry_minf(c.z, d.z));
@@ -839,6 +863,16 @@ long ry_hide_grid(ry_samples *s, const ry_mpgrid *g)
                 unit = O[ia].x == 1 && O[ia].y == 1 && O[ia].z == 1 && O[ib].x == 1 &&
                        O[ib].y == 1 && O[ib].z == 1 && O[ic].x == 1 && O[ic].y == 1 &&
                        O[ic].z == 1 && O[id].x == 1 && O[id].y == 1 && O[id].z == 1;
+            }
+            if (border && opaque) {
+                if (j == 0 && t1.ok)
+                    widen(&t1, ia, ib, R, eps);
+                if (i == g->nu - 1 && t1.ok)
+                    widen(&t1, ib, ic, R, eps);
+                if (j == g->nv - 1 && t2.ok)
+                    widen(&t2, ic, id, R, eps);
+                if (i == 0 && t2.ok)
+                    widen(&t2, id, ia, R, eps);
             }
             int fast = opaque && g->smooth && !na && s->cfg.depthfilter != RY_DEPTH_MIDPOINT;
             int ncol = gx1 - gx0 + 1;

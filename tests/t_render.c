@@ -3725,6 +3725,76 @@ Test(render, no_crack_where_a_neighbours_grid_corner_meets_a_coarser_edge)
     free(dir);
 }
 
+/* Grids meet along edges whose points each grid evaluates itself, equal
+ * only to rounding (and a stitched point is on its neighbour's chord only
+ * to rounding), so a sample can fall between two opaque grids.  Each of
+ * these closed surfaces showed its red inside through one sample of one
+ * pixel: OpenSubdiv's cube at ShadingRate 1, smoothtris0 at 16, a Loop
+ * icosahedron at 1, and a cube under sinedisp at 4. */
+Test(render, no_pinholes_between_opaque_grids)
+{
+    char *dir = tu_tmpdir("pinholes");
+    char icosa[1024], cube[512];
+    static const float ico[12][3] = {{-0.525731f, 0.850651f, 0}, {0.525731f, 0.850651f, 0},
+        {-0.525731f, -0.850651f, 0}, {0.525731f, -0.850651f, 0}, {0, -0.525731f, 0.850651f},
+        {0, 0.525731f, 0.850651f}, {0, -0.525731f, -0.850651f}, {0, 0.525731f, -0.850651f},
+        {0.850651f, 0, -0.525731f}, {0.850651f, 0, 0.525731f}, {-0.850651f, 0, -0.525731f},
+        {-0.850651f, 0, 0.525731f}};
+    int n = snprintf(icosa, sizeof icosa, "SubdivisionMesh \"loop\" [");
+    for (int k = 0; k < 20; k++)
+        n += snprintf(icosa + n, sizeof icosa - (size_t)n, "3 ");
+    n += snprintf(icosa + n, sizeof icosa - (size_t)n,
+                  "] [0 11 5  0 5 1  0 1 7  0 7 10  0 10 11  1 5 9  5 11 4  11 10 2  10 7 6  "
+                  "7 1 8  3 9 4  3 4 2  3 2 6  3 6 8  3 8 9  4 9 5  2 4 11  6 2 10  8 6 7  "
+                  "9 8 1] [] [] [] [] \"P\" [");
+    for (int k = 0; k < 12; k++)
+        n += snprintf(icosa + n, sizeof icosa - (size_t)n, "%g %g %g ", ico[k][0], ico[k][1],
+                      ico[k][2]);
+    snprintf(icosa + n, sizeof icosa - (size_t)n, "]");
+    snprintf(cube, sizeof cube,
+             "Attribute \"displacementbound\" \"sphere\" [0.04]\n"
+             "Displacement \"sinedisp\" \"float amplitude\" [0.03] \"float frequency\" [4]\n"
+             "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4] [0 1 3 2  2 3 5 4  4 5 7 6  6 7 1 0  "
+             "1 7 5 3  6 0 2 4] [] [] [] [] \"P\" [-1 -1 1  1 -1 1  -1 1 1  1 1 1  -1 1 -1  1 1 -1  "
+             "-1 -1 -1  1 -1 -1]");
+    char cube_obj[1200], tris_obj[1200];
+    snprintf(cube_obj, sizeof cube_obj, "Scale 0.707107 0.707107 0.707107\nReadArchive \"%s\"",
+             tu_shared("meshes/catmark_cube.obj"));
+    snprintf(tris_obj, sizeof tris_obj, "ReadArchive \"%s\"",
+             tu_shared("meshes/catmark_smoothtris0.obj"));
+    static const char *rot_d = "Rotate -35 1 0 0\nRotate 135 0 1 0";
+    static const char *rot_e = "Rotate 10 0 0 1\nRotate 200 0 1 0\nRotate -60 1 0 0";
+    const struct {
+        float dist, radius;
+        int sr;
+        const char *view, *surface;
+    } cases[] = {{2.5f, 0.3f, 1, rot_d, cube_obj},
+                 {4, 0.5f, 16, rot_d, tris_obj},
+                 {4, 0.4f, 1, rot_e, icosa},
+                 {4, 0.3f, 4, "Rotate 80 1 0 0", cube}};
+    for (int k = 0; k < 4; k++) {
+        char rib[4096];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+                 "Translate 0 0 %g\n%s\nWorldBegin\nSurface \"constant\"\nSides 2\n"
+                 "AttributeBegin\nColor [1 0 0]\nSphere %g %g %g 360\nAttributeEnd\n"
+                 "Color [0 0 1]\n%s\nWorldEnd\n",
+                 dir, cases[k].sr, cases[k].dist, cases[k].view, cases[k].radius,
+                 -cases[k].radius, cases[k].radius, cases[k].surface);
+        img im;
+        render_and_load(dir, "c.rib", rib, "c.exr", &im);
+        int red = 0;
+        for (long i = 0; i < (long)im.w * im.h; i++)
+            red += im.px[(size_t)i * im.nch] > 0;
+        cr_expect_eq(red, 0, "case %d: %d pixels show the sphere inside", k, red);
+        cr_expect_gt(channel_sum(&im, 2), 1000, "case %d: the surface is not there", k);
+        free(im.px);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* A ground plane 1 below a camera looking level: every pixel below the
  * horizon (row 60 of 120; fov 60 on the shorter side) sees it, the
  * bottom row at 1 / tan 30 = 1.73 ahead, the ones near the horizon up to
