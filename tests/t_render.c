@@ -3567,6 +3567,35 @@ Test(render, the_32nd_variable_is_written_like_the_first)
     free(dir);
 }
 
+/* The crack tests: a red object (`inside`, a RIB fragment) inside a
+ * closed blue surface (`surface`), Surface "constant", 240 x 240 at 8 x 8
+ * samples with a box filter, fov 40 from `dist` along z after the
+ * requests `view`, at ShadingRate `sr`.  Returns the pixels where red
+ * shows through the surface; *covered is the blue channel's sum (the
+ * surface is there). */
+static int red_through(const char *dir, int sr, double dist, const char *view, const char *inside,
+                       const char *surface, double *covered)
+{
+    size_t n = strlen(view) + strlen(inside) + strlen(surface) + 1024;
+    char *rib = malloc(n);
+    cr_assert(rib);
+    snprintf(rib, n,
+             "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+             "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+             "Translate 0 0 %g\n%s\nWorldBegin\nSurface \"constant\"\nSides 2\n"
+             "AttributeBegin\nColor [1 0 0]\n%s\nAttributeEnd\nColor [0 0 1]\n%s\nWorldEnd\n",
+             dir, sr, dist, view, inside, surface);
+    img im;
+    render_and_load(dir, "c.rib", rib, "c.exr", &im);
+    free(rib);
+    int red = 0;
+    for (long i = 0; i < (long)im.w * im.h; i++)
+        red += im.px[(size_t)i * im.nch] > 0;
+    *covered = channel_sum(&im, 2);
+    free(im.px);
+    return red;
+}
+
 /* Neighbouring faces of a subdivision surface are diced at their own
  * rates, so one side of a shared edge may have more points than the
  * other; the finer side's extra points are moved onto the coarser side's
@@ -3580,25 +3609,16 @@ Test(render, a_closed_subdivision_surface_has_no_cracks_between_faces)
     char *dir = tu_tmpdir("cracks");
     static const char *views[] = {"Rotate 50 1 0 0\nRotate 40 0 1 0", "Rotate 80 1 0 0",
                                   "Rotate 20 0 1 0\nRotate 65 1 0 0"};
+    char torus[1200];
+    snprintf(torus, sizeof torus, "ReadArchive \"%s\"", tu_shared("meshes/catmark_torus.obj"));
     for (int k = 0; k < 3; k++)
         for (int sr = 4; sr <= 16; sr *= 4) {
-            char rib[2048];
-            snprintf(rib, sizeof rib,
-                     "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
-                     "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
-                     "Translate 0 0 5\n%s\nWorldBegin\nSurface \"constant\"\n"
-                     "AttributeBegin\nColor [1 0 0]\nRotate 90 1 0 0\nTorus 0.88 0.03 0 360 360\n"
-                     "AttributeEnd\nColor [0 0 1]\nReadArchive \"%s\"\nWorldEnd\n",
-                     dir, sr, views[k], tu_shared("meshes/catmark_torus.obj"));
-            img im;
-            render_and_load(dir, "c.rib", rib, "c.exr", &im);
-            int red = 0;
-            for (long i = 0; i < (long)im.w * im.h; i++)
-                red += im.px[(size_t)i * im.nch] > 0;
+            double covered;
+            int red = red_through(dir, sr, 5, views[k],
+                                  "Rotate 90 1 0 0\nTorus 0.88 0.03 0 360 360", torus, &covered);
             cr_expect_eq(red, 0, "view %d, ShadingRate %d: %d pixels show the torus inside", k, sr,
                          red);
-            cr_expect_gt(channel_sum(&im, 2), 1000, "view %d: the surface is not there", k);
-            free(im.px);
+            cr_expect_gt(covered, 1000, "view %d: the surface is not there", k);
         }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
@@ -3611,7 +3631,7 @@ Test(render, a_closed_subdivision_surface_has_no_cracks_between_faces)
 Test(render, no_cracks_between_quads_and_an_ngons_subfaces)
 {
     char *dir = tu_tmpdir("ngoncracks");
-    char P[512] = "", faces[256] = "", counts[64] = "5 5 4 4 4 4 4";
+    char P[512] = "", faces[256] = "", prism[1024];
     int n = 0;
     for (int z = -1; z <= 1; z += 2)
         for (int k = 0; k < 5; k++)
@@ -3622,28 +3642,19 @@ Test(render, no_cracks_between_quads_and_an_ngons_subfaces)
     for (int k = 0; k < 5; k++)
         n += snprintf(faces + n, sizeof faces - (size_t)n, " %d %d %d %d", k, (k + 1) % 5,
                       5 + (k + 1) % 5, 5 + k);
+    snprintf(prism, sizeof prism,
+             "SubdivisionMesh \"catmull-clark\" [5 5 4 4 4 4 4] [%s] [] [] [] [] \"P\" [%s]", faces,
+             P);
     static const struct {
         int sr;
         const char *view;
     } cases[] = {{16, "Rotate 50 1 0 0"}, {64, "Rotate 50 1 0 0"}, {16, "Rotate 80 1 0 0"}};
     for (int k = 0; k < 3; k++) {
-        char rib[4096];
-        snprintf(rib, sizeof rib,
-                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
-                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
-                 "Translate 0 0 5\n%s\nWorldBegin\nSurface \"constant\"\n"
-                 "AttributeBegin\nColor [1 0 0]\nSphere 0.5 -0.5 0.5 360\nAttributeEnd\n"
-                 "Color [0 0 1]\nSubdivisionMesh \"catmull-clark\" [%s] [%s] [] [] [] [] \"P\" [%s]\n"
-                 "WorldEnd\n",
-                 dir, cases[k].sr, cases[k].view, counts, faces, P);
-        img im;
-        render_and_load(dir, "c.rib", rib, "c.exr", &im);
-        int red = 0;
-        for (long i = 0; i < (long)im.w * im.h; i++)
-            red += im.px[(size_t)i * im.nch] > 0;
+        double covered;
+        int red = red_through(dir, cases[k].sr, 5, cases[k].view, "Sphere 0.5 -0.5 0.5 360", prism,
+                              &covered);
         cr_expect_eq(red, 0, "case %d: %d pixels show the sphere inside", k, red);
-        cr_expect_gt(channel_sum(&im, 2), 1000, "case %d: the prism is not there", k);
-        free(im.px);
+        cr_expect_gt(covered, 1000, "case %d: the prism is not there", k);
     }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
@@ -3665,25 +3676,16 @@ Test(render, no_cracks_on_a_loop_subdivision_surface)
                  {4, 64, "Rotate 20 0 1 0\nRotate 65 1 0 0"},
                  {2.5f, 64, "Rotate 20 0 1 0\nRotate 65 1 0 0"},
                  {2.5f, 4, "Rotate 80 1 0 0"}};
+    static const char octahedron[] =
+        "SubdivisionMesh \"loop\" [3 3 3 3 3 3 3 3]\n"
+        "[0 2 4  2 1 4  1 3 4  3 0 4  2 0 5  1 2 5  3 1 5  0 3 5] [] [] [] []\n"
+        "\"P\" [1 0 0  -1 0 0  0 1 0  0 -1 0  0 0 1  0 0 -1]";
     for (int k = 0; k < 4; k++) {
-        char rib[2048];
-        snprintf(rib, sizeof rib,
-                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
-                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
-                 "Translate 0 0 %g\n%s\nWorldBegin\nSurface \"constant\"\n"
-                 "AttributeBegin\nColor [1 0 0]\nSphere 0.3 -0.3 0.3 360\nAttributeEnd\n"
-                 "Color [0 0 1]\nSubdivisionMesh \"loop\" [3 3 3 3 3 3 3 3]\n"
-                 "[0 2 4  2 1 4  1 3 4  3 0 4  2 0 5  1 2 5  3 1 5  0 3 5] [] [] [] []\n"
-                 "\"P\" [1 0 0  -1 0 0  0 1 0  0 -1 0  0 0 1  0 0 -1]\nWorldEnd\n",
-                 dir, cases[k].sr, cases[k].dist, cases[k].view);
-        img im;
-        render_and_load(dir, "c.rib", rib, "c.exr", &im);
-        int red = 0;
-        for (long i = 0; i < (long)im.w * im.h; i++)
-            red += im.px[(size_t)i * im.nch] > 0;
+        double covered;
+        int red = red_through(dir, cases[k].sr, cases[k].dist, cases[k].view,
+                              "Sphere 0.3 -0.3 0.3 360", octahedron, &covered);
         cr_expect_eq(red, 0, "case %d: %d pixels show the sphere inside", k, red);
-        cr_expect_gt(channel_sum(&im, 2), 1000, "case %d: the octahedron is not there", k);
-        free(im.px);
+        cr_expect_gt(covered, 1000, "case %d: the octahedron is not there", k);
     }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
@@ -3701,25 +3703,15 @@ Test(render, no_cracks_on_a_loop_subdivision_surface)
 Test(render, no_crack_where_a_neighbours_grid_corner_meets_a_coarser_edge)
 {
     char *dir = tu_tmpdir("cornercrack");
-    const char *mesh = tu_shared("meshes/catmark_smoothtris0.obj");
+    char mesh[1200], copy[1300];
+    snprintf(mesh, sizeof mesh, "ReadArchive \"%s\"", tu_shared("meshes/catmark_smoothtris0.obj"));
+    snprintf(copy, sizeof copy, "Scale 0.97 0.97 0.97\n%s", mesh);
     for (int sr = 1; sr <= 64; sr *= 64) {
-        char rib[2048];
-        snprintf(rib, sizeof rib,
-                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
-                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
-                 "Translate 0 0 2.5\nRotate 10 0 0 1\nRotate 200 0 1 0\nRotate -60 1 0 0\n"
-                 "WorldBegin\nSurface \"constant\"\nSides 2\n"
-                 "AttributeBegin\nColor [1 0 0]\nScale 0.97 0.97 0.97\nReadArchive \"%s\"\n"
-                 "AttributeEnd\nColor [0 0 1]\nReadArchive \"%s\"\nWorldEnd\n",
-                 dir, sr, mesh, mesh);
-        img im;
-        render_and_load(dir, "c.rib", rib, "c.exr", &im);
-        int red = 0;
-        for (long i = 0; i < (long)im.w * im.h; i++)
-            red += im.px[(size_t)i * im.nch] > 0;
+        double covered;
+        int red = red_through(dir, sr, 2.5, "Rotate 10 0 0 1\nRotate 200 0 1 0\nRotate -60 1 0 0",
+                              copy, mesh, &covered);
         cr_expect_eq(red, 0, "ShadingRate %d: %d pixels show the copy inside", sr, red);
-        cr_expect_gt(channel_sum(&im, 2), 40000, "ShadingRate %d: the surface is not there", sr);
-        free(im.px);
+        cr_expect_gt(covered, 40000, "ShadingRate %d: the surface is not there", sr);
     }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
@@ -3765,31 +3757,19 @@ Test(render, no_pinholes_between_opaque_grids)
     static const char *rot_d = "Rotate -35 1 0 0\nRotate 135 0 1 0";
     static const char *rot_e = "Rotate 10 0 0 1\nRotate 200 0 1 0\nRotate -60 1 0 0";
     const struct {
-        float dist, radius;
+        double dist;
         int sr;
-        const char *view, *surface;
-    } cases[] = {{2.5f, 0.3f, 1, rot_d, cube_obj},
-                 {4, 0.5f, 16, rot_d, tris_obj},
-                 {4, 0.4f, 1, rot_e, icosa},
-                 {4, 0.3f, 4, "Rotate 80 1 0 0", cube}};
+        const char *view, *sphere, *surface;
+    } cases[] = {{2.5, 1, rot_d, "Sphere 0.3 -0.3 0.3 360", cube_obj},
+                 {4, 16, rot_d, "Sphere 0.5 -0.5 0.5 360", tris_obj},
+                 {4, 1, rot_e, "Sphere 0.4 -0.4 0.4 360", icosa},
+                 {4, 4, "Rotate 80 1 0 0", "Sphere 0.3 -0.3 0.3 360", cube}};
     for (int k = 0; k < 4; k++) {
-        char rib[4096];
-        snprintf(rib, sizeof rib,
-                 "Display \"%s/c.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
-                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
-                 "Translate 0 0 %g\n%s\nWorldBegin\nSurface \"constant\"\nSides 2\n"
-                 "AttributeBegin\nColor [1 0 0]\nSphere %g %g %g 360\nAttributeEnd\n"
-                 "Color [0 0 1]\n%s\nWorldEnd\n",
-                 dir, cases[k].sr, cases[k].dist, cases[k].view, cases[k].radius,
-                 -cases[k].radius, cases[k].radius, cases[k].surface);
-        img im;
-        render_and_load(dir, "c.rib", rib, "c.exr", &im);
-        int red = 0;
-        for (long i = 0; i < (long)im.w * im.h; i++)
-            red += im.px[(size_t)i * im.nch] > 0;
+        double covered;
+        int red = red_through(dir, cases[k].sr, cases[k].dist, cases[k].view, cases[k].sphere,
+                              cases[k].surface, &covered);
         cr_expect_eq(red, 0, "case %d: %d pixels show the sphere inside", k, red);
-        cr_expect_gt(channel_sum(&im, 2), 1000, "case %d: the surface is not there", k);
-        free(im.px);
+        cr_expect_gt(covered, 1000, "case %d: the surface is not there", k);
     }
     tu_run(NULL, NULL, "rm -rf '%s'", dir);
     free(dir);
