@@ -54,7 +54,7 @@ typedef struct gnode {
     ry_rbound bound;
     atomic_int refs;    /* buckets still to visit; the grid goes at 0 */
     ry_plan plan;
-    atomic_int rates;   /* diced nodes: nu << 16 | nv as diced (node_rates), 0 until known */
+    _Atomic uint64_t rates; /* diced nodes: nu << 32 | nv as diced (node_rates), 0 until known */
     ry_prim kid[2];     /* split nodes: the halves and their bounds */
     ry_rbound kidb[2];
     int kidr[2][4];     /* the buckets each half's bound reaches (bucket_range), kept */
@@ -758,7 +758,7 @@ static int on_lattice(float x, float lo, float hi, int n)
 
 static void node_rates(worker *w, gnode *n, int *nu, int *nv)
 {
-    int packed = atomic_load_explicit(&n->rates, memory_order_relaxed);
+    uint64_t packed = atomic_load_explicit(&n->rates, memory_order_relaxed);
     if (!packed) {
         const ry_prim *p = &n->key;
         int r[2] = {n->plan.nu, n->plan.nv};
@@ -766,7 +766,8 @@ static void node_rates(worker *w, gnode *n, int *nu, int *nv)
             ry_edge_seg segs[MAX_SEGS];
             int ns = edge_leaves(w, p, k, 0, segs), axis = k >= 2;
             float lo = axis ? p->v0 : p->u0, hi = axis ? p->v1 : p->u1;
-            int cap = 16 * (axis ? n->plan.nv : n->plan.nu);
+            int base = axis ? n->plan.nv : n->plan.nu;
+            int cap = base < (1 << 26) ? 16 * base : base;
             for (int s = 0; s < ns; s++)
                 for (int e = 0; e < 2; e++) {
                     float x = e ? segs[s].b : segs[s].a;
@@ -775,11 +776,11 @@ static void node_rates(worker *w, gnode *n, int *nu, int *nv)
                             r[axis] *= 2;
                 }
         }
-        packed = r[0] << 16 | r[1];
+        packed = (uint64_t)(uint32_t)r[0] << 32 | (uint32_t)r[1];
         atomic_store_explicit(&n->rates, packed, memory_order_relaxed);
     }
-    *nu = packed >> 16;
-    *nv = packed & 0xffff;
+    *nu = (int)(packed >> 32);
+    *nv = (int)(packed & 0xffffffffu);
 }
 
 /* Makes a grid's edges watertight against coarser neighbours
