@@ -142,6 +142,7 @@ typedef struct lattice_sizes {
     float su, sv;              /* this lattice */
     float su2, area_u2;        /* half the rate along u: its u sides (v sides are sv) */
     float sv2, area_v2;        /* half the rate along v */
+    double total, total_u2, total_v2; /* the summed areas of the three lattices' micropolygons */
 } lattice_sizes;
 
 static float quad_area(ry_vec3 a, ry_vec3 b, ry_vec3 c, ry_vec3 d)
@@ -193,6 +194,7 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
  * maximum visits its sides row by row, left to right. */
 #define SIDE(a, b) (((b).x - (a).x) * ((b).x - (a).x) + ((b).y - (a).y) * ((b).y - (a).y))
         float su = 0, sv = 0, su2 = 0, sv2 = 0, au2 = 0, av2 = 0;
+        double tot = 0, tu2 = 0, tv2 = 0;
         for (int j = 0; j <= nv; j++) {
             const ry_vec3 *r = P + (size_t)j * w, *up = r + w, *up2 = r + 2 * w;
             for (int i = 0; i < nu; i++)
@@ -200,17 +202,26 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
             if (j < nv)
                 for (int i = 0; i <= nu; i++)
                     sv = ry_maxf(sv, SIDE(r[i], up[i]));
+            if (j < nv)
+                for (int i = 0; i < nu; i++)
+                    tot += quad_area(r[i], r[i + 1], up[i + 1], up[i]);
             if (nu >= 2)
                 for (int i = 0; i < nu; i += 2) {
                     su2 = ry_maxf(su2, SIDE(r[i], r[i + 2]));
-                    if (j < nv)
-                        au2 = ry_maxf(au2, quad_area(r[i], r[i + 2], up[i + 2], up[i]));
+                    if (j < nv) {
+                        float a = quad_area(r[i], r[i + 2], up[i + 2], up[i]);
+                        au2 = ry_maxf(au2, a);
+                        tu2 += a;
+                    }
                 }
             if (nv >= 2 && j % 2 == 0 && j < nv) {
                 for (int i = 0; i <= nu; i++)
                     sv2 = ry_maxf(sv2, SIDE(r[i], up2[i]));
-                for (int i = 0; i < nu; i++)
-                    av2 = ry_maxf(av2, quad_area(r[i], r[i + 1], up2[i + 1], up2[i]));
+                for (int i = 0; i < nu; i++) {
+                    float a = quad_area(r[i], r[i + 1], up2[i + 1], up2[i]);
+                    av2 = ry_maxf(av2, a);
+                    tv2 += a;
+                }
             }
         }
 #undef SIDE
@@ -220,6 +231,9 @@ static int lattice_measure(const ry_robj *o, const ry_prim *p, const ry_camera *
         ls->sv2 = sqrtf(sv2);
         ls->area_u2 = au2;
         ls->area_v2 = av2;
+        ls->total = tot;
+        ls->total_u2 = tu2;
+        ls->total_v2 = tv2;
     }
     free(u);
     free(P);
@@ -253,8 +267,15 @@ static int verify_rates(const ry_robj *o, const ry_prim *p, const ry_camera *cam
             return rc;
         int nu = pl->nu * (ls.su > side ? 2 : 1), nv = pl->nv * (ls.sv > side ? 2 : 1);
         if (nu == pl->nu && nv == pl->nv) {
-            int cu = pl->nu >= 2 && ls.area_u2 <= area && ls.su2 <= long_side;
-            int cv = pl->nv >= 2 && ls.area_v2 <= area && ls.sv2 <= long_side;
+            /* and the coarser lattice must still cover what this one does
+             * (half of it at least): across a sphere from pole to pole, a
+             * single row of micropolygons has all its points at the poles
+             * and no area, and a sphere 13 pixels across vanished at
+             * ShadingRate 64 */
+            int cu = pl->nu >= 2 && ls.area_u2 <= area && ls.su2 <= long_side &&
+                     ls.total_u2 >= 0.5 * ls.total;
+            int cv = pl->nv >= 2 && ls.area_v2 <= area && ls.sv2 <= long_side &&
+                     ls.total_v2 >= 0.5 * ls.total;
             if (cu && cv) {
                 /* the one that keeps micropolygons squarer */
                 cu = ry_maxf(ls.su2, ls.sv) <= ry_maxf(ls.su, ls.sv2);

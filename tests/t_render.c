@@ -3240,6 +3240,44 @@ Test(render, display_oi_is_the_nearest_surfaces_opacity)
     free(dir);
 }
 
+/* A small sphere diced coarsely is a coarse polyhedron, not nothing.  Its
+ * projected disc has area pi r^2 in pixels; the coarsest lattice of a
+ * full sweep that still has area (4 points around the equator, the poles
+ * and the equator in v) covers 2/pi of it.  The dicer used to halve the
+ * rate from pole to pole down to a single row whose points all lie at
+ * the poles: a sphere 13 pixels across vanished at ShadingRate 64, and
+ * one 1.8 pixels across at ShadingRate 1. */
+Test(render, a_small_sphere_diced_coarsely_still_covers_its_disc)
+{
+    char *dir = tu_tmpdir("smallsphere");
+    static const struct {
+        double r, d;
+        int sr;
+    } cases[] = {{0.05, 2.5, 64}, {0.05, 2.5, 16}, {0.05, 2.5, 1}, {0.0083, 3, 1}};
+    for (int k = 0; k < 4; k++) {
+        char rib[1024];
+        snprintf(rib, sizeof rib,
+                 "Display \"%s/s.exr\" \"openexr\" \"rgba\"\nFormat 240 240 1\nPixelSamples 8 8\n"
+                 "PixelFilter \"box\" 1 1\nShadingRate %d\nProjection \"perspective\" \"fov\" [40]\n"
+                 "Translate 0 0 %g\nWorldBegin\nSurface \"constant\"\nSphere %g %g %g 360\n"
+                 "WorldEnd\n",
+                 dir, cases[k].sr, cases[k].d, cases[k].r, -cases[k].r, cases[k].r);
+        img im;
+        render_and_load(dir, "s.rib", rib, "s.exr", &im);
+        /* the disc of the sphere's silhouette, radius r / sqrt(d^2 - r^2) in
+         * units of tan(fov / 2) = 120 pixels */
+        double r = cases[k].r, d = cases[k].d;
+        double rpx = 120 / tan(20 * M_PI / 180) * r / sqrt(d * d - r * r);
+        double disc = M_PI * rpx * rpx, covered = channel_sum(&im, 3);
+        cr_expect_geq(covered, 2 / M_PI * disc * 0.97, "case %d: covers %g pixels of its %g", k,
+                      covered, disc);
+        cr_expect_leq(covered, disc * 1.03, "case %d: covers %g pixels of its %g", k, covered, disc);
+        free(im.px);
+    }
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* Where a quadric's sweep stands still (a disk's centre, a sphere's
  * pole) dPdu is zero and its lattice row collapses to one point; the
  * normal there must still be the surface's.  Undisplaced: a disk facing
