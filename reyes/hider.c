@@ -713,6 +713,13 @@ hit4_opaque(ry_samples *s, const ry_mpgrid *g, int k, const tri_setup *t, const 
 #endif
 }
 
+/* For the midpoint filter: a hit within a few float steps of the
+ * nearest one is that surface again, not the one behind it: a sample on
+ * a border two grids share is hit by both (widen), and midpoint depth
+ * there came out as the front depth, specks of the front surface in a
+ * shadow map (718 pixels of an orthographic sphere, 600 x 600). */
+static inline int same_surface(float z, float z1) { return fabsf(z - z1) <= 1e-5f * fabsf(z1); }
+
 static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, const float *e,
                int iconst, int opaque)
 {
@@ -722,7 +729,7 @@ static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, con
     float z = w0 * R[a].z + w1 * R[b].z + w2 * R[c].z;
     int mid = s->cfg.depthfilter == RY_DEPTH_MIDPOINT;
     if (opaque && !(z < s->z[i])) {
-        if (mid && z < s->z2[i])
+        if (mid && z < s->z2[i] && !same_surface(z, s->z[i]))
             s->z2[i] = z;
         return 0;
     }
@@ -752,11 +759,11 @@ static int hit(ry_samples *s, const ry_mpgrid *g, int i, const tri_setup *t, con
         opaque = O[0] >= thr && O[1] >= thr && O[2] >= thr;
     if (opaque) {
         if (!(z < s->z[i])) {
-            if (mid && z < s->z2[i])
+            if (mid && z < s->z2[i] && !same_surface(z, s->z[i]))
                 s->z2[i] = z;
             return 0;
         }
-        if (mid)
+        if (mid && !same_surface(z, s->z[i]))
             s->z2[i] = s->z[i];
         s->z[i] = z;
         float *dc = &s->C[3 * i];

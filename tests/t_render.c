@@ -3240,6 +3240,47 @@ Test(render, display_oi_is_the_nearest_surfaces_opacity)
     free(dir);
 }
 
+/* The midpoint depth filter (shadow maps) records halfway between the
+ * nearest surface and the one behind it.  Seen orthographically, a
+ * sphere's front and back are symmetric about its centre, so every pixel
+ * well inside its disc has the centre's depth (its micropolygons' chords
+ * keep the symmetry).  A sample on a border two of its grids share is hit
+ * by both (their border edges reach a little beyond it), and once took the
+ * second hit for the surface behind: 718 pixels came out at the front
+ * depth. */
+Test(render, midpoint_depth_of_a_sphere_is_its_centre)
+{
+    char *dir = tu_tmpdir("midpoint");
+    char rib[1024];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/m.exr\" \"openexr\" \"z\"\nFormat 600 600 1\n"
+             "ScreenWindow -1.2 1.2 -1.2 1.2\nProjection \"orthographic\"\nPixelSamples 1 1\n"
+             "PixelFilter \"box\" 1 1\nShadingRate 4\nHider \"hidden\" \"depthfilter\" \"midpoint\"\n"
+             "Translate 0 0 5\nWorldBegin\nSurface \"constant\"\nSphere 1 -1 1 360\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "m.rib", rib), *err = NULL, *out = cat(dir, "m.exr");
+    cr_assert_eq(reyes(&err, "--no-jitter %s", path), 0, "%s", err);
+    free(err);
+    img im;
+    img_load(&im, out);
+    int inside = 0, off = 0;
+    for (int y = 0; y < 600; y++)
+        for (int x = 0; x < 600; x++) {
+            double px = -1.2 + (x + 0.5) * 2.4 / 600, py = 1.2 - (y + 0.5) * 2.4 / 600;
+            if (hypot(px, py) >= 0.95)
+                continue;
+            inside++;
+            off += fabs(at(&im, x, y, 0) - 5) > 1e-3;
+        }
+    cr_expect_gt(inside, 170000);
+    cr_expect_eq(off, 0, "%d of %d pixels are not at the centre's depth", off, inside);
+    free(im.px);
+    free(out);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* A small sphere diced coarsely is a coarse polyhedron, not nothing.  Its
  * projected disc has area pi r^2 in pixels; the coarsest lattice of a
  * full sweep that still has area (4 points around the equator, the poles
