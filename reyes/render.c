@@ -412,6 +412,14 @@ static int dice_and_shade(worker *w, const ry_robj *o, const ry_prim *p, const r
     return rc;
 }
 
+/* Whether box a is smaller than box b along some axis (by more than
+ * rounding). */
+static int shrinks(const ry_box3 *a, const ry_box3 *b)
+{
+    ry_vec3 ea = ry_sub(a->hi, a->lo), eb = ry_sub(b->hi, b->lo);
+    return ea.x < eb.x * 0.999f || ea.y < eb.y * 0.999f || ea.z < eb.z * 0.999f;
+}
+
 /* Makes the node for p (whose bound is b): its plan and, for a split, the
  * children's bounds.  The grid of a diced node is made when a bucket first
  * needs it (make_grid).  Returns NULL on failure (already reported). */
@@ -449,6 +457,14 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                 n->kidb[k].culled = 1;
                 continue;
             }
+            /* An eye split is for bounds that shrink until they no longer
+             * reach the eye.  One that does not shrink at all (a Loop
+             * triangle's quads are bounded by the whole triangle) would
+             * double the pieces every split for nothing: 8.5 s at 10 eye
+             * splits, past a minute at 16.  Such a half is dropped at
+             * once (more than the eye split limit marks why). */
+            if (b->crosses_eye && n->kidb[k].crosses_eye && !shrinks(&n->kidb[k].cam, &b->cam))
+                n->kid[k].eyesplits = f->opt.eyesplits + 1;
             /* A half lies inside its parent: clip to the parent's bound so
              * that no bucket reaches a child without reaching the parent. */
             if (!n->kidb[k].crosses_eye && !b->crosses_eye) {
@@ -466,7 +482,11 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                 n->kidr[k][c] = r[c];
         }
     } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
-        if (p->eyesplits >= f->opt.eyesplits)
+        if (p->eyesplits > f->opt.eyesplits)
+            object_warn_once(f, "eyesplit", p->obj, "part of the object crosses the eye plane "
+                             "and its bound does not narrow as it is split (a Loop triangle is "
+                             "bounded whole); it is not rendered");
+        else if (p->eyesplits >= f->opt.eyesplits)
             object_warn_once(f, "eyesplit", p->obj, "part of the object still crosses the eye "
                              "plane after %d eye splits and is not rendered (Option \"limits\" "
                              "\"eyesplits\" [n] splits further, up to %d)", f->opt.eyesplits,

@@ -3854,6 +3854,41 @@ Test(render, no_pinholes_between_opaque_grids)
     free(dir);
 }
 
+/* An eye split helps only a bound that shrinks until it no longer reaches
+ * the eye.  A Loop triangle's quads are bounded by the whole triangle,
+ * so splitting a long Loop box around the camera doubled the pieces at
+ * every split to the limit and dropped them all anyway (8.5 s at 10 eye
+ * splits, past a minute at the default 16).  A piece whose bound does
+ * not shrink is now dropped at its first split, with a warning saying
+ * why: at most two eye splits per primitive face, whatever the limit. */
+Test(render, eye_splits_stop_where_the_bound_does_not_shrink)
+{
+    char *dir = tu_tmpdir("eyestuck");
+    char rib[2048];
+    snprintf(rib, sizeof rib,
+             "Display \"%s/l.exr\" \"openexr\" \"rgba\"\nFormat 120 120 1\nShadingRate 16\n"
+             "Option \"limits\" \"eyesplits\" [10]\nProjection \"perspective\" \"fov\" [40]\n"
+             "Translate 0.3 0.2 0\nWorldBegin\nSurface \"constant\"\nScale 1 1 20\n"
+             "SubdivisionMesh \"loop\" [3 3 3 3 3 3 3 3 3 3 3 3] [0 1 3  0 3 2  2 3 5  2 5 4  "
+             "4 5 7  4 7 6  6 7 1  6 1 0  1 7 5  1 5 3  6 0 2  6 2 4] [] [] [] [] \"P\" "
+             "[-1 -1 1  1 -1 1  -1 1 1  1 1 1  -1 1 -1  1 1 -1  -1 -1 -1  1 -1 -1]\nWorldEnd\n",
+             dir);
+    char *path = put(dir, "l.rib", rib), *err = NULL, *js = cat(dir, "l.json");
+    cr_assert_eq(reyes(&err, "--stats-json %s %s", js, path), 0, "%s", err);
+    cr_expect(strstr(err, "does not narrow"), "%s", err);
+    free(err);
+    json_value *v = load_stats(js);
+    double splits = json_num(json_get(v, "eyesplits"), -1);
+    double faces = json_num(json_get(v, "primitives"), -1);
+    cr_expect_gt(faces, 0);
+    cr_expect_leq(splits, 2 * faces, "%g eye splits for %g faces", splits, faces);
+    json_free(v);
+    free(js);
+    free(path);
+    tu_run(NULL, NULL, "rm -rf '%s'", dir);
+    free(dir);
+}
+
 /* A ground plane 1 below a camera looking level: every pixel below the
  * horizon (row 60 of 120; fov 60 on the shorter side) sees it, the
  * bottom row at 1 / tan 30 = 1.73 ahead, the ones near the horizon up to
