@@ -134,7 +134,9 @@ static int collapsed(ry_vec3 d, ry_vec3 e) { return ry_dot(d, d) <= 1e-8f * ry_d
  * every edge they share: a lighting seam (t_dice.c: 7 degrees between
  * two 8 x 8 grids of a sine height field where it curves most, now 0.5;
  * their inside points are within 1.5 of the truth).  Both sides now
- * agree to second order, from their own points only. */
+ * agree to second order, from their own points only.  The price: a
+ * displacement that alternates from point to point (noise at the
+ * micropolygon rate) tilts border normals twice as far as before. */
 static ry_vec3 lattice_diff(const ry_vec3 *P, int s, int n, int i)
 {
     if (n <= 0)

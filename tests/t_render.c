@@ -3742,7 +3742,7 @@ Test(render, no_cracks_between_quads_and_an_ngons_subfaces)
 /* The same on a Loop surface, whose triangles are diced as three quads
  * each: between a triangle's quads and across its edges, where the first
  * half of one side meets the second half of the other.  A closed
- * octahedron around a red sphere; each case showed 1 to 17 red pixels
+ * octahedron around a red sphere; each case showed 2 to 17 red pixels
  * before the triangles were stitched. */
 Test(render, no_cracks_on_a_loop_subdivision_surface)
 {
