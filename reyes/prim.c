@@ -65,11 +65,25 @@ void ry_prim_tri_jac(int corner, float s, float t, float jac[4])
     }
 }
 
-/* The whole triangle's hull: conservative for any sub-rectangle. */
+/* The hulls of the triangle's patches that reach the sub-rectangle's
+ * part of it: the (u, v) box of its four corners' images (the bilinear
+ * map takes the rectangle to the convex quad they span).  A regular
+ * triangle is one patch, bounded whole; near an extraordinary vertex the
+ * patches are smaller, and the ones the piece does not reach are left
+ * out. */
 static int tri_hull(const ry_robj *o, int face, float u0, float u1, float v0, float v1,
                     ry_vec3 *pts, int max)
 {
-    return ry_osd_hull(o->osd, face / 3, 0, 1, 0, 1, (float *)pts, max);
+    float lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (int k = 0; k < 4; k++) {
+        float uv[2];
+        ry_prim_tri_uv(face % 3, k & 1 ? u1 : u0, k & 2 ? v1 : v0, &uv[0], &uv[1]);
+        for (int d = 0; d < 2; d++) {
+            lo[d] = fminf(lo[d], uv[d]);
+            hi[d] = fmaxf(hi[d], uv[d]);
+        }
+    }
+    return ry_osd_hull(o->osd, face / 3, lo[0], hi[0], lo[1], hi[1], (float *)pts, max);
 }
 
 static int tri_eval(const ry_robj *o, int face, int n, const float *s, const float *t,

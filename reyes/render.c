@@ -458,11 +458,11 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
                 continue;
             }
             /* An eye split is for bounds that shrink until they no longer
-             * reach the eye.  One that does not shrink at all (a Loop
-             * triangle's quads are bounded by the whole triangle) would
-             * double the pieces every split for nothing: 8.5 s at 10 eye
-             * splits, past a minute at 16.  Such a half is dropped at
-             * once (more than the eye split limit marks why). */
+             * reach the eye.  One that does not shrink at all (a piece of
+             * a Loop triangle is bounded by the whole patches it reaches)
+             * would double the pieces every split for nothing: 8.5 s at
+             * 10 eye splits, past a minute at 16.  Such a half is dropped
+             * at once (more than the eye split limit marks why). */
             if (b->crosses_eye && n->kidb[k].crosses_eye && !shrinks(&n->kidb[k].cam, &b->cam))
                 n->kid[k].eyesplits = f->opt.eyesplits + 1;
             /* A half lies inside its parent: clip to the parent's bound so
@@ -484,8 +484,8 @@ static gnode *make_node(worker *w, const ry_prim *p, const ry_rbound *b)
     } else if (n->plan.kind == RY_PLAN_EYE_DROP) {
         if (p->eyesplits > f->opt.eyesplits)
             object_warn_once(f, "eyesplit", p->obj, "part of the object crosses the eye plane "
-                             "and its bound does not narrow as it is split (a Loop triangle is "
-                             "bounded whole); it is not rendered");
+                             "and its bound does not narrow as it is split (a Loop triangle's "
+                             "patches are bounded whole); it is not rendered");
         else if (p->eyesplits >= f->opt.eyesplits)
             object_warn_once(f, "eyesplit", p->obj, "part of the object still crosses the eye "
                              "plane after %d eye splits and is not rendered (Option \"limits\" "

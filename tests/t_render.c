@@ -3855,12 +3855,14 @@ Test(render, no_pinholes_between_opaque_grids)
 }
 
 /* An eye split helps only a bound that shrinks until it no longer reaches
- * the eye.  A Loop triangle's quads are bounded by the whole triangle,
- * so splitting a long Loop box around the camera doubled the pieces at
- * every split to the limit and dropped them all anyway (8.5 s at 10 eye
- * splits, past a minute at the default 16).  A piece whose bound does
- * not shrink is now dropped at its first split, with a warning saying
- * why: at most two eye splits per primitive face, whatever the limit. */
+ * the eye.  A piece of a Loop triangle is bounded by the whole patches
+ * it reaches (the whole triangle, when that was the bound), so splitting
+ * a long Loop box around the camera doubled the pieces at every split to
+ * the limit and dropped them all anyway (24552 eye splits, 6 s, at 10;
+ * past a minute at the default 16).  A piece whose bound does not shrink
+ * is now dropped at its first split, with a warning saying why: a few
+ * eye splits per primitive face (while pieces leave patches behind),
+ * whatever the limit. */
 Test(render, eye_splits_stop_where_the_bound_does_not_shrink)
 {
     char *dir = tu_tmpdir("eyestuck");
@@ -3881,7 +3883,7 @@ Test(render, eye_splits_stop_where_the_bound_does_not_shrink)
     double splits = json_num(json_get(v, "eyesplits"), -1);
     double faces = json_num(json_get(v, "primitives"), -1);
     cr_expect_gt(faces, 0);
-    cr_expect_leq(splits, 2 * faces, "%g eye splits for %g faces", splits, faces);
+    cr_expect_leq(splits, 4 * faces, "%g eye splits for %g faces", splits, faces);
     json_free(v);
     free(js);
     free(path);
