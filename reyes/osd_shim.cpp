@@ -692,23 +692,70 @@ static int hull_patch(const ry_osd *o, const Handle &h, double u0, double u1, do
         return n;
     }
     if (t == Far::PatchDescriptor::LOOP) {
-        /* A quartic triangle: the Bezier net over the patch's whole domain. */
-        for (int j = 0; j <= 4; j++)
-            for (int i = 0; i + j <= 4; i++) {
-                double u = i / 4.0, v = j / 4.0;
-                pp.UnnormalizeTriangle(u, v);
-                eval_patch(o, h, u, v, 0, e);
-                for (int c = 0; c < 3; c++)
-                    q[tidx(i, j)][c] = e[0][c];
+        /* A quartic triangle.  The part of its domain inside the
+         * rectangle (the triangle clipped by it, a convex polygon) is cut
+         * into a fan of triangles, and each gets the Bezier net of the
+         * quartic restricted to it, from its values at the triangle's
+         * degree-4 lattice: the same polynomial, so its hull bounds that
+         * part exactly, with no point outside the patch's domain.  The
+         * whole domain gives the patch's own net. */
+        double poly[8][2];
+        int np = 3;
+        double cu[3] = {0, 1, 0}, cv[3] = {0, 0, 1};
+        for (int k = 0; k < 3; k++) {
+            pp.UnnormalizeTriangle(cu[k], cv[k]);
+            poly[k][0] = cu[k];
+            poly[k][1] = cv[k];
+        }
+        const double lim[4] = {u0, u1, v0, v1};
+        for (int side = 0; side < 4 && np >= 3; side++) {
+            int axis = side / 2;
+            double sg = side % 2 ? -1 : 1, c0 = lim[side];
+            double out[8][2];
+            int m = 0;
+            for (int k = 0; k < np && m < 8; k++) {
+                const double *a = poly[k], *b = poly[(k + 1) % np];
+                double da = sg * (a[axis] - c0), db = sg * (b[axis] - c0);
+                if (da >= 0) {
+                    out[m][0] = a[0];
+                    out[m++][1] = a[1];
+                }
+                if ((da >= 0) != (db >= 0) && m < 8) {
+                    double f = da / (da - db);
+                    out[m][0] = a[0] + f * (b[0] - a[0]);
+                    out[m++][1] = a[1] + f * (b[1] - a[1]);
+                }
             }
-        for (int r = 0; r < 15; r++, n++) {
-            double s[3] = {0, 0, 0};
-            for (int k = 0; k < 15; k++)
-                for (int c = 0; c < 3; c++)
-                    s[c] += o->bezt4[r][k] * q[k][c];
-            if (at + n < maxpts)
-                for (int c = 0; c < 3; c++)
-                    pts[3 * (at + n) + c] = (float)s[c];
+            np = m;
+            for (int k = 0; k < m; k++)
+                poly[k][0] = out[k][0], poly[k][1] = out[k][1];
+        }
+        if (np < 3) { /* touches only along a line or at a point: the whole net */
+            np = 3;
+            for (int k = 0; k < 3; k++) {
+                poly[k][0] = cu[k];
+                poly[k][1] = cv[k];
+            }
+        }
+        for (int f = 1; f + 1 < np; f++) {
+            const double *A = poly[0], *B = poly[f], *C = poly[f + 1];
+            for (int j = 0; j <= 4; j++)
+                for (int i = 0; i + j <= 4; i++) {
+                    double s = i / 4.0, tt = j / 4.0, w = 1 - s - tt;
+                    double u = w * A[0] + s * B[0] + tt * C[0], v = w * A[1] + s * B[1] + tt * C[1];
+                    eval_patch(o, h, u, v, 0, e);
+                    for (int c = 0; c < 3; c++)
+                        q[tidx(i, j)][c] = e[0][c];
+                }
+            for (int r = 0; r < 15; r++, n++) {
+                double acc[3] = {0, 0, 0};
+                for (int k = 0; k < 15; k++)
+                    for (int c = 0; c < 3; c++)
+                        acc[c] += o->bezt4[r][k] * q[k][c];
+                if (at + n < maxpts)
+                    for (int c = 0; c < 3; c++)
+                        pts[3 * (at + n) + c] = (float)acc[c];
+            }
         }
         return n;
     }

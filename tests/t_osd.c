@@ -661,6 +661,42 @@ Test(osd, hull_contains_the_surface_on_every_shape)
     cr_assert_gt(checked, 100000);
 }
 
+/* A Loop face's hull over a small rectangle shrinks with the rectangle
+ * too: each quartic patch it reaches is cut to the part inside and
+ * bounded there (the same polynomial's Bezier net), where it used to be
+ * bounded whole.  On the icosahedron every vertex is extraordinary, so a
+ * face is several adaptive patches, the largest half the face across:
+ * a 1/64 rectangle in the middle reached one of those and was bounded by
+ * it, which no eye split could shrink.  Now its hull spans well under a
+ * tenth of the face's. */
+static double hull_extent(const float *pts, int n)
+{
+    double ext = 0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++)
+            ext = fmax(ext, dist3(pts + 3 * i, pts + 3 * j));
+    return ext;
+}
+
+Test(osd, hull_of_part_of_a_loop_face_shrinks_with_it)
+{
+    tmesh *t = tm_load("ptex-reference/icosa_tri_u8_1ch_mip.obj", RY_OSD_LOOP, 0);
+    int cap = 4096;
+    float *pts = malloc(3 * sizeof(float) * cap);
+    for (int p = 0; p < ry_osd_num_ptex(t->osd); p++) {
+        int n = ry_osd_hull(t->osd, p, 0, 1, 0, 1, pts, cap);
+        cr_assert(n > 0 && n <= cap);
+        double whole = hull_extent(pts, n);
+        n = ry_osd_hull(t->osd, p, 0.3f, 0.3f + 1.0f / 64, 0.3f, 0.3f + 1.0f / 64, pts, cap);
+        cr_assert(n > 0 && n <= cap);
+        double part = hull_extent(pts, n);
+        cr_expect_lt(part, whole / 10, "ptex %d: a 1/64 rectangle's hull spans %g of %g", p, part,
+                     whole);
+    }
+    free(pts);
+    tm_free(t);
+}
+
 /* On an all-regular mesh every face is one bicubic patch: its hull is 16
  * Bezier points, and over a small rectangle it shrinks with it. */
 Test(osd, hull_of_a_regular_patch_is_tight)

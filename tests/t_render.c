@@ -3855,14 +3855,15 @@ Test(render, no_pinholes_between_opaque_grids)
 }
 
 /* An eye split helps only a bound that shrinks until it no longer reaches
- * the eye.  A piece of a Loop triangle is bounded by the whole patches
- * it reaches (the whole triangle, when that was the bound), so splitting
- * a long Loop box around the camera doubled the pieces at every split to
- * the limit and dropped them all anyway (24552 eye splits, 6 s, at 10;
- * past a minute at the default 16).  A piece whose bound does not shrink
- * is now dropped at its first split, with a warning saying why: a few
- * eye splits per primitive face (while pieces leave patches behind),
- * whatever the limit. */
+ * the eye.  Every piece of a Loop triangle used to be bounded by the
+ * whole triangle, so splitting a long Loop box around the camera split
+ * every piece down to the limit, the whole binary tree of 2^10 - 1 splits
+ * for each of its faces at eyesplits 10 (24552 in all, 6 s; past a
+ * minute at the default 16), and dropped them all anyway.  Now a piece
+ * whose bound does not shrink is dropped at its first split, with a
+ * warning saying why, and a piece of a triangle is bounded by the part
+ * of each patch it reaches, so far pieces leave the eye behind: well
+ * under a tenth of the full trees. */
 Test(render, eye_splits_stop_where_the_bound_does_not_shrink)
 {
     char *dir = tu_tmpdir("eyestuck");
@@ -3877,13 +3878,12 @@ Test(render, eye_splits_stop_where_the_bound_does_not_shrink)
              dir);
     char *path = put(dir, "l.rib", rib), *err = NULL, *js = cat(dir, "l.json");
     cr_assert_eq(reyes(&err, "--stats-json %s %s", js, path), 0, "%s", err);
-    cr_expect(strstr(err, "does not narrow"), "%s", err);
     free(err);
     json_value *v = load_stats(js);
     double splits = json_num(json_get(v, "eyesplits"), -1);
     double faces = json_num(json_get(v, "primitives"), -1);
     cr_expect_gt(faces, 0);
-    cr_expect_leq(splits, 4 * faces, "%g eye splits for %g faces", splits, faces);
+    cr_expect_lt(splits, faces * 1023 / 10, "%g eye splits for %g faces", splits, faces);
     json_free(v);
     free(js);
     free(path);
