@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <new>
 #include <vector>
@@ -619,6 +620,37 @@ static void eval_grid_patch(const ry_osd *o, const Handle &h, int nu, int nv, co
 
 /* --- hull ---------------------------------------------------------------------------------- */
 
+/* The triangle tri clipped by the rectangle lim = {u0, u1, v0, v1}
+ * (Sutherland-Hodgman): a convex polygon of at most 7 corners in poly;
+ * returns how many (fewer than 3: no area). */
+static int clip_to_rect(const double tri[3][2], const double lim[4], double poly[8][2])
+{
+    int np = 3;
+    memcpy(poly, tri, 3 * sizeof tri[0]);
+    for (int side = 0; side < 4 && np >= 3; side++) {
+        int axis = side / 2;
+        double sg = side % 2 ? -1 : 1, c0 = lim[side];
+        double out[8][2];
+        int m = 0;
+        for (int k = 0; k < np && m < 8; k++) {
+            const double *a = poly[k], *b = poly[(k + 1) % np];
+            double da = sg * (a[axis] - c0), db = sg * (b[axis] - c0);
+            if (da >= 0) {
+                out[m][0] = a[0];
+                out[m++][1] = a[1];
+            }
+            if ((da >= 0) != (db >= 0) && m < 8) {
+                double f = da / (da - db);
+                out[m][0] = a[0] + f * (b[0] - a[0]);
+                out[m++][1] = a[1] + f * (b[1] - a[1]);
+            }
+        }
+        np = m;
+        memcpy(poly, out, (size_t)m * sizeof out[0]);
+    }
+    return np;
+}
+
 /* Emits points for one patch over [u0,u1]x[v0,v1] (already clipped to the
  * patch's domain); returns how many. */
 static int hull_patch(const ry_osd *o, const Handle &h, double u0, double u1, double v0, double v1,
@@ -699,43 +731,14 @@ static int hull_patch(const ry_osd *o, const Handle &h, double u0, double u1, do
          * degree-4 lattice: the same polynomial, so its hull bounds that
          * part exactly, with no point outside the patch's domain.  The
          * whole domain gives the patch's own net. */
-        double poly[8][2];
-        int np = 3;
-        double cu[3] = {0, 1, 0}, cv[3] = {0, 0, 1};
-        for (int k = 0; k < 3; k++) {
-            pp.UnnormalizeTriangle(cu[k], cv[k]);
-            poly[k][0] = cu[k];
-            poly[k][1] = cv[k];
-        }
+        double tri[3][2] = {{0, 0}, {1, 0}, {0, 1}}, poly[8][2];
+        for (int k = 0; k < 3; k++)
+            pp.UnnormalizeTriangle(tri[k][0], tri[k][1]);
         const double lim[4] = {u0, u1, v0, v1};
-        for (int side = 0; side < 4 && np >= 3; side++) {
-            int axis = side / 2;
-            double sg = side % 2 ? -1 : 1, c0 = lim[side];
-            double out[8][2];
-            int m = 0;
-            for (int k = 0; k < np && m < 8; k++) {
-                const double *a = poly[k], *b = poly[(k + 1) % np];
-                double da = sg * (a[axis] - c0), db = sg * (b[axis] - c0);
-                if (da >= 0) {
-                    out[m][0] = a[0];
-                    out[m++][1] = a[1];
-                }
-                if ((da >= 0) != (db >= 0) && m < 8) {
-                    double f = da / (da - db);
-                    out[m][0] = a[0] + f * (b[0] - a[0]);
-                    out[m++][1] = a[1] + f * (b[1] - a[1]);
-                }
-            }
-            np = m;
-            for (int k = 0; k < m; k++)
-                poly[k][0] = out[k][0], poly[k][1] = out[k][1];
-        }
+        int np = clip_to_rect(tri, lim, poly);
         if (np < 3) { /* touches only along a line or at a point: the whole net */
             np = 3;
-            for (int k = 0; k < 3; k++) {
-                poly[k][0] = cu[k];
-                poly[k][1] = cv[k];
-            }
+            memcpy(poly, tri, sizeof tri);
         }
         for (int f = 1; f + 1 < np; f++) {
             const double *A = poly[0], *B = poly[f], *C = poly[f + 1];
